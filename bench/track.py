@@ -1,0 +1,196 @@
+"""Tracking speed against decoding speed, measured in the same run.
+
+    python bench/track.py [--frames 1500] [--rounds 3] [--chunk 30] [--keep]
+
+Makes a 1280x720 video of --frames frames (MPEG-4 Part 2 through OpenCV's writer; H.264 too
+when OpenCV has an encoder for it) showing a textured scene under a slow, smooth camera
+motion (pan, bob and zoom), then measures, alternately, for --rounds rounds:
+
+* decode-only: read every frame and convert it to grayscale (what tracking must do anyway);
+* propagation: ``tuilabel.core.track.propagate`` of 10 points with the forward-backward check
+  on, over the same frames, --chunk frames at a time as the labeler's ``t`` key does
+  (restarting from fresh points if tracking stops);
+  the two alternate every --chunk frames, so both see the same machine load;
+* the same propagation with OpenCV's full-frame ``calcOpticalFlowPyrLK`` (forward + backward),
+  for reference.
+
+Prints frames/s for each and the ratio propagation / decode-only. Target: >= 0.8.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from tuilabel.core.frames import VideoFrames  # noqa: E402
+from tuilabel.core.labels import FrameLabel  # noqa: E402
+from tuilabel.core.track import TrackConfig, propagate  # noqa: E402
+
+OUT = Path(__file__).resolve().parent / "out"
+SIZE_WH = (1280, 720)
+
+
+def texture(seed: int = 0, size_wh=(1600, 1000)) -> np.ndarray:
+    """A multi-scale noise texture (leaf-litter-like), BGR uint8."""
+    rng = np.random.default_rng(seed)
+    w, h = size_wh
+    acc = np.zeros((h, w), np.float32)
+    for cell, amp in ((64, 0.35), (16, 0.3), (4, 0.25), (1, 0.1)):
+        small = rng.random((h // cell + 2, w // cell + 2)).astype(np.float32)
+        acc += (
+            amp
+            * cv2.resize(small, (w + 2 * cell, h + 2 * cell), interpolation=cv2.INTER_CUBIC)[
+                cell : cell + h, cell : cell + w
+            ]
+        )
+    g = np.clip(acc * 255, 0, 255).astype(np.uint8)
+    tint = np.stack([g * 0.55, g * 0.8, g], axis=-1)
+    return np.clip(tint, 0, 255).astype(np.uint8)
+
+
+def make_video(path: Path, n_frames: int, fourcc: str) -> bool:
+    tex = texture()
+    th, tw = tex.shape[:2]
+    w, h = SIZE_WH
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*fourcc), 30.0, SIZE_WH)
+    if not writer.isOpened():
+        return False
+    for i in range(n_frames):
+        t = i / 30.0
+        zoom = 1.0 + 0.04 * np.sin(2 * np.pi * t / 20)
+        cx = tw / 2 + 60 * np.sin(2 * np.pi * t / 11)
+        cy = th / 2 + 25 * np.sin(2 * np.pi * t / 0.9) + 30 * np.sin(2 * np.pi * t / 7)
+        m = np.float32([[zoom, 0, w / 2 - zoom * cx], [0, zoom, h / 2 - zoom * cy]])
+        writer.write(cv2.warpAffine(tex, m, SIZE_WH, flags=cv2.INTER_LINEAR))
+    writer.release()
+    return True
+
+
+def start_points() -> FrameLabel:
+    w, h = SIZE_WH
+    ys = np.linspace(h - 40, 200, 10)
+    xs = w / 2 + 80 * np.sin(np.linspace(0, 2, 10))
+    return FrameLabel.single(np.column_stack([xs, ys]))
+
+
+def interleaved(path: Path, chunk: int) -> tuple[float, float, int, int]:
+    """Decode-only and propagation over the same video, alternating every ``chunk`` frames.
+
+    Alternating at a fine grain keeps a shared machine's drifting load from favouring
+    either side. Returns (decode-only frames/s, propagation frames/s, frames, stops).
+    """
+    dec = VideoFrames(path, cache_bytes=0)
+    trk = VideoFrames(path, cache_bytes=64 * 1024 * 1024)  # keeps each chunk's start frame
+    n = len(dec)
+    t_dec = t_trk = 0.0
+    label = start_points()
+    velocity = None  # carried from chunk to chunk, as the labeler does for repeated 't'
+    stops = 0
+    trk.gray(0)
+    for start in range(0, n - 1, chunk):
+        stop = min(start + chunk, n - 1)
+        t = time.perf_counter()
+        for i in range(start + (start > 0), stop + 1):
+            dec.gray(i)
+        t_dec += time.perf_counter() - t
+        t = time.perf_counter()
+        f = start
+        while f < stop:
+            run = propagate(trk, f, label, stop - f, TrackConfig(), velocity=velocity)
+            if run.frames:
+                f = run.last_frame
+                label = run.frames[f]
+                velocity = run.velocity
+            if run.stop is not None:
+                stops += 1
+                f = run.stop.frame  # a person would re-place the points here
+                label = start_points()
+                velocity = None
+                if f <= stop:
+                    trk.gray(f)
+        t_trk += time.perf_counter() - t
+    dec.close()
+    trk.close()
+    return n / t_dec, n / t_trk, n, stops
+
+
+def opencv_full_frame(path: Path, cfg: TrackConfig) -> tuple[int, float]:
+    cap = cv2.VideoCapture(str(path))
+    pts = start_points().paths[0].xy.astype(np.float32).reshape(-1, 1, 2)
+    kw = dict(
+        winSize=(cfg.win_size, cfg.win_size),
+        maxLevel=cfg.max_level,
+        criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, cfg.max_iter, cfg.epsilon),
+    )
+    t = time.perf_counter()
+    ok, frame = cap.read()
+    prev = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+    n = 1
+    while True:
+        ok, frame = cap.read()
+        if not ok:
+            break
+        gray = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+        nxt, st, _ = cv2.calcOpticalFlowPyrLK(prev, gray, pts, None, **kw)
+        back, st2, _ = cv2.calcOpticalFlowPyrLK(gray, prev, nxt, None, **kw)
+        fb = np.linalg.norm((back - pts).reshape(-1, 2), axis=1)
+        if st.all() and st2.all() and (fb < cfg.fb_threshold).all():
+            pts = nxt
+        else:
+            pts = start_points().paths[0].xy.astype(np.float32).reshape(-1, 1, 2)
+        prev = gray
+        n += 1
+    dt = time.perf_counter() - t
+    cap.release()
+    return n, dt
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--frames", type=int, default=1500)
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--chunk", type=int, default=30, help="frames per alternation (as 't')")
+    ap.add_argument("--keep", action="store_true", help="reuse a video made by an earlier run")
+    args = ap.parse_args()
+    OUT.mkdir(exist_ok=True)
+    cfg = TrackConfig()
+    for fourcc, label in (("mp4v", "MPEG-4 Part 2"), ("avc1", "H.264")):
+        path = OUT / f"track-{fourcc}-{args.frames}.mp4"
+        if not (args.keep and path.exists()):
+            t = time.perf_counter()
+            if not make_video(path, args.frames, fourcc):
+                print(f"{label}: no encoder in this OpenCV build, skipped")
+                continue
+            print(
+                f"made {path.name} ({label}, {args.frames} frames, "
+                f"{path.stat().st_size / 1e6:.1f} MB) in {time.perf_counter() - t:.1f} s"
+            )
+        ratios, cv_ratios = [], []
+        for r in range(args.rounds):
+            dec_fps, trk_fps, _, stops = interleaved(path, args.chunk)
+            n_cv, t_cv = opencv_full_frame(path, cfg)
+            cv_fps = n_cv / t_cv
+            ratios.append(trk_fps / dec_fps)
+            cv_ratios.append(cv_fps / dec_fps)
+            print(
+                f"{label} round {r + 1}: decode-only {dec_fps:7.1f} frames/s | "
+                f"propagation (10 points, FB check) {trk_fps:7.1f} frames/s, {stops} stops | "
+                f"OpenCV full-frame LK+FB {cv_fps:7.1f} frames/s"
+            )
+        print(
+            f"{label}: propagation / decode-only = {statistics.median(ratios):.2f} "
+            f"(rounds: {', '.join(f'{x:.2f}' for x in ratios)}; target >= 0.80); "
+            f"full-frame OpenCV / decode-only = {statistics.median(cv_ratios):.2f}"
+        )
+
+
+if __name__ == "__main__":
+    main()

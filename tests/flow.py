@@ -1,0 +1,25 @@
+"""Reading optical-flow ground truth (Middlebury .flo, TartanAir .npy)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def read_flo(path: Path) -> np.ndarray:
+    """A Middlebury .flo file as an (H, W, 2) float32 array; unknown flow becomes NaN."""
+    with open(path, "rb") as fh:
+        magic = np.fromfile(fh, np.float32, 1)[0]
+        assert magic == np.float32(202021.25), f"{path}: not a .flo file"
+        w, h = (int(v) for v in np.fromfile(fh, np.int32, 2))
+        flow = np.fromfile(fh, np.float32, w * h * 2).reshape(h, w, 2)
+    flow = flow.copy()
+    flow[np.abs(flow) > 1e9] = np.nan
+    return flow
+
+
+def sample(flow: np.ndarray, points_xy: np.ndarray) -> np.ndarray:
+    """Ground-truth flow at integer-rounded points (the points are placed on pixels)."""
+    ix = np.rint(points_xy).astype(int)
+    return flow[ix[:, 1], ix[:, 0]]

@@ -1,0 +1,104 @@
+"""``tuilabel track`` end to end, and its one-line errors."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tuilabel.cli import main
+from tuilabel.core.labels import FrameLabel, Labels, journal_path, read_labels, write_labels
+
+
+@pytest.fixture
+def labeled(tmp_path, noise_video):
+    f = tmp_path / "drift.labels.csv"
+    write_labels(f, Labels({0: FrameLabel.single([(160, 200), (170, 150), (175, 100)])}))
+    return noise_video, f
+
+
+def test_track_forward_writes_tracked_frames(labeled, capsys):
+    video, f = labeled
+    assert main(["track", str(video), "--labels", str(f), "--frames", "12"]) == 0
+    out = capsys.readouterr().out
+    assert "tracked 12 frame(s) from 0 to 12" in out
+    lab = read_labels(f)
+    assert sorted(lab.frames) == list(range(13))
+    assert {lab[i].source for i in range(1, 13)} == {"tracked"}
+    # The texture drifts (0.8, 1.5) px per frame: so do the points (mp4v, so roughly).
+    d = lab[12].paths[0].xy - lab[0].paths[0].xy
+    assert d[1:] == pytest.approx(np.tile([0.8 * 12, 1.5 * 12], (2, 1)), abs=0.6)
+    assert not journal_path(f).exists()
+
+
+def test_track_to_keyframe_blends(labeled, capsys):
+    video, f = labeled
+    lab = read_labels(f)
+    moved = lab[0].paths[0].xy + [0.8 * 20 + 3, 1.5 * 20]
+    lab.set(20, FrameLabel.single(moved))
+    write_labels(f, lab)
+    assert main(["track", str(video), "--labels", str(f), "--to", "20"]) == 0
+    out = capsys.readouterr().out
+    assert "blended frames 1..19: 19 blended" in out
+    after = read_labels(f)
+    assert after[10].paths[0].source == "blended" and after[20].is_keyframe
+    shift = after[10].paths[0].xy[1:] - lab[0].paths[0].xy[1:]
+    assert shift[:, 0] == pytest.approx(0.8 * 10 + 3 * 10 / 20, abs=0.6)
+
+
+def test_stop_event_is_printed(tmp_path, capsys):
+    from conftest import noise_frames, write_video
+
+    frames = noise_frames(20)
+    for k in range(8, 20):
+        frames[k] = np.full_like(frames[k], 100)
+    video = write_video(tmp_path / "cut.mp4", frames)
+    f = tmp_path / "l.csv"
+    write_labels(f, Labels({0: FrameLabel.single([(160, 200), (170, 150)])}))
+    assert main(["track", str(video), "--labels", str(f), "--frames", "15"]) == 0
+    out = capsys.readouterr().out
+    line = next(ln for ln in out.splitlines() if ln.startswith("stop "))
+    assert "frame=8" in line and "reason=" in line
+    assert max(read_labels(f).frames) == 7
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--from", "5"], "frame 5 of"),
+        (["--to", "3"], "frame 3 of"),
+        (["--frames", "0"], "--frames must be >= 1"),
+        (["--from", "999"], "outside the video's frames 0..39"),
+        (["--win-size", "4"], "win_size must be an odd number"),
+    ],
+)
+def test_bad_arguments_give_one_line_and_exit_2(labeled, capsys, args, message):
+    video, f = labeled
+    before = f.read_bytes()
+    assert main(["track", str(video), "--labels", str(f), *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("tuilabel: error:") and message in err and "\n" not in err
+    assert f.read_bytes() == before
+
+
+def test_bad_label_file_is_left_alone(labeled, capsys):
+    video, f = labeled
+    f.write_text("frame,path,point,x,y,source\n0,0,0,12,abc,manual\n")
+    before = f.read_bytes()
+    assert main(["track", str(video), "--labels", str(f)]) == 2
+    assert "line 2: y 'abc' is not a number" in capsys.readouterr().err
+    assert f.read_bytes() == before
+
+
+def test_missing_video(tmp_path, capsys):
+    assert main(["track", str(tmp_path / "none.mp4"), "--labels", str(tmp_path / "l.csv")]) == 2
+    assert "no such file or folder" in capsys.readouterr().err
+
+
+def test_help_lists_subcommands():
+    out = subprocess.run(
+        [sys.executable, "-m", "tuilabel", "--help"], capture_output=True, text=True, check=True
+    ).stdout
+    assert "track" in out

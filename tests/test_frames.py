@@ -1,0 +1,176 @@
+"""Frame sources: counts, random access equal to sequential reads, a bounded cache, errors."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+from conftest import noise_frames, shared, write_video
+
+from tuilabel.core.errors import FrameDecodeError, FrameSourceError
+from tuilabel.core.frames import FrameCache, VideoFrames, open_frames
+
+
+def test_video_info(noise_video):
+    with open_frames(noise_video) as src:
+        assert src.info.frame_count == 40
+        assert src.info.fps == pytest.approx(30.0)
+        assert src.info.size_wh == (320, 240)
+        assert src.read(0).shape == (240, 320, 3)
+        assert src.gray(0).shape == (240, 320)
+
+
+def test_random_access_equals_sequential_decoding(noise_video):
+    cap = cv2.VideoCapture(str(noise_video))
+    sequential = []
+    while True:
+        ok, f = cap.read()
+        if not ok:
+            break
+        sequential.append(f)
+    src = VideoFrames(noise_video, cache_bytes=0)  # no cache: every read decodes
+    for idx in [30, 2, 17, 18, 39, 0, 25, 24, 5]:
+        assert np.array_equal(src.read(idx), sequential[idx]), idx
+
+
+def test_random_access_on_real_h264_walk():
+    path = shared("walks", "path-walk-a.mp4")
+    src = VideoFrames(path, cache_bytes=0)
+    assert src.info.frame_count == 315 and src.info.size_wh == (848, 480)
+    seq = {i: src.read(i).copy() for i in range(0, 140)}
+    for idx in [120, 7, 64, 139, 63, 0]:
+        assert np.array_equal(src.read(idx), seq[idx]), idx
+
+
+def test_sequential_reads_never_seek(noise_video, monkeypatch):
+    src = VideoFrames(noise_video, cache_bytes=0)
+    seeks = []
+    real_set = src._cap.set
+    monkeypatch.setattr(src, "_cap", _Spy(src._cap, seeks, real_set))
+    for i in range(40):
+        src.read(i)
+    assert seeks == []
+
+
+class _Spy:
+    def __init__(self, cap, log, real_set):
+        self._cap, self._log, self._set = cap, log, real_set
+
+    def set(self, prop, value):
+        self._log.append((prop, value))
+        return self._set(prop, value)
+
+    def __getattr__(self, name):
+        return getattr(self._cap, name)
+
+
+def test_stepping_back_is_served_by_the_cache(noise_video, monkeypatch):
+    src = VideoFrames(noise_video)
+    for i in range(10):
+        src.read(i)
+    decodes = []
+    monkeypatch.setattr(src, "_decode", lambda idx: decodes.append(idx))
+    for i in range(9, -1, -1):
+        src.read(i)
+    assert decodes == []
+
+
+def test_cache_is_bounded_in_bytes(noise_video):
+    frame_bytes = 320 * 240 * 3
+    src = VideoFrames(noise_video, cache_bytes=5 * frame_bytes + 10)
+    rng = np.random.default_rng(0)
+    for idx in rng.integers(0, 40, 120):
+        src.read(int(idx))
+        assert src.cache.nbytes <= src.cache.max_bytes
+        assert len(src.cache) <= 5
+
+
+def test_lru_evicts_least_recently_used():
+    c = FrameCache(max_bytes=3 * 8)
+    for i in range(3):
+        c.put(i, np.zeros(8, np.uint8))
+    c.get(0)  # 0 is now the most recent
+    c.put(3, np.zeros(8, np.uint8))
+    assert 0 in c and 1 not in c and 2 in c and 3 in c
+
+
+def test_image_folder_in_name_order(tmp_path):
+    frames = noise_frames(5, size_wh=(64, 48))
+    for i, f in enumerate(frames):
+        cv2.imwrite(str(tmp_path / f"img_{i:03d}.png"), f)
+    (tmp_path / "notes.txt").write_text("not an image")
+    src = open_frames(tmp_path)
+    assert src.info.frame_count == 5 and src.info.size_wh == (64, 48)
+    assert np.array_equal(src.read(3), frames[3])
+
+
+def test_image_of_another_size_is_reported_by_index(tmp_path):
+    for i in range(3):
+        cv2.imwrite(str(tmp_path / f"{i}.png"), np.zeros((48, 64, 3), np.uint8))
+    cv2.imwrite(str(tmp_path / "3.png"), np.zeros((10, 10, 3), np.uint8))
+    src = open_frames(tmp_path)
+    with pytest.raises(
+        FrameDecodeError, match=r"3\.png: frame 3 failed to decode .*expected 64x48"
+    ):
+        src.read(3)
+    assert src.bad_frames == {3}
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        (lambda p: None, "no such file or folder"),
+        (lambda p: p.write_bytes(b""), "the file is empty"),
+        (lambda p: p.write_text("this is not a video\n" * 50), "cannot open as a video"),
+    ],
+)
+def test_bad_video_files_give_one_clear_error(tmp_path, make, message):
+    p = tmp_path / "clip.mp4"
+    make(p)
+    with pytest.raises(FrameSourceError) as e:
+        open_frames(p)
+    assert message in str(e.value) and str(p) in str(e.value) and "\n" not in str(e.value)
+
+
+def test_empty_folder(tmp_path):
+    with pytest.raises(FrameSourceError, match="holds no images"):
+        open_frames(tmp_path)
+
+
+def test_truncated_video_reports_the_failing_frame(tmp_path):
+    # An AVI keeps its index at the end; cut it and frames past the cut fail one by one.
+    path = tmp_path / "cut.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30, (160, 120))
+    for f in noise_frames(60, size_wh=(160, 120)):
+        writer.write(f)
+    writer.release()
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    try:
+        src = open_frames(path)
+    except FrameSourceError as e:  # some builds refuse the cut file outright: also clear
+        assert str(path) in str(e)
+        return
+    failures = []
+    for i in range(src.info.frame_count):
+        try:
+            src.read(i)
+        except FrameDecodeError as e:
+            failures.append(e.frame_idx)
+            assert f"frame {i} failed to decode" in str(e)
+    if src.info.frame_count == 60:
+        assert failures, "frames past the cut must fail"
+        assert min(failures) > 10 and failures == sorted(failures)
+
+
+def test_out_of_range_index(noise_video):
+    with pytest.raises(FrameSourceError, match=r"frame 40 is out of range .*0\.\.39"):
+        open_frames(noise_video).read(40)
+
+
+def test_video_written_here_reads_back(tmp_path):
+    frames = noise_frames(3)
+    path = write_video(tmp_path / "x.mp4", frames)
+    src = open_frames(path)
+    # Lossy codec: close to what was written, not equal.
+    assert np.abs(src.read(1).astype(int) - frames[1]).mean() < 12

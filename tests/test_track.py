@@ -1,0 +1,364 @@
+"""Propagation, the thesis's boundary rules, stop reasons, and the backward blend."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import known_motion_frames, known_positions, noise_frames, trail_photo
+
+from tuilabel.core.errors import FrameDecodeError, TrackingError
+from tuilabel.core.frames import ArrayFrames
+from tuilabel.core.labels import FrameLabel, Labels, PathLabel
+from tuilabel.core.lk import TrackConfig
+from tuilabel.core.track import (
+    CANCELLED,
+    DECODE,
+    END,
+    FB_ERROR,
+    KEYFRAME,
+    LOST,
+    NO_POINTS,
+    SAME_HEIGHT,
+    TrackGeometry,
+    apply_boundary_rules,
+    backward_blend,
+    blend_paths,
+    blend_tracks,
+    blend_weights,
+    clamp_to_side,
+    propagate,
+    slide_to_row,
+)
+
+GEOM = TrackGeometry((1280, 720), horizon=150, bottom_margin=12, side_margin=12)
+CFG = TrackConfig()
+
+
+# --------------------------------------------------------------------------- rules
+
+
+def test_geometry_scales_with_frame_size():
+    g = TrackGeometry.for_size((1280, 720))
+    assert g.horizon == 150 and g.y_max == pytest.approx(720 - 1 - 11.5)
+    small = TrackGeometry.for_size((640, 360))
+    assert small.horizon == 75
+    assert small.bottom_margin >= CFG.win_size / 2  # the LK window stays inside
+
+
+def test_slide_first_point_along_the_line_eq_2_1_to_2_4():
+    # Line through (100, 730) and (200, 630): slope -1, intercept 830; at y = 707 x = 123.
+    p = slide_to_row(np.array([100.0, 730.0]), np.array([200.0, 630.0]), 707.0)
+    assert p == pytest.approx([123.0, 707.0])
+    # A vertical line keeps x (eq. 2.3 would divide by a zero slope).
+    assert slide_to_row(np.array([50.0, 800.0]), np.array([50.0, 500.0]), 707.0) == pytest.approx(
+        [50.0, 707.0]
+    )
+
+
+def test_clamp_last_point_along_its_segment_eq_2_5_to_2_6():
+    # Segment from (1200, 400) to (1300, 300): slope -1; at x = 1267, y = 333.
+    p = clamp_to_side(np.array([1200.0, 400.0]), np.array([1300.0, 300.0]), 1267.0)
+    assert p == pytest.approx([1267.0, 333.0])
+
+
+def _rules(points, ok=None, fb=None, ids=None):
+    pts = np.array(points, float)
+    ok = np.ones(len(pts), bool) if ok is None else np.array(ok)
+    ids = tuple(range(len(pts))) if ids is None else ids
+    return apply_boundary_rules(pts, ids, ok, GEOM, CFG, None if fb is None else np.array(fb))
+
+
+@pytest.mark.parametrize(
+    ("points", "ok", "fb", "expect_xy", "expect_ids", "failed", "same"),
+    [
+        # All inside: untouched.
+        (
+            [(640, 700), (630, 500), (620, 300)],
+            None,
+            None,
+            [(640, 700), (630, 500), (620, 300)],
+            (0, 1, 2),
+            (),
+            False,
+        ),
+        # First point below the margin (y_max = 707) slides up its line, even if LK lost it.
+        (
+            [(640, 719), (640, 500)],
+            [False, True],
+            None,
+            [(640, 707), (640, 500)],
+            (0, 1),
+            (),
+            False,
+        ),
+        # Last point beyond the right margin (x_max = 1267) is clamped along its segment.
+        (
+            [(640, 700), (1200, 400), (1300, 300)],
+            [True, True, False],
+            None,
+            [(640, 700), (1200, 400), (1267, 333)],
+            (0, 1, 2),
+            (),
+            False,
+        ),
+        # A point above the horizon is dropped with its id.
+        (
+            [(640, 700), (630, 400), (620, 140)],
+            None,
+            None,
+            [(640, 700), (630, 400)],
+            (0, 1),
+            (),
+            False,
+        ),
+        # A middle point LK lost is a failure at its position.
+        (
+            [(640, 700), (630, 500), (620, 300)],
+            [True, False, True],
+            None,
+            [(640, 700), (630, 500), (620, 300)],
+            (0, 1, 2),
+            ((1, LOST),),
+            False,
+        ),
+        # Forward-backward error above 2 px is a failure too.
+        (
+            [(640, 700), (630, 500), (620, 300)],
+            None,
+            [0.1, 0.2, 3.5],
+            [(640, 700), (630, 500), (620, 300)],
+            (0, 1, 2),
+            ((2, FB_ERROR),),
+            False,
+        ),
+        # First and second points at the same height: readjust.
+        (
+            [(640, 600), (700, 600.5), (620, 300)],
+            None,
+            None,
+            [(640, 600), (700, 600.5), (620, 300)],
+            (0, 1, 2),
+            (),
+            True,
+        ),
+        # Sliding the first point onto the second one's row is "same height" too.
+        ([(640, 730), (700, 707)], None, None, None, (0, 1), (), True),
+    ],
+)
+def test_boundary_rules(points, ok, fb, expect_xy, expect_ids, failed, same):
+    res = _rules(points, ok, fb)
+    if expect_xy is not None:
+        assert res.points_xy == pytest.approx(np.array(expect_xy, float))
+    assert res.ids == expect_ids
+    assert tuple((pos, reason) for pos, reason, _ in res.failed) == failed
+    assert res.same_height == same
+
+
+def test_dropped_point_keeps_identity_of_the_rest():
+    res = _rules([(640, 700), (630, 140), (620, 300)], ids=(4, 9, 2))
+    assert res.ids == (4, 2)
+
+
+# --------------------------------------------------------------------------- propagation
+
+
+@pytest.fixture(scope="module")
+def photo():
+    return trail_photo()
+
+
+@pytest.fixture(scope="module")
+def walk(photo):
+    return ArrayFrames(known_motion_frames(photo, 30))
+
+
+def _line(n=6, x=320.0, y0=440.0, y1=250.0):
+    ys = np.linspace(y0, y1, n)
+    return FrameLabel.single(np.column_stack([np.full(n, x) + np.linspace(0, 30, n), ys]))
+
+
+def test_propagation_follows_known_motion(photo, walk):
+    start = _line()
+    run = propagate(walk, 0, start, 20, CFG)
+    assert run.stop is None and sorted(run.frames) == list(range(1, 21))
+    for k in (5, 20):
+        path = run.frames[k].paths[0]
+        assert path.source == "tracked" and path.ids == start.paths[0].ids
+        truth = known_positions(start.paths[0].xy, k, photo.shape[1::-1])
+        err = np.linalg.norm(path.xy - truth, axis=1)
+        assert np.median(err) < 0.3 and err.max() < 1.0, (k, err)
+
+
+def test_progress_and_cancel(walk):
+    seen = []
+    calls = {"n": 0}
+
+    def cancel():
+        calls["n"] += 1
+        return calls["n"] > 4
+
+    run = propagate(
+        walk, 0, _line(), 20, CFG, progress=lambda d, t: seen.append((d, t)), cancel=cancel
+    )
+    assert run.stop.reason == CANCELLED and sorted(run.frames) == [1, 2, 3, 4]
+    assert seen[0] == (0, 20) and seen[-1] == (4, 20)
+
+
+def test_stops_before_a_keyframe_and_at_the_end(walk):
+    run = propagate(walk, 0, _line(), 20, CFG, stop_at={7})
+    assert run.stop.reason == KEYFRAME and run.stop.frame == 7 and run.last_frame == 6
+    run = propagate(walk, 25, _line(), 20, CFG)
+    assert run.stop.reason == END and run.last_frame == 29
+
+
+def test_stops_where_the_scene_goes_blank(photo):
+    frames = known_motion_frames(photo, 10)
+    for k in range(6, 10):
+        frames[k] = np.full_like(frames[k], 90)
+    run = propagate(ArrayFrames(frames), 0, _line(), 9, CFG)
+    assert run.stop.frame == 6 and run.stop.reason in (LOST, FB_ERROR)
+    assert run.last_frame == 5 and run.stop.point is not None
+    # The thesis tracker stops there too, on LK status alone or later: never earlier.
+    thesis = propagate(ArrayFrames(frames), 0, _line(), 9, TrackConfig.thesis())
+    assert thesis.last_frame >= 5
+
+
+def test_first_point_slides_along_the_line_as_the_camera_walks_on():
+    # Texture moving straight down 3 px a frame: the bottom point reaches the margin and
+    # must stay there, sliding along the line, while the others descend.
+    frames = noise_frames(40, size_wh=(320, 240), drift=(0.0, 3.0))
+    src = ArrayFrames(frames)
+    geom = TrackGeometry.for_size((320, 240))
+    start = FrameLabel.single([(160, 200), (170, 150), (180, 100)])
+    run = propagate(src, 0, start, 30, CFG, geom)
+    ys0 = [run.frames[f].paths[0].points[0][1] for f in sorted(run.frames)]
+    assert max(ys0) <= geom.y_max + 1e-6
+    assert len(run.frames) >= 10  # it kept going after reaching the margin
+    later = run.frames[max(run.frames)].paths[0].xy
+    assert later[0, 1] == pytest.approx(geom.y_max)
+    # The slid point lies on the line through the (moved) first two points: with the
+    # texture moving straight down, x drifts toward the second point's side.
+    assert later[0, 0] > 160.5
+
+
+def test_same_height_stop_names_the_second_point():
+    frames = noise_frames(80, size_wh=(320, 240), drift=(0.0, 4.0))
+    geom = TrackGeometry.for_size((320, 240))
+    start = FrameLabel.single([(160, 215), (165, 190), (170, 120)])
+    run = propagate(ArrayFrames(frames), 0, start, 70, CFG, geom)
+    assert run.stop is not None and run.stop.reason == SAME_HEIGHT
+    assert run.stop.point == 1 and run.stop.pid == 1
+
+
+def test_points_rising_past_the_horizon_are_dropped():
+    frames = noise_frames(60, size_wh=(320, 240), drift=(0.0, -3.0))
+    geom = TrackGeometry.for_size((320, 240))
+    start = FrameLabel.single([(160, 200), (165, 120), (170, 70)])
+    run = propagate(ArrayFrames(frames), 0, start, 40, CFG, geom)
+    counts = [len(run.frames[f].paths[0]) for f in sorted(run.frames)]
+    assert counts[0] == 3 and min(counts) < 3
+    assert all(y >= geom.horizon for f in run.frames.values() for _, y in f.paths[0].points)
+    assert run.stop is None or run.stop.reason == NO_POINTS
+
+
+def test_decode_error_stops_cleanly(walk):
+    class Broken(ArrayFrames):
+        def _decode(self, idx):
+            if idx == 4:
+                raise FrameDecodeError(self.path, idx, "corrupt")
+            return super()._decode(idx)
+
+    src = Broken([walk.read(i) for i in range(10)])
+    run = propagate(src, 0, _line(), 9, CFG)
+    assert run.stop.reason == DECODE and run.stop.frame == 4 and run.last_frame == 3
+
+
+def test_no_points_is_an_error(walk):
+    with pytest.raises(TrackingError, match="no points"):
+        propagate(walk, 0, FrameLabel(()), 5)
+
+
+def test_two_paths_track_together(walk):
+    two = FrameLabel((_line().paths[0], PathLabel.from_xy([(500, 440), (480, 300)], [5, 6])))
+    run = propagate(walk, 0, two, 5, CFG)
+    assert run.stop is None
+    assert [len(p) for p in run.frames[5].paths] == [6, 2]
+    assert run.frames[5].paths[1].ids == (5, 6)
+
+
+# --------------------------------------------------------------------------- blend
+
+
+@pytest.mark.parametrize(
+    ("f", "j", "k", "wf", "wb"),
+    [(1, 0, 4, 0.75, 0.25), (2, 0, 4, 0.5, 0.5), (3, 0, 4, 0.25, 0.75), (15, 10, 20, 0.5, 0.5)],
+)
+def test_blend_weights_eq_2_8(f, j, k, wf, wb):
+    assert blend_weights(f, j, k) == pytest.approx((wf, wb))
+
+
+def test_blend_matches_points_by_identity():
+    fwd = PathLabel.from_xy([(0, 700), (10, 500), (20, 300), (30, 200)], [0, 1, 2, 3], "tracked")
+    # At the new keyframe point 1 was deleted and point 7 added between 2 and 3.
+    bwd = PathLabel.from_xy([(4, 700), (24, 300), (50, 250), (34, 200)], [0, 2, 7, 3], "tracked")
+    out = blend_paths(fwd, bwd, 0.75, 0.25)
+    assert out.ids == (0, 1, 2, 7, 3)
+    assert out.xy == pytest.approx(
+        np.array([(1.0, 700.0), (10.0, 500.0), (21.0, 300.0), (50.0, 250.0), (31.0, 200.0)])
+    )
+    assert out.source == "blended"
+
+
+def test_blend_tracks_uses_what_reached_each_frame():
+    p = PathLabel.from_xy([(0, 700), (0, 500)], source="tracked")
+    q = PathLabel.from_xy([(8, 700), (8, 500)], source="tracked")
+    fwd = {1: FrameLabel((p,)), 2: FrameLabel((p,))}  # forward stopped after frame 2
+    bwd = {2: FrameLabel((q,)), 3: FrameLabel((q,))}  # backward lost everything before 2
+    out = blend_tracks(fwd, bwd, 0, 5)
+    assert out[1].paths[0].points[0] == (0.0, 700.0) and out[1].paths[0].source == "tracked"
+    assert out[2].paths[0].points[0][0] == pytest.approx(8 * 2 / 5)
+    assert out[3].paths[0].points[0] == (8.0, 700.0)
+    assert out[4] is None  # neither track: the gap shows
+
+
+def test_backward_blend_between_keyframes(photo, walk):
+    size = photo.shape[1::-1]
+    start = _line()
+    truth0 = start.paths[0].xy
+    labels = Labels({0: start})
+    k = 16
+    # The annotator corrects frame k: the truth there, shifted 4 px right.
+    corrected = known_positions(truth0, k, size) + [4.0, 0.0]
+    labels.set(k, FrameLabel.single(corrected))
+    res = backward_blend(walk, labels, k, CFG)
+    assert res.j == 0 and sorted(res.edits) == list(range(1, k))
+    for f in (1, 8, 15):
+        got = res.edits[f].paths[0]
+        assert got.source == "blended"
+        # Forward track ~ truth; backward track ~ truth + 4 px: blended by (f - j)/(k - j).
+        expect = known_positions(truth0, f, size) + [4.0 * f / k, 0.0]
+        assert np.abs(got.xy - expect).max() < 0.6, f
+
+
+def test_backward_blend_point_added_and_deleted(photo, walk):
+    size = photo.shape[1::-1]
+    start = _line(4)
+    labels = Labels({0: start})
+    at_k = known_positions(start.paths[0].xy, 10, size)
+    # Delete point 1, add a new point (id 9) between points 2 and 3.
+    new_pt = (at_k[2] + at_k[3]) / 2
+    pts = np.array([at_k[0], at_k[2], new_pt, at_k[3]])
+    labels.set(10, FrameLabel((PathLabel.from_xy(pts, [0, 2, 9, 3]),)))
+    res = backward_blend(walk, labels, 10, CFG)
+    mid = res.edits[5].paths[0]
+    assert mid.ids == (0, 1, 2, 9, 3)
+    fwd_only = mid.xy[1]
+    assert np.linalg.norm(fwd_only - known_positions(start.paths[0].xy, 5, size)[1]) < 0.6
+
+
+def test_backward_blend_needs_a_keyframe_and_skips_neighbours(walk):
+    labels = Labels({0: _line(), 1: _line()})
+    assert backward_blend(walk, labels, 1, CFG).edits == {}
+    labels.set(3, _line().with_source("tracked"))
+    with pytest.raises(TrackingError, match="not a manual keyframe"):
+        backward_blend(walk, labels, 3, CFG)

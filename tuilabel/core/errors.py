@@ -1,0 +1,32 @@
+"""The project's exceptions: one base class, precise subclasses, one-line messages."""
+
+from __future__ import annotations
+
+
+class TuilabelError(Exception):
+    """Base class of every error tuilabel reports to a user.
+
+    The message is a single line that names the file, line or value at fault and what was
+    expected. The CLI prints it and exits non-zero; the TUI shows it and stays usable.
+    """
+
+
+class FrameSourceError(TuilabelError):
+    """A video or image folder cannot be opened (missing, not a video, empty, ...)."""
+
+
+class FrameDecodeError(FrameSourceError):
+    """One frame of an otherwise readable source failed to decode."""
+
+    def __init__(self, path: object, frame_idx: int, detail: str) -> None:
+        self.path = path
+        self.frame_idx = frame_idx
+        super().__init__(f"{path}: frame {frame_idx} failed to decode ({detail})")
+
+
+class LabelFileError(TuilabelError):
+    """A label file is malformed; the message lists the first bad lines."""
+
+
+class TrackingError(TuilabelError):
+    """A tracking request cannot run (no points on the start frame, bad range, ...)."""

@@ -1,0 +1,269 @@
+"""Frame sources: a video file or a folder of images, read by frame index.
+
+Sequential reads (idx, idx + 1, ...) decode straight on and never seek. Any other access goes
+through a byte-bounded LRU cache, so stepping back a frame after the first visit costs nothing,
+and memory stays bounded however long the video is.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .errors import FrameDecodeError, FrameSourceError
+
+# OpenCV's own log lines (and FFmpeg's, through it) would clutter our one-line errors.
+os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
+_logging = getattr(getattr(cv2, "utils", None), "logging", None)
+if _logging is not None:
+    _logging.setLogLevel(_logging.LOG_LEVEL_SILENT)
+
+VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".m4v", ".webm", ".mpg", ".mpeg", ".wmv")
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+
+#: Default cache bound: 512 MiB holds ~190 decoded 1280x720 frames; fits any laptop.
+DEFAULT_CACHE_BYTES = 512 * 1024 * 1024
+
+#: A forward jump of at most this many frames decodes on (grab) instead of seeking.
+_MAX_GRAB_AHEAD = 48
+
+
+@dataclass(frozen=True)
+class VideoInfo:
+    """What a frame source holds: frame count, frame rate and frame size (width, height)."""
+
+    frame_count: int
+    fps: float
+    size_wh: tuple[int, int]
+
+    @property
+    def width(self) -> int:
+        return self.size_wh[0]
+
+    @property
+    def height(self) -> int:
+        return self.size_wh[1]
+
+
+class FrameCache:
+    """An LRU cache of frames keyed by index, bounded by the bytes it holds."""
+
+    def __init__(self, max_bytes: int = DEFAULT_CACHE_BYTES) -> None:
+        self.max_bytes = int(max_bytes)
+        self._frames: OrderedDict[int, np.ndarray] = OrderedDict()
+        self.nbytes = 0
+
+    def get(self, idx: int) -> np.ndarray | None:
+        frame = self._frames.get(idx)
+        if frame is not None:
+            self._frames.move_to_end(idx)
+        return frame
+
+    def put(self, idx: int, frame: np.ndarray) -> None:
+        if frame.nbytes > self.max_bytes:
+            return
+        old = self._frames.pop(idx, None)
+        if old is not None:
+            self.nbytes -= old.nbytes
+        self._frames[idx] = frame
+        self.nbytes += frame.nbytes
+        while self.nbytes > self.max_bytes:
+            _, evicted = self._frames.popitem(last=False)
+            self.nbytes -= evicted.nbytes
+
+    def __contains__(self, idx: int) -> bool:
+        return idx in self._frames
+
+    def __len__(self) -> int:
+        return len(self._frames)
+
+    def clear(self) -> None:
+        self._frames.clear()
+        self.nbytes = 0
+
+
+class FrameSource:
+    """Base of the frame sources: frames by index, BGR uint8 arrays of shape (H, W, 3)."""
+
+    path: Path
+    info: VideoInfo
+
+    def __init__(self, cache_bytes: int = DEFAULT_CACHE_BYTES) -> None:
+        self.cache = FrameCache(cache_bytes)
+        #: Indices of frames that failed to decode, for reporting.
+        self.bad_frames: set[int] = set()
+
+    def __len__(self) -> int:
+        return self.info.frame_count
+
+    def __enter__(self) -> FrameSource:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self.cache.clear()
+
+    def _check_index(self, idx: int) -> int:
+        idx = int(idx)
+        if not 0 <= idx < self.info.frame_count:
+            raise FrameSourceError(
+                f"{self.path}: frame {idx} is out of range (the source has frames "
+                f"0..{self.info.frame_count - 1})"
+            )
+        return idx
+
+    def read(self, idx: int) -> np.ndarray:
+        """The frame at ``idx`` as a BGR array; raises FrameDecodeError if it cannot decode."""
+        idx = self._check_index(idx)
+        frame = self.cache.get(idx)
+        if frame is None:
+            frame = self._decode(idx)
+            frame.setflags(write=False)
+            self.cache.put(idx, frame)
+        return frame
+
+    def gray(self, idx: int) -> np.ndarray:
+        """The frame at ``idx`` as a single-channel uint8 array (for tracking)."""
+        return cv2.cvtColor(self.read(idx), cv2.COLOR_BGR2GRAY)
+
+    def _decode(self, idx: int) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+class VideoFrames(FrameSource):
+    """Frames of a video file decoded by OpenCV (FFmpeg backend)."""
+
+    def __init__(self, path: str | os.PathLike[str], cache_bytes: int = DEFAULT_CACHE_BYTES):
+        super().__init__(cache_bytes)
+        self.path = Path(path)
+        self._cap = cv2.VideoCapture(str(self.path), cv2.CAP_FFMPEG)
+        if not self._cap.isOpened():
+            raise FrameSourceError(
+                f"{self.path}: cannot open as a video (not a format OpenCV/FFmpeg decodes, "
+                "or the file is corrupt or truncated)"
+            )
+        count = int(self._cap.get(cv2.CAP_PROP_FRAME_COUNT))
+        fps = float(self._cap.get(cv2.CAP_PROP_FPS)) or 30.0
+        w = int(self._cap.get(cv2.CAP_PROP_FRAME_WIDTH))
+        h = int(self._cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
+        self._next = 0  # index of the frame the next cap.read() returns
+        if count <= 0 or w <= 0 or h <= 0:
+            count = self._count_by_decoding()
+        if count <= 0 or w <= 0 or h <= 0:
+            self._cap.release()
+            raise FrameSourceError(f"{self.path}: the video has no decodable frames")
+        self.info = VideoInfo(count, fps, (w, h))
+
+    def _count_by_decoding(self) -> int:
+        n = 0
+        while self._cap.grab():
+            n += 1
+        self._cap.set(cv2.CAP_PROP_POS_FRAMES, 0)
+        self._next = 0
+        return n
+
+    def close(self) -> None:
+        super().close()
+        self._cap.release()
+
+    def _decode(self, idx: int) -> np.ndarray:
+        if not (self._next <= idx <= self._next + _MAX_GRAB_AHEAD):
+            self._cap.set(cv2.CAP_PROP_POS_FRAMES, idx)
+            self._next = idx
+        while self._next < idx:
+            if not self._cap.grab():
+                return self._fail(idx, f"stream ended while skipping to it at frame {self._next}")
+            self._next += 1
+        ok, frame = self._cap.read()
+        if not ok or frame is None:
+            return self._fail(idx, "no data: the file may be truncated or corrupt")
+        self._next = idx + 1
+        return frame
+
+    def _fail(self, idx: int, detail: str) -> np.ndarray:
+        self.bad_frames.add(idx)
+        # The decoder position is unknown now: force a seek on the next access.
+        self._next = -(_MAX_GRAB_AHEAD + 2)
+        raise FrameDecodeError(self.path, idx, detail)
+
+
+class ImageFolderFrames(FrameSource):
+    """Frames from a folder of images, in file-name order."""
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        fps: float = 30.0,
+        cache_bytes: int = DEFAULT_CACHE_BYTES,
+    ) -> None:
+        super().__init__(cache_bytes)
+        self.path = Path(path)
+        self.files = sorted(
+            p for p in self.path.iterdir() if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES
+        )
+        if not self.files:
+            raise FrameSourceError(
+                f"{self.path}: the folder holds no images ({', '.join(IMAGE_SUFFIXES)})"
+            )
+        first = cv2.imread(str(self.files[0]), cv2.IMREAD_COLOR)
+        if first is None:
+            raise FrameSourceError(f"{self.files[0]}: cannot decode the image")
+        h, w = first.shape[:2]
+        self.info = VideoInfo(len(self.files), float(fps), (w, h))
+
+    def _decode(self, idx: int) -> np.ndarray:
+        file = self.files[idx]
+        frame = cv2.imread(str(file), cv2.IMREAD_COLOR)
+        if frame is None:
+            self.bad_frames.add(idx)
+            raise FrameDecodeError(file, idx, "cannot decode the image")
+        if frame.shape[1::-1] != self.info.size_wh:
+            self.bad_frames.add(idx)
+            w, h = self.info.size_wh
+            raise FrameDecodeError(
+                file, idx, f"size {frame.shape[1]}x{frame.shape[0]}, expected {w}x{h}"
+            )
+        return frame
+
+
+class ArrayFrames(FrameSource):
+    """Frames held in memory (tests, generated clips)."""
+
+    def __init__(self, frames: list[np.ndarray] | np.ndarray, fps: float = 30.0, name="<memory>"):
+        super().__init__(cache_bytes=0)
+        self.path = Path(name)
+        self._frames = [f if f.ndim == 3 else cv2.cvtColor(f, cv2.COLOR_GRAY2BGR) for f in frames]
+        if not self._frames:
+            raise FrameSourceError(f"{name}: no frames")
+        h, w = self._frames[0].shape[:2]
+        self.info = VideoInfo(len(self._frames), float(fps), (w, h))
+
+    def _decode(self, idx: int) -> np.ndarray:
+        return self._frames[idx]
+
+
+def open_frames(
+    path: str | os.PathLike[str], cache_bytes: int = DEFAULT_CACHE_BYTES
+) -> FrameSource:
+    """Open a video file or a folder of images as a frame source.
+
+    Raises FrameSourceError with a one-line message naming the file when it is missing,
+    not a video, or has no frames.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise FrameSourceError(f"{p}: no such file or folder")
+    if p.is_dir():
+        return ImageFolderFrames(p, cache_bytes=cache_bytes)
+    if p.stat().st_size == 0:
+        raise FrameSourceError(f"{p}: the file is empty")
+    if not os.access(p, os.R_OK):
+        raise FrameSourceError(f"{p}: permission denied")
+    return VideoFrames(p, cache_bytes=cache_bytes)

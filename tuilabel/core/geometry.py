@@ -1,0 +1,163 @@
+"""The path polygon: a band around the centre line, widest at the bottom of the image.
+
+Width at row y (thesis section 2.1)::
+
+    w(y) = max_width * (y - horizon) / (height - horizon)   for y > horizon, else 0
+
+The polygon of a path is the union of the quadrilaterals between consecutive points, each point
+contributing the corners (x - w(y)/2, y) and (x + w(y)/2, y), clipped to the frame. A segment
+that crosses the horizon is cut there, so the band narrows to nothing exactly at the horizon.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import shapely
+from shapely.geometry import Polygon, box
+from shapely.geometry.base import BaseGeometry
+
+#: Thesis reference frame: 1280x720, horizon row 150, max width 300 px.
+REF_SIZE_WH = (1280, 720)
+REF_HORIZON = 150.0
+REF_MAX_WIDTH = 300.0
+
+
+@dataclass(frozen=True)
+class PathShape:
+    """What turns a centre line into a polygon, in the video's source pixels."""
+
+    size_wh: tuple[int, int]
+    horizon: float
+    max_width: float
+
+    @classmethod
+    def for_size(
+        cls,
+        size_wh: tuple[int, int],
+        horizon: float | None = None,
+        max_width: float | None = None,
+    ) -> PathShape:
+        """Thesis values (horizon 150, max width 300 at 1280x720) scaled to ``size_wh``.
+
+        The horizon scales with the height, the width with the width.
+        """
+        w, h = size_wh
+        if horizon is None:
+            horizon = REF_HORIZON * h / REF_SIZE_WH[1]
+        if max_width is None:
+            max_width = REF_MAX_WIDTH * w / REF_SIZE_WH[0]
+        return cls((int(w), int(h)), float(horizon), float(max_width))
+
+    @property
+    def height(self) -> int:
+        return self.size_wh[1]
+
+
+def width_at(y: np.ndarray | float, max_width: float, horizon: float, height: float) -> np.ndarray:
+    """Path width w(y) at image row(s) ``y``; 0 at and above the horizon."""
+    y = np.asarray(y, dtype=float)
+    return np.where(y > horizon, max_width * (y - horizon) / (height - horizon), 0.0)
+
+
+def path_quads(points_xy: np.ndarray, shape: PathShape) -> list[np.ndarray]:
+    """The quadrilaterals (4x2 arrays, counter-clockwise in image terms) between points.
+
+    Segments wholly at or above the horizon give nothing; a segment crossing it ends there.
+    Quads are not clipped to the frame.
+    """
+    pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+    quads: list[np.ndarray] = []
+    hz = shape.horizon
+    for (x0, y0), (x1, y1) in zip(pts[:-1], pts[1:], strict=True):
+        if y0 <= hz and y1 <= hz:
+            continue
+        # Cut the part of the segment above the horizon.
+        if y1 < hz:
+            t = (y0 - hz) / (y0 - y1)
+            x1, y1 = x0 + t * (x1 - x0), hz
+        elif y0 < hz:
+            t = (y1 - hz) / (y1 - y0)
+            x0, y0 = x1 + t * (x0 - x1), hz
+        w0, w1 = width_at([y0, y1], shape.max_width, hz, shape.height) / 2.0
+        quads.append(
+            np.array([[x0 - w0, y0], [x0 + w0, y0], [x1 + w1, y1], [x1 - w1, y1]], dtype=float)
+        )
+    return quads
+
+
+def path_polygon(points_xy: np.ndarray, shape: PathShape) -> BaseGeometry:
+    """The path polygon of one centre line, clipped to the frame (may be empty)."""
+    # Top and bottom edges of each quad are horizontal and its sides never cross, so every
+    # quad is a simple (convex) polygon; a horizontal segment gives a zero-area one.
+    quads = [q for q in map(Polygon, path_quads(points_xy, shape)) if q.area > 0]
+    if not quads:
+        return Polygon()
+    w, h = shape.size_wh
+    return shapely.union_all(quads).intersection(box(0, 0, w, h))
+
+
+def frame_polygon(paths_xy: list[np.ndarray], shape: PathShape) -> BaseGeometry:
+    """The union of the polygons of all paths of a frame."""
+    polys = [path_polygon(p, shape) for p in paths_xy]
+    polys = [p for p in polys if not p.is_empty]
+    return shapely.union_all(polys) if polys else Polygon()
+
+
+def rasterize(
+    paths_xy: list[np.ndarray],
+    shape: PathShape,
+    out_wh: tuple[int, int] | None = None,
+) -> np.ndarray:
+    """A binary mask (uint8, 255 inside the path polygon) at ``out_wh`` (default: source size).
+
+    Each quad is convex, so the union is drawn as the OR of convex fills, with 8 bits of
+    sub-pixel precision; a pixel is inside when its centre is.
+    """
+    w, h = shape.size_wh
+    ow, oh = out_wh if out_wh is not None else (w, h)
+    mask = np.zeros((oh, ow), dtype=np.uint8)
+    sx, sy = ow / w, oh / h
+    shift = 8
+    for pts in paths_xy:
+        for q in path_quads(pts, shape):
+            # Pixel (i, j) covers [i, i+1) x [j, j+1); OpenCV fills by pixel centre at
+            # integer coordinates, hence the half-pixel offset.
+            qs = (q * (sx, sy) - 0.5) * (1 << shift)
+            cv2.fillConvexPoly(mask, np.round(qs).astype(np.int32), 255, cv2.LINE_8, shift)
+    return mask
+
+
+def polygon_area(paths_xy: list[np.ndarray], shape: PathShape) -> float:
+    """Exact area of the frame's path polygon in source pixels."""
+    return float(frame_polygon(paths_xy, shape).area)
+
+
+@dataclass(frozen=True)
+class PixelScale:
+    """Pixel <-> metre conversion from one measured reference on the ground plane.
+
+    ``pixels_per_metre`` was measured at image row ``at_row`` (for example a tape measure of
+    known length lying across the path). On a flat ground plane seen by a level camera the
+    scale falls linearly to zero at the horizon, just as the path width does.
+    """
+
+    pixels_per_metre: float
+    at_row: float
+    horizon: float
+
+    def pixels_per_metre_at(self, y: float | np.ndarray) -> np.ndarray:
+        y = np.asarray(y, dtype=float)
+        k = (y - self.horizon) / (self.at_row - self.horizon)
+        return np.where(y > self.horizon, self.pixels_per_metre * k, 0.0)
+
+    def to_metres(self, pixels: float | np.ndarray, y: float | np.ndarray) -> np.ndarray:
+        """A horizontal length in pixels at row ``y``, in metres (inf at/above the horizon)."""
+        ppm = self.pixels_per_metre_at(y)
+        with np.errstate(divide="ignore"):
+            return np.where(ppm > 0, np.asarray(pixels, float) / np.where(ppm > 0, ppm, 1), np.inf)
+
+    def to_pixels(self, metres: float | np.ndarray, y: float | np.ndarray) -> np.ndarray:
+        return np.asarray(metres, float) * self.pixels_per_metre_at(y)

@@ -1,0 +1,470 @@
+"""Carrying label points from frame to frame: the thesis's Algorithm 1, made robust.
+
+The numerics are pure functions (the LK step itself is in :mod:`tuilabel.core.lk`):
+
+* :func:`apply_boundary_rules` — the thesis's rules: the first point slides back along the
+  line through the first two points to the bottom margin (eq. 2.1–2.4), the last point is
+  clamped to the side along its segment (eq. 2.5–2.6), points above the horizon are dropped.
+* :func:`blend_tracks` — the backward blend (eq. 2.7–2.8), matching points by identity.
+
+:func:`propagate` and :func:`backward_blend` are the stateful loops over a frame source.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import FrameDecodeError, TrackingError
+from .frames import FrameSource
+from .geometry import REF_HORIZON, REF_SIZE_WH
+from .labels import MAX_POINTS, FrameLabel, Labels, PathLabel
+from .lk import Pyramid, TrackConfig, lk_track_fb
+
+__all__ = ["TrackConfig", "TrackGeometry", "propagate", "backward_blend", "blend_tracks"]
+
+# Why tracking stopped (StopEvent.reason).
+LOST = "lost"  # LK could not follow the point (status 0: no texture, or out of the image)
+FB_ERROR = "fb_error"  # tracked back one frame, it did not come home
+SAME_HEIGHT = "same_height"  # first and second points at the same height: readjust
+NO_POINTS = "no_points"  # every point of a path left the view
+KEYFRAME = "keyframe"  # reached a frame a person labeled
+DECODE = "decode_error"  # the next frame failed to decode
+CANCELLED = "cancelled"
+END = "end_of_video"
+
+REASON_TEXT = {
+    LOST: "LK lost the point",
+    FB_ERROR: "forward-backward error above threshold",
+    SAME_HEIGHT: "first and second points reached the same height; readjust the points",
+    NO_POINTS: "no points left in view",
+    KEYFRAME: "reached a manual keyframe",
+    DECODE: "frame failed to decode",
+    CANCELLED: "cancelled",
+    END: "end of the video",
+}
+
+
+@dataclass(frozen=True)
+class TrackGeometry:
+    """Where the boundary rules act, in source pixels (thesis: horizon 150 at 1280x720)."""
+
+    size_wh: tuple[int, int]
+    horizon: float
+    bottom_margin: float
+    side_margin: float
+
+    @classmethod
+    def for_size(
+        cls,
+        size_wh: tuple[int, int],
+        horizon: float | None = None,
+        config: TrackConfig | None = None,
+    ) -> TrackGeometry:
+        """Thesis values scaled to ``size_wh``; margins keep the LK window inside the frame."""
+        w, h = size_wh
+        half_win = (config or TrackConfig()).win_size / 2.0
+        if horizon is None:
+            horizon = REF_HORIZON * h / REF_SIZE_WH[1]
+        bottom = max(half_win, (half_win + 1) * h / REF_SIZE_WH[1])
+        side = max(half_win, (half_win + 1) * w / REF_SIZE_WH[0])
+        return cls((int(w), int(h)), float(horizon), float(bottom), float(side))
+
+    @property
+    def y_max(self) -> float:
+        return self.size_wh[1] - 1 - self.bottom_margin
+
+    @property
+    def x_min(self) -> float:
+        return self.side_margin
+
+    @property
+    def x_max(self) -> float:
+        return self.size_wh[0] - 1 - self.side_margin
+
+
+# --------------------------------------------------------------------------- boundary rules
+
+
+@dataclass(frozen=True)
+class StopEvent:
+    """Why and where tracking stopped."""
+
+    frame: int  # the frame that could not be labeled
+    reason: str
+    path: int | None = None
+    point: int | None = None  # position along the path in the last good frame
+    pid: int | None = None
+    detail: str = ""
+
+    def describe(self) -> str:
+        where = f"frame {self.frame}"
+        if self.path is not None:
+            where += f" path {self.path}"
+        if self.point is not None:
+            where += f" point {self.point}"
+        text = REASON_TEXT.get(self.reason, self.reason)
+        return f"{where}: {text}" + (f" ({self.detail})" if self.detail else "")
+
+
+@dataclass(frozen=True)
+class RuleResult:
+    """What the boundary rules made of one path's freshly tracked points."""
+
+    points_xy: np.ndarray
+    ids: tuple[int, ...]
+    failed: tuple[tuple[int, str, str], ...]  # (position, reason, detail) of unrecoverable points
+    same_height: bool
+
+
+def slide_to_row(p0: np.ndarray, p1: np.ndarray, y_row: float) -> np.ndarray:
+    """Move ``p0`` along the line through p0 and p1 to row ``y_row`` (thesis eq. 2.1–2.4)."""
+    dx, dy = p1[0] - p0[0], p1[1] - p0[1]
+    if dy == 0:
+        return np.array([p0[0], y_row])
+    # x = x1 + (y_row - y1) * dx/dy is eq. 2.3 written without the slope's division by dx,
+    # so a vertical line (dx = 0) needs no special case.
+    return np.array([p1[0] + (y_row - p1[1]) * dx / dy, y_row])
+
+
+def clamp_to_side(p_prev: np.ndarray, p_last: np.ndarray, x_bound: float) -> np.ndarray:
+    """Move ``p_last`` along its segment from p_prev to column ``x_bound`` (eq. 2.5–2.6)."""
+    dx = p_last[0] - p_prev[0]
+    if dx == 0:
+        return np.array([x_bound, p_last[1]])
+    slope = (p_last[1] - p_prev[1]) / dx
+    return np.array([x_bound, p_prev[1] + slope * (x_bound - p_prev[0])])
+
+
+def apply_boundary_rules(
+    points_xy: np.ndarray,
+    ids: Iterable[int],
+    ok: np.ndarray,
+    geom: TrackGeometry,
+    config: TrackConfig,
+    fb_error: np.ndarray | None = None,
+) -> RuleResult:
+    """Apply the thesis's rules to one path's freshly tracked points.
+
+    Order: points above the horizon are dropped; the first point below the bottom margin
+    slides back along the line through the first two points; the last point beyond a side
+    margin is clamped along its segment. Those three cases are recovered even where LK lost
+    the point (it left the view as expected). Any other point that LK lost, or whose
+    forward–backward error exceeds the threshold, is reported in ``failed``.
+    """
+    xy = np.asarray(points_xy, dtype=float).reshape(-1, 2).copy()
+    ids_t = tuple(ids)
+    ok = np.asarray(ok, bool).copy()
+    fb = np.full(len(xy), np.nan) if fb_error is None else np.asarray(fb_error, float)
+    bad_fb = (fb > config.fb_threshold) if config.fb_check else np.zeros(len(xy), bool)
+    failing = ~ok | bad_fb
+    keep = xy[:, 1] >= geom.horizon
+    pos = np.nonzero(keep)[0]  # original positions still on the path
+    xy, failing, fb, ok = xy[keep], failing[keep], fb[keep], ok[keep]
+    ids_t = tuple(ids_t[i] for i in pos)
+    if len(xy) >= 2 and xy[0, 1] >= geom.y_max:
+        xy[0] = slide_to_row(xy[0], xy[1], geom.y_max)
+        failing[0] = False
+    if len(xy) >= 2 and not geom.x_min < xy[-1, 0] < geom.x_max:
+        bound = geom.x_min if xy[-1, 0] <= geom.x_min else geom.x_max
+        xy[-1] = clamp_to_side(xy[-2], xy[-1], bound)
+        failing[-1] = False
+        if xy[-1, 1] < geom.horizon:
+            xy, failing, ok, fb = xy[:-1], failing[:-1], ok[:-1], fb[:-1]
+            ids_t, pos = ids_t[:-1], pos[:-1]
+    failed = []
+    for i in np.nonzero(failing)[0]:
+        if not ok[i]:
+            failed.append((int(pos[i]), LOST, ""))
+        else:
+            failed.append((int(pos[i]), FB_ERROR, f"{fb[i]:.2f} px > {config.fb_threshold:g}"))
+    same = len(xy) >= 2 and xy[1, 1] >= xy[0, 1] - config.min_separation
+    return RuleResult(xy, ids_t, tuple(failed), bool(same))
+
+
+# --------------------------------------------------------------------------- propagation
+
+
+ProgressFn = Callable[[int, int], None]
+CancelFn = Callable[[], bool]
+
+
+@dataclass
+class TrackRun:
+    """What a propagation produced: new labels by frame, and why it ended (None: ran out N)."""
+
+    frames: dict[int, FrameLabel] = field(default_factory=dict)
+    stop: StopEvent | None = None
+    start: int = 0
+    direction: int = 1
+    #: Points dropped along the way by a backward pass: (frame, path, pid, reason).
+    dropped: list[tuple[int, int, int, str]] = field(default_factory=list)
+    #: Each point's last frame-to-frame motion, keyed (path, pid): pass it to the next
+    #: propagate() that continues from ``last_frame`` so that it starts predicted.
+    velocity: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)
+
+    @property
+    def last_frame(self) -> int:
+        return (
+            max(self.frames)
+            if self.direction > 0 and self.frames
+            else (min(self.frames) if self.frames else self.start)
+        )
+
+
+def propagate(
+    source: FrameSource,
+    start: int,
+    label: FrameLabel,
+    n_frames: int,
+    config: TrackConfig | None = None,
+    geom: TrackGeometry | None = None,
+    *,
+    direction: int = 1,
+    stop_at: Iterable[int] = (),
+    drop_lost: bool = False,
+    velocity: dict[tuple[int, int], np.ndarray] | None = None,
+    progress: ProgressFn | None = None,
+    cancel: CancelFn | None = None,
+) -> TrackRun:
+    """Track ``label`` (the points at frame ``start``) over up to ``n_frames`` frames.
+
+    ``direction`` is +1 (forwards) or -1 (backwards). The run stops at the first frame where
+    a point is lost (LK status or forward–backward error), where the first two points of a
+    path reach the same height, before any frame in ``stop_at``, at the end of the video, or
+    when ``cancel()`` turns true. With ``drop_lost`` (the backward pass) a lost point is
+    dropped instead and the run goes on while any point is left. The frame where the run
+    stopped is not labeled; ``TrackRun.stop`` says why.
+    """
+    config = config or TrackConfig()
+    geom = geom or TrackGeometry.for_size(source.info.size_wh, config=config)
+    if direction not in (1, -1):
+        raise TrackingError(f"direction must be 1 or -1, got {direction}")
+    if not label.paths or all(len(p) == 0 for p in label.paths):
+        raise TrackingError(f"frame {start} has no points to track")
+    stop_set = set(stop_at)
+    run = TrackRun(start=start, direction=direction)
+    paths = [(p.xy, p.ids) for p in label.paths]
+    # (path, pid) -> last frame-to-frame displacement, for the predicted LK start
+    velocity = dict(velocity) if velocity else {}
+    carried = None  # (key -> index, the patches cut from the last frame around its points)
+    last_pred_err = np.inf  # the worst prediction error of the last step
+    widths = [p.width for p in label.paths]
+    total = max(0, int(n_frames))
+    try:
+        prev_pyr = Pyramid(source.gray(start), config.max_level)
+    except FrameDecodeError as e:
+        raise TrackingError(f"cannot track from frame {start}: {e}") from None
+    for step in range(1, total + 1):
+        f = start + direction * step
+        if progress is not None:
+            progress(step - 1, total)
+        if cancel is not None and cancel():
+            run.stop = StopEvent(f, CANCELLED)
+            break
+        if not 0 <= f < source.info.frame_count:
+            run.stop = StopEvent(f, END)
+            break
+        if f in stop_set:
+            run.stop = StopEvent(f, KEYFRAME)
+            break
+        try:
+            next_pyr = Pyramid(source.gray(f), config.max_level)
+        except FrameDecodeError as e:
+            run.stop = StopEvent(f, DECODE, detail=str(e))
+            break
+        all_xy = np.concatenate([xy for xy, _ in paths])
+        keys = [(p_idx, pid) for p_idx, (_, ids) in enumerate(paths) for pid in ids]
+        vel = np.array([velocity.get(k, (0.0, 0.0)) for k in keys]) if velocity else None
+        reuse = None
+        if carried is not None and all(k in carried[0] for k in keys):
+            reuse = carried[1].take(np.array([carried[0][k] for k in keys]))
+        fast = vel is not None and last_pred_err < config.fast_error
+        lk = lk_track_fb(prev_pyr, next_pyr, all_xy, config, vel, reuse, fast)
+        nxt, ok, fb = lk.next_xy, lk.ok, lk.fb_error
+        step_velocity = dict(zip(keys, nxt - all_xy, strict=True))
+        carried = ({k: i for i, k in enumerate(keys)}, lk.next_patches)
+        new_paths = []
+        at = 0
+        stop = None
+        for p_idx, (xy, ids) in enumerate(paths):
+            sl = slice(at, at + len(xy))
+            at += len(xy)
+            res = apply_boundary_rules(nxt[sl], ids, ok[sl], geom, config, fb[sl])
+            r_xy, r_ids = res.points_xy, res.ids
+            if res.failed:
+                if drop_lost:
+                    lost_pos = {pos for pos, _, _ in res.failed}
+                    keep_mask = [ids.index(i) not in lost_pos for i in r_ids]
+                    for pos, reason, _ in res.failed:
+                        run.dropped.append((f, p_idx, ids[pos], reason))
+                    r_xy = r_xy[np.array(keep_mask, bool)] if len(r_xy) else r_xy
+                    r_ids = tuple(i for i, k in zip(r_ids, keep_mask, strict=True) if k)
+                else:
+                    pos, reason, detail = res.failed[0]
+                    stop = StopEvent(f, reason, p_idx, pos, ids[pos], detail)
+                    break
+            if res.same_height and not drop_lost:
+                stop = StopEvent(f, SAME_HEIGHT, p_idx, 1, r_ids[1])
+                break
+            if len(r_xy) == 0:
+                stop = StopEvent(f, NO_POINTS, p_idx)
+                break
+            new_paths.append((r_xy, r_ids))
+        if stop is not None:
+            run.stop = stop
+            break
+        paths = new_paths
+        velocity = run.velocity = step_velocity
+        last_pred_err = float(lk.pred_error.max()) if lk.pred_error is not None else np.inf
+        run.frames[f] = FrameLabel(
+            tuple(
+                PathLabel.from_xy(xy, ids, "tracked", w)
+                for (xy, ids), w in zip(paths, widths, strict=True)
+            )
+        )
+        prev_pyr = next_pyr
+    if progress is not None:
+        progress(total if run.stop is None else len(run.frames), total)
+    return run
+
+
+# --------------------------------------------------------------------------- blending
+
+
+def blend_weights(f: int, j: int, k: int) -> tuple[float, float]:
+    """(forward weight, backward weight) at frame f between keyframes j < f < k (eq. 2.8).
+
+    The backward track (from the newer keyframe k) weighs (f - j)/(k - j).
+    """
+    if not j < k:
+        raise ValueError(f"blend needs j < k, got j={j}, k={k}")
+    wb = (f - j) / (k - j)
+    return 1.0 - wb, wb
+
+
+def blend_paths(
+    fwd: PathLabel | None, bwd: PathLabel | None, wf: float, wb: float
+) -> PathLabel | None:
+    """Blend two tracks of one path point by point, matching points by id (eq. 2.7).
+
+    A point only in the forward track (deleted at the newer keyframe) keeps its forward
+    position; a point only in the backward track (added there) takes its backward one.
+    Order follows the backward track, forward-only points staying after their forward
+    predecessor.
+    """
+    if fwd is None and bwd is None:
+        return None
+    if fwd is None:
+        return bwd.with_source("tracked")
+    if bwd is None:
+        return fwd.with_source("tracked")
+    f_pos = dict(zip(fwd.ids, fwd.points, strict=True))
+    b_pos = dict(zip(bwd.ids, bwd.points, strict=True))
+    order = list(bwd.ids)
+    for i, pid in enumerate(fwd.ids):
+        if pid in b_pos:
+            continue
+        before = [q for q in fwd.ids[:i] if q in order]
+        order.insert(order.index(before[-1]) + 1 if before else 0, pid)
+    if len(order) > MAX_POINTS:  # the backward track's points win
+        order = [pid for pid in order if pid in b_pos or len(order) <= MAX_POINTS][:MAX_POINTS]
+    pts = []
+    blended = False
+    for pid in order:
+        if pid in f_pos and pid in b_pos:
+            (xf, yf), (xb, yb) = f_pos[pid], b_pos[pid]
+            pts.append((wf * xf + wb * xb, wf * yf + wb * yb))
+            blended = True
+        else:
+            pts.append(f_pos.get(pid) or b_pos[pid])
+    width = bwd.width if bwd.width is not None else fwd.width
+    return PathLabel(tuple(pts), tuple(order), "blended" if blended else "tracked", width)
+
+
+def blend_tracks(
+    forward: dict[int, FrameLabel],
+    backward: dict[int, FrameLabel],
+    j: int,
+    k: int,
+) -> dict[int, FrameLabel | None]:
+    """The labels of frames j+1 .. k-1 from a forward track (from j) and a backward one (from k).
+
+    Where only one track reached a frame it is used alone; where neither did, the frame is
+    cleared (None), so that the gap shows.
+    """
+    out: dict[int, FrameLabel | None] = {}
+    for f in range(j + 1, k):
+        wf, wb = blend_weights(f, j, k)
+        fl, bl = forward.get(f), backward.get(f)
+        n = max(len(fl.paths) if fl else 0, len(bl.paths) if bl else 0)
+        paths = []
+        for p in range(n):
+            fp = fl.paths[p] if fl and p < len(fl.paths) else None
+            bp = bl.paths[p] if bl and p < len(bl.paths) else None
+            merged = blend_paths(fp, bp, wf, wb)
+            if merged is not None and len(merged):
+                paths.append(merged)
+        out[f] = FrameLabel(tuple(paths)) if paths else None
+    return out
+
+
+@dataclass
+class BlendResult:
+    """The edits a backward blend makes, and what its two passes met."""
+
+    edits: dict[int, FrameLabel | None]
+    j: int | None
+    k: int
+    forward: TrackRun | None = None
+    backward: TrackRun | None = None
+
+
+def backward_blend(
+    source: FrameSource,
+    labels: Labels,
+    k: int,
+    config: TrackConfig | None = None,
+    geom: TrackGeometry | None = None,
+    *,
+    progress: ProgressFn | None = None,
+    cancel: CancelFn | None = None,
+) -> BlendResult:
+    """Blend between keyframe ``k`` and the keyframe j before it.
+
+    Runs the forward pass from j and the backward pass from k over the frames between, and
+    blends them (eq. 2.7–2.8). Returns no edits when k has no earlier keyframe or they are
+    adjacent. A cancelled run returns no edits either, so nothing half-done is committed.
+    """
+    if k not in labels or not labels[k].is_keyframe:
+        raise TrackingError(f"frame {k} is not a manual keyframe")
+    j = labels.previous_keyframe(k)
+    if j is None or k - j < 2:
+        return BlendResult({}, j, k)
+    n = k - j - 1
+
+    def part(offset: int) -> ProgressFn | None:
+        if progress is None:
+            return None
+        return lambda done, total: progress(offset + done, 2 * n)
+
+    fwd = propagate(source, j, labels[j], n, config, geom, progress=part(0), cancel=cancel)
+    if fwd.stop is not None and fwd.stop.reason == CANCELLED:
+        return BlendResult({}, j, k, fwd)
+    bwd = propagate(
+        source,
+        k,
+        labels[k],
+        n,
+        config,
+        geom,
+        direction=-1,
+        drop_lost=True,
+        progress=part(n),
+        cancel=cancel,
+    )
+    if bwd.stop is not None and bwd.stop.reason == CANCELLED:
+        return BlendResult({}, j, k, fwd, bwd)
+    return BlendResult(blend_tracks(fwd.frames, bwd.frames, j, k), j, k, fwd, bwd)
