@@ -21,7 +21,7 @@ from .errors import FrameDecodeError, TrackingError
 from .frames import FrameSource
 from .geometry import REF_HORIZON, REF_SIZE_WH
 from .labels import MAX_POINTS, FrameLabel, Labels, PathLabel
-from .lk import Pyramid, TrackConfig, lk_track_fb
+from .lk import Patches, Pyramid, TrackConfig, lk_track_fb
 
 __all__ = ["TrackConfig", "TrackGeometry", "propagate", "backward_blend", "blend_tracks"]
 
@@ -247,9 +247,11 @@ def propagate(
     stop_set = set(stop_at)
     run = TrackRun(start=start, direction=direction)
     paths = [(p.xy, p.ids) for p in label.paths]
-    # (path, pid) -> last frame-to-frame displacement, for the predicted LK start
-    velocity = dict(velocity) if velocity else {}
-    carried = None  # (key -> index, the patches cut from the last frame around its points)
+    # The last step's points (path, pid), their displacement (the predicted LK start) and
+    # the patches cut around them in the last frame; ``velocity`` seeds the first step.
+    last_keys: tuple[tuple[int, int], ...] = ()
+    last_vel: np.ndarray | None = None
+    carried: Patches | None = None
     last_pred_err = np.inf  # the worst prediction error of the last step
     widths = [p.width for p in label.paths]
     total = max(0, int(n_frames))
@@ -275,17 +277,15 @@ def propagate(
         except FrameDecodeError as e:
             run.stop = StopEvent(f, DECODE, detail=str(e))
             break
-        all_xy = np.concatenate([xy for xy, _ in paths])
-        keys = [(p_idx, pid) for p_idx, (_, ids) in enumerate(paths) for pid in ids]
-        vel = np.array([velocity.get(k, (0.0, 0.0)) for k in keys]) if velocity else None
-        reuse = None
-        if carried is not None and all(k in carried[0] for k in keys):
-            reuse = carried[1].take(np.array([carried[0][k] for k in keys]))
+        all_xy = paths[0][0] if len(paths) == 1 else np.concatenate([xy for xy, _ in paths])
+        keys = tuple((p_idx, pid) for p_idx, (_, ids) in enumerate(paths) for pid in ids)
+        if keys != last_keys:  # points were dropped (or this is the first step): realign
+            vel, reuse = _realign(keys, last_keys, last_vel, velocity, carried)
+        else:
+            vel, reuse = last_vel, carried
         fast = vel is not None and last_pred_err < config.fast_error
         lk = lk_track_fb(prev_pyr, next_pyr, all_xy, config, vel, reuse, fast)
         nxt, ok, fb = lk.next_xy, lk.ok, lk.fb_error
-        step_velocity = dict(zip(keys, nxt - all_xy, strict=True))
-        carried = ({k: i for i, k in enumerate(keys)}, lk.next_patches)
         new_paths = []
         at = 0
         stop = None
@@ -317,18 +317,45 @@ def propagate(
             run.stop = stop
             break
         paths = new_paths
-        velocity = run.velocity = step_velocity
+        last_keys, last_vel, carried, velocity = keys, nxt - all_xy, lk.next_patches, None
         last_pred_err = float(lk.pred_error.max()) if lk.pred_error is not None else np.inf
         run.frames[f] = FrameLabel(
             tuple(
-                PathLabel.from_xy(xy, ids, "tracked", w)
+                PathLabel(tuple(map(tuple, xy.tolist())), ids, "tracked", w)
                 for (xy, ids), w in zip(paths, widths, strict=True)
             )
         )
         prev_pyr = next_pyr
     if progress is not None:
         progress(total if run.stop is None else len(run.frames), total)
+    if last_vel is not None:
+        run.velocity = dict(zip(last_keys, last_vel, strict=True))
     return run
+
+
+def _realign(
+    keys: tuple[tuple[int, int], ...],
+    last_keys: tuple[tuple[int, int], ...],
+    last_vel: np.ndarray | None,
+    velocity: dict[tuple[int, int], np.ndarray] | None,
+    carried: Patches | None,
+) -> tuple[np.ndarray | None, Patches | None]:
+    """The velocities and reusable patches for ``keys`` after the set of points changed.
+
+    On the first step they come from the caller's ``velocity`` dict (no patches yet); later
+    from the last step's, by key. A point with no velocity starts unpredicted (all do then).
+    """
+    if velocity:
+        if not all(k in velocity for k in keys):
+            return None, None
+        return np.array([velocity[k] for k in keys], float), None
+    if last_vel is None:
+        return None, None
+    index = {k: i for i, k in enumerate(last_keys)}
+    if not all(k in index for k in keys):
+        return None, None
+    idx = np.array([index[k] for k in keys])
+    return last_vel[idx], carried.take(idx) if carried is not None else None
 
 
 # --------------------------------------------------------------------------- blending
