@@ -215,3 +215,14 @@ def test_format_is_sorted_and_stable():
     text = format_labels(lab)
     assert text == format_labels(Labels(dict(reversed(list(lab.frames.items())))))
     assert text.splitlines()[1] == "0,0,0,640.25,700,manual,0,"
+
+
+def test_new_files_get_the_usual_permissions(tmp_path):
+    f = tmp_path / "new.csv"
+    write_labels(f, _labels())
+    mask = os.umask(0)
+    os.umask(mask)
+    assert f.stat().st_mode & 0o777 == 0o666 & ~mask
+    os.chmod(f, 0o640)
+    write_labels(f, _labels())  # an existing file keeps its mode
+    assert f.stat().st_mode & 0o777 == 0o640

@@ -259,6 +259,82 @@ def cmd_track(args: argparse.Namespace) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------- synth
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"size {text!r} is not WIDTHxHEIGHT (e.g. 1280x720)"
+        ) from None
+    if not (16 <= w <= 7680 and 16 <= h <= 4320) or w % 2 or h % 2:
+        raise argparse.ArgumentTypeError(f"size {text!r}: even width and height, 16..7680x4320")
+    return w, h
+
+
+def _add_synth(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "synth",
+        help="render a forest-trail walk with known truth (video, truth labels, camera track)",
+        description=(
+            "Render a camera walking a forest trail: a textured perspective ground with a worn "
+            "trail band, tree trunks with parallax, canopy; walking pace with bob and sway. "
+            "Writes NAME.mp4 (MPEG-4 Part 2), NAME.truth.csv (the trail's true centre line per "
+            "frame, label-file format, source=truth) and NAME.camera.csv (camera pose per "
+            "frame, and each frame's glare strength and blur length)."
+        ),
+    )
+    p.add_argument("-o", "--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--seconds", type=float, default=10.0)
+    p.add_argument("--fps", type=float, default=30.0)
+    p.add_argument("--size", type=_size, default=(1280, 720), metavar="WxH")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--curves", action="store_true", help="a winding trail")
+    p.add_argument("--glare", action="store_true", help="one glare burst")
+    p.add_argument("--blur", action="store_true", help="motion-blur stretches")
+    p.add_argument(
+        "--obstacles", action="store_true", help="trunks at the trail's edge and logs across it"
+    )
+    p.add_argument("--name", help="file name stem (default walk-SEED)")
+    p.add_argument(
+        "--bitrate", type=float, default=12.0, metavar="MBIT", help="video bit rate in Mbit/s (12)"
+    )
+    p.set_defaults(func=cmd_synth)
+
+
+def cmd_synth(args: argparse.Namespace) -> int:
+    from .synth import WalkSpec, write_walk
+
+    if not 0 < args.seconds <= 3600 or not 1 <= args.fps <= 240:
+        raise TuilabelError("--seconds must be in (0, 3600] and --fps in [1, 240]")
+    spec = WalkSpec(
+        args.seconds,
+        args.fps,
+        args.size,
+        args.seed,
+        args.curves,
+        args.glare,
+        args.blur,
+        args.obstacles,
+    )
+    t0 = time.monotonic()
+    files = write_walk(
+        spec,
+        args.out,
+        args.name,
+        progress=Progress("rendering", 60),
+        bitrate=int(args.bitrate * 1e6),
+    )
+    dt = time.monotonic() - t0
+    print(
+        f"wrote {files.video} ({spec.n_frames} frames, {files.video.stat().st_size / 1e6:.1f} "
+        f"MB, {spec.n_frames / dt:.0f} frames/s), {files.truth.name}, {files.camera.name}"
+    )
+    return 0
+
+
 # --------------------------------------------------------------------------- main
 
 
@@ -272,6 +348,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"tuilabel {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     _add_track(sub)
+    _add_synth(sub)
     return parser
 
 

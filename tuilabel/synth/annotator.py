@@ -1,0 +1,221 @@
+"""A simulated annotator: labels a walk through the same core calls the labeler's keys make.
+
+It places points on the truth (with a person's placement noise), tracks forward N frames
+(``t``), reviews the tracked frames, and where the tracked line drifts from the truth by more
+than its tolerance, or tracking stopped, it corrects that frame as a new keyframe (grabbing and
+moving the points, so their identities are kept) and the backward blend runs. It counts what a
+person would have had to do: keyframes, points moved, and keystrokes under the default keymap
+(cursor steps counted one by one).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core.frames import FrameSource
+from ..core.geometry import PathShape, path_polygon
+from ..core.labels import FrameLabel, Labels, PathLabel
+from ..core.lk import TrackConfig
+from ..core.track import backward_blend, propagate
+
+#: Default keymap costs (see the labeler's bindings): coarse cursor step in source pixels.
+COARSE_STEP_PX = 8
+
+
+@dataclass(frozen=True)
+class Habits:
+    """How one simulated person works."""
+
+    seed: int = 0
+    points: int = 8  # points placed on a fresh keyframe
+    noise_px: float = 2.0  # placement noise (standard deviation, source px)
+    tolerance_px: float = 10.0  # drift that makes them correct a frame
+    track_frames: int = 30  # N of the 't' key
+    blend: bool = True  # backward blend on commit ('b')
+
+
+@dataclass
+class Effort:
+    """What the annotator did."""
+
+    frames: int = 0
+    keyframes: int = 0
+    points_moved: int = 0
+    points_placed: int = 0
+    keystrokes: int = 0
+    track_presses: int = 0
+    keyframe_frames: list[int] = field(default_factory=list)
+
+    @property
+    def keystrokes_per_frame(self) -> float:
+        return self.keystrokes / max(1, self.frames)
+
+    def per_100(self, n: int) -> float:
+        return 100.0 * n / max(1, self.frames)
+
+
+def resample(line: np.ndarray, n: int) -> np.ndarray:
+    """``n`` points evenly spaced along the polyline ``line`` (by arc length)."""
+    seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    at = np.linspace(0, arc[-1], n)
+    return np.column_stack([np.interp(at, arc, line[:, 0]), np.interp(at, arc, line[:, 1])])
+
+
+def distance_to_polyline(points: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """Distance of each point (N, 2) to the polyline ``line`` (M, 2)."""
+    a, b = line[:-1], line[1:]
+    ab = b - a
+    denom = np.maximum((ab**2).sum(1), 1e-12)
+    ap = points[:, None, :] - a[None]
+    t = np.clip((ap * ab[None]).sum(-1) / denom[None], 0, 1)
+    closest = a[None] + t[..., None] * ab[None]
+    return np.linalg.norm(points[:, None, :] - closest, axis=-1).min(axis=1)
+
+
+def _cursor_keys(dx: float, dy: float) -> int:
+    """Keystrokes to move the cursor by (dx, dy) source px: coarse steps, then fine ones."""
+    keys = 0
+    for d in (abs(dx), abs(dy)):
+        coarse = int(d // COARSE_STEP_PX)
+        fine = int(round(d - coarse * COARSE_STEP_PX))
+        if fine > COARSE_STEP_PX / 2:  # one more coarse step and back is shorter
+            coarse, fine = coarse + 1, COARSE_STEP_PX - fine
+        keys += coarse + fine
+    return keys
+
+
+class SimulatedAnnotator:
+    """Labels ``source`` given the truth ``truth`` (frame -> FrameLabel of the true line)."""
+
+    def __init__(self, habits: Habits, config: TrackConfig | None = None) -> None:
+        self.habits = habits
+        self.config = config or TrackConfig()
+        self.rng = np.random.default_rng(habits.seed)
+
+    def _place(self, truth_xy: np.ndarray, size_wh) -> np.ndarray:
+        pts = resample(truth_xy, min(self.habits.points, 10))
+        pts = pts + self.rng.normal(0, self.habits.noise_px, pts.shape)
+        w, h = size_wh
+        return np.column_stack([np.clip(pts[:, 0], 0, w - 1), np.clip(pts[:, 1], 0, h - 1)])
+
+    def label(self, source: FrameSource, truth: Labels) -> tuple[Labels, Effort]:
+        size = source.info.size_wh
+        n = source.info.frame_count
+        labels = Labels()
+        effort = Effort(frames=n)
+        frames_with_truth = sorted(f for f in truth.frames if f < n)
+        if not frames_with_truth:
+            return labels, effort
+        f = frames_with_truth[0]
+        self._new_keyframe(labels, f, truth, size, effort, previous=None)
+        while f < n - 1:
+            later = [k for k in labels.keyframes() if k > f]
+            run = propagate(
+                source, f, labels[f], self.habits.track_frames, self.config, stop_at=later
+            )
+            effort.track_presses += 1
+            effort.keystrokes += 1  # 't'
+            labels.update(run.frames)
+            tracked = sorted(run.frames)
+            bad = next(
+                (
+                    g
+                    for g in tracked
+                    if self._drift(labels[g], truth.get(g)) > self.habits.tolerance_px
+                ),
+                None,
+            )
+            if bad is None and run.stop is not None and run.stop.frame < n:
+                bad = run.stop.frame  # tracking stopped: the person labels that frame
+            if bad is None:
+                if not tracked:
+                    break
+                f = tracked[-1]
+                effort.keystrokes += 0  # the view already lands on the last tracked frame
+                continue
+            if truth.get(bad) is None:
+                f = bad
+                continue
+            effort.keystrokes += 2 + len(str(bad))  # g, the frame number, enter
+            self._new_keyframe(
+                labels, bad, truth, size, effort, previous=labels.get(bad) or labels.get(bad - 1)
+            )
+            if self.habits.blend:
+                res = backward_blend(source, labels, bad, self.config)
+                labels.update(res.edits)
+            f = bad
+        return labels, effort
+
+    def _drift(self, label: FrameLabel | None, truth: FrameLabel | None) -> float:
+        if label is None or truth is None:
+            return math.inf if truth is not None else 0.0
+        return float(distance_to_polyline(label.paths[0].xy, truth.paths[0].xy).max())
+
+    def _new_keyframe(
+        self,
+        labels: Labels,
+        f: int,
+        truth: Labels,
+        size,
+        effort: Effort,
+        previous: FrameLabel | None,
+    ) -> None:
+        target = self._place(truth[f].paths[0].xy, size)
+        effort.keyframes += 1
+        effort.keyframe_frames.append(f)
+        if previous is None or not previous.paths:
+            # Place fresh points: cursor from the frame centre to each point, then space.
+            cursor = np.array(size, float) / 2
+            ids = list(range(labels.next_point_id(0), labels.next_point_id(0) + len(target)))
+            for p in target:
+                effort.keystrokes += _cursor_keys(*(p - cursor)) + 1
+                cursor = p
+            effort.points_placed += len(target)
+        else:
+            # Grab each existing point (tab), move it onto the truth, release (enter); place
+            # or delete the difference.
+            old = previous.paths[0]
+            keep = min(len(old), len(target))
+            ids = list(old.ids[:keep])
+            for i in range(keep):
+                d = target[i] - old.xy[i]
+                if np.hypot(*d) > 1.0:
+                    effort.points_moved += 1
+                    effort.keystrokes += 2 + _cursor_keys(*d)
+            cursor = old.xy[keep - 1] if keep else np.array(size, float) / 2
+            nxt = labels.next_point_id(0)
+            for p in target[keep:]:
+                effort.keystrokes += _cursor_keys(*(p - cursor)) + 1
+                effort.points_placed += 1
+                ids.append(nxt)
+                nxt += 1
+                cursor = p
+            effort.keystrokes += len(old) - keep  # x deletes the extra points
+        labels.set(f, FrameLabel((PathLabel.from_xy(target, ids, "manual"),)))
+
+
+def compare_with_truth(labels: Labels, truth: Labels, size_wh) -> dict[str, float]:
+    """Point error (distance of labeled points to the true line) and mean IoU of polygons."""
+    shape = PathShape.for_size(size_wh)
+    errs, ious = [], []
+    for f, t in truth.frames.items():
+        lab = labels.get(f)
+        tp = path_polygon(t.paths[0].xy, shape)
+        if lab is None:
+            ious.append(0.0)
+            continue
+        errs.append(distance_to_polyline(lab.paths[0].xy, t.paths[0].xy))
+        lp = path_polygon(lab.paths[0].xy, shape)
+        union = tp.union(lp).area
+        ious.append(tp.intersection(lp).area / union if union > 0 else 0.0)
+    e = np.concatenate(errs) if errs else np.array([np.nan])
+    return {
+        "mean_error_px": float(np.mean(e)),
+        "p95_error_px": float(np.percentile(e, 95)),
+        "mean_iou": float(np.mean(ious)) if ious else float("nan"),
+        "labeled_frames": float(sum(1 for f in truth.frames if f in labels)),
+    }

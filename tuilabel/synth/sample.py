@@ -1,0 +1,70 @@
+"""Make the bundled ``sample_data/``: a short generated walk, its truth, two simulated
+annotators' label files and a schema file.
+
+    python -m tuilabel.synth.sample [OUT_DIR]      (default: sample_data)
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..core.frames import open_frames
+from ..core.labels import read_labels, write_labels
+from ..core.schema import SchemaRow, schema_path, write_schema
+from .annotator import Habits, SimulatedAnnotator
+from .walk import WalkSpec
+from .writer import write_walk
+
+NAME = "trail"
+SPEC = WalkSpec(seconds=4.0, fps=30.0, size_wh=(1280, 720), seed=7, curves=True, glare=True)
+BITRATE = 12_000_000
+#: Two simulated people: a careful one and a quicker one with a looser eye.
+ANNOTATORS = {
+    "alice": Habits(seed=1, points=8, noise_px=2.0, tolerance_px=10.0, track_frames=30),
+    "bob": Habits(seed=2, points=6, noise_px=4.0, tolerance_px=14.0, track_frames=45),
+}
+ISSUES = {"alice": ("curves", "glare"), "bob": ("glare",)}
+#: Simulated active time: a keystroke every 0.35 s, plus 3 s to look at each keyframe.
+SECONDS_PER_KEY = 0.35
+SECONDS_PER_KEYFRAME = 3.0
+
+
+def label_file(folder: Path, video_stem: str, annotator: str) -> Path:
+    """The labeler's default label file of ``annotator`` for a video (README: file names)."""
+    return folder / f"{video_stem}.{annotator}.labels.csv"
+
+
+def make_sample(out_dir: str | Path = "sample_data") -> list[Path]:
+    out = Path(out_dir)
+    files = write_walk(SPEC, out, NAME, bitrate=BITRATE)
+    truth = read_labels(files.truth)
+    rows = []
+    written = [files.video, files.truth, files.camera]
+    with open_frames(files.video) as src:
+        for who, habits in ANNOTATORS.items():
+            labels, effort = SimulatedAnnotator(habits).label(src, truth)
+            path = label_file(out, NAME, who)
+            write_labels(path, labels)
+            written.append(path)
+            seconds = effort.keystrokes * SECONDS_PER_KEY + effort.keyframes * SECONDS_PER_KEYFRAME
+            rows.append(
+                SchemaRow(
+                    who,
+                    files.video.name,
+                    src.info.frame_count,
+                    len(labels),
+                    len(labels.keyframes()),
+                    round(seconds, 1),
+                    ISSUES[who],
+                    "simulated annotator (tuilabel.synth.annotator)",
+                )
+            )
+    write_schema(schema_path(out), rows)
+    written.append(schema_path(out))
+    return written
+
+
+if __name__ == "__main__":  # pragma: no cover
+    for p in make_sample(sys.argv[1] if len(sys.argv) > 1 else "sample_data"):
+        print(p, p.stat().st_size)
