@@ -226,3 +226,25 @@ def test_new_files_get_the_usual_permissions(tmp_path):
     os.chmod(f, 0o640)
     write_labels(f, _labels())  # an existing file keeps its mode
     assert f.stat().st_mode & 0o777 == 0o640
+
+
+def test_second_session_on_the_same_file_is_refused(tmp_path):
+    from tuilabel.core.errors import LabelLockedError
+
+    f = tmp_path / "a.csv"
+    first = LabelStore(f)
+    first.lock()
+    first.commit({1: FrameLabel.single([(1, 2), (3, 4)])})
+    second = LabelStore(f)  # reading is fine (and sees the journaled edit) ...
+    assert 1 in second.labels
+    with pytest.raises(LabelLockedError, match="already open in another labeler session"):
+        second.lock()  # ... taking it over is not
+    first.save()  # keeps the lock, empties the journal
+    assert journal_path(f).exists() and journal_path(f).stat().st_size == 0
+    with pytest.raises(LabelLockedError):
+        LabelStore(f).lock()
+    first.close()
+    assert not journal_path(f).exists()
+    third = LabelStore(f)
+    third.lock()  # free again
+    third.close()

@@ -7,10 +7,12 @@ with status 2; it never leaves a label file half-written.
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 from .core.errors import TuilabelError
 
@@ -259,6 +261,67 @@ def cmd_track(args: argparse.Namespace) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------- label
+
+
+def _add_label(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "label",
+        help="the labeler: a keyboard-only terminal app (works over SSH and in tmux)",
+        description=(
+            "Label the walking path of a video, an image folder, or a folder of videos "
+            "(project mode). The label file defaults to VIDEO_STEM.ANNOTATOR.labels.csv beside "
+            "the video; the schema file is schema.csv in the video's folder. Press ? for keys."
+        ),
+    )
+    p.add_argument("path", metavar="PATH", help="video, image folder, or folder of videos")
+    p.add_argument("--annotator", help="your name (default: your login name)")
+    p.add_argument("--labels", metavar="FILE", help="label file (default: beside the video)")
+    p.add_argument(
+        "--render",
+        choices=("auto", "halfblock", "sixel", "kitty"),
+        default="auto",
+        help="how frames are drawn (default auto: half-block cells, everywhere)",
+    )
+    p.add_argument(
+        "--config",
+        metavar="FILE",
+        type=Path,
+        help="TOML config: [keys] remaps bindings, [settings] (default "
+        "~/.config/tuilabel/config.toml)",
+    )
+    p.add_argument(
+        "--truecolor",
+        action="store_true",
+        help="force 24-bit colour (SSH does not forward COLORTERM)",
+    )
+    p.add_argument("--thesis", action="store_true", help="track with the thesis's tracker")
+    p.set_defaults(func=cmd_label)
+
+
+def cmd_label(args: argparse.Namespace) -> int:
+    from .core.lk import TrackConfig
+    from .tui.keymap import load_config
+    from .tui.session import check_annotator, default_annotator
+
+    if args.render in ("sixel", "kitty"):
+        raise TuilabelError(
+            f"--render {args.render}: graphics protocols are not built into this version; "
+            "--render halfblock works in every terminal, tmux and SSH"
+        )
+    config = load_config(args.config)
+    if args.truecolor or config.settings.get("truecolor"):
+        os.environ["COLORTERM"] = "truecolor"
+    annotator = check_annotator(args.annotator or default_annotator())
+    from .tui.app import make_app
+
+    app = make_app(
+        args.path, annotator, args.labels, config, TrackConfig.thesis() if args.thesis else None
+    )
+    app.run()
+    return 0
+
+
 # --------------------------------------------------------------------------- synth
 
 
@@ -347,6 +410,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"tuilabel {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    _add_label(sub)
     _add_track(sub)
     _add_synth(sub)
     return parser

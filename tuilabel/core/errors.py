@@ -30,3 +30,7 @@ class LabelFileError(TuilabelError):
 
 class TrackingError(TuilabelError):
     """A tracking request cannot run (no points on the start frame, bad range, ...)."""
+
+
+class LabelLockedError(LabelFileError):
+    """The label file is open in another labeler session."""

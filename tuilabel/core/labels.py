@@ -22,6 +22,7 @@ import io
 import json
 import math
 import os
+import sys
 import tempfile
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field, replace
@@ -29,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import LabelFileError
+from .errors import LabelFileError, LabelLockedError
 
 MAX_POINTS = 10
 SOURCES = ("manual", "tracked", "blended", "copied", "truth")
@@ -457,6 +458,7 @@ class LabelStore:
         if self.journal.exists():
             self.recovered = self._replay()
         self._jfh: io.TextIOWrapper | None = None
+        self.locked = False
 
     def _replay(self) -> int:
         n = 0
@@ -476,6 +478,32 @@ class LabelStore:
                 n += 1
         return n
 
+    def lock(self) -> None:
+        """Hold an exclusive lock on the journal for this process's lifetime (until close).
+
+        A second labeler on the same label file is refused. The lock is the OS's (flock): it
+        writes no file of its own and dies with the process, so a crash leaves no stale lock.
+        """
+        if self._jfh is not None and self.locked:
+            return
+        if self._jfh is None:
+            self._jfh = open(self.journal, "a", encoding="utf-8")
+        if sys.platform == "win32":  # pragma: no cover - no flock there
+            self.locked = True
+            return
+        import fcntl
+
+        try:
+            fcntl.flock(self._jfh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self._jfh.close()
+            self._jfh = None
+            raise LabelLockedError(
+                f"{self.path}: already open in another labeler session (it holds the lock on "
+                f"{self.journal.name}); close that session first"
+            ) from None
+        self.locked = True
+
     def commit(self, edits: Mapping[int, FrameLabel | None]) -> None:
         """Apply ``edits`` (frame -> label, None to clear) and make them durable."""
         if not edits:
@@ -490,13 +518,30 @@ class LabelStore:
         self.labels.update(edits)
 
     def save(self) -> None:
-        """Write the label file atomically, then drop the journal it now contains."""
+        """Write the label file atomically, then drop the journal it now contains.
+
+        While locked, the journal is emptied rather than removed, so the lock stays held.
+        """
         write_labels(self.path, self.labels)
+        if self.locked and self._jfh is not None:
+            self._jfh.flush()
+            self._jfh.truncate(0)
+            os.fsync(self._jfh.fileno())
+            return
         self.close_journal()
         self.journal.unlink(missing_ok=True)
         _fsync_dir(self.path.parent if str(self.path.parent) else Path("."))
+
+    def close(self) -> None:
+        """Release the lock; an empty journal is removed first."""
+        if self._jfh is not None and self.locked:
+            self._jfh.flush()
+            if os.fstat(self._jfh.fileno()).st_size == 0:
+                self.journal.unlink(missing_ok=True)
+        self.close_journal()
 
     def close_journal(self) -> None:
         if self._jfh is not None:
             self._jfh.close()
             self._jfh = None
+        self.locked = False

@@ -1,0 +1,180 @@
+"""Whole labeling sessions driven through Textual's Pilot, checked on the files they leave."""
+
+from __future__ import annotations
+
+import pytest
+from tui_helpers import sample_copy, wait_idle
+
+from tuilabel.core.errors import LabelFileError, LabelLockedError
+from tuilabel.core.labels import journal_path, read_labels
+from tuilabel.core.schema import read_schema
+from tuilabel.tui.app import make_app
+from tuilabel.tui.screens import LabelScreen
+
+SIZE = (160, 50)
+
+
+@pytest.fixture
+def video(tmp_path):
+    return sample_copy(tmp_path)
+
+
+async def _place_three(pilot):
+    # Cursor starts at 80% height, centre; the coarse step is one view pixel (~10 px).
+    await pilot.press(
+        "space", "k", "k", "k", "k", "k", "space", "k", "k", "k", "k", "k", "k", "k", "space"
+    )
+
+
+async def test_full_session(video, tmp_path):
+    app = make_app(video, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        screen = app.screen
+        assert isinstance(screen, LabelScreen)
+        await _place_three(pilot)
+        s = app.session
+        first = s.labels[0].paths[0]
+        assert len(first) == 3 and first.source == "manual"
+        # Every committed edit is in the journal before the next key.
+        assert journal_path(s.store.path).stat().st_size > 0
+        await pilot.press("t")
+        await wait_idle(pilot, screen)
+        assert s.frame > 5 and all(s.labels[f].source == "tracked" for f in range(1, s.frame))
+        tracked_to = s.frame
+        # Correct a later frame: go to frame 12, grab the far point, move it right.
+        await pilot.press("g", "1", "2", "enter")
+        await pilot.pause()
+        assert s.frame == 12
+        before = s.labels[12].paths[0].points[2]
+        await pilot.press("tab", "tab", "tab", "l", "l", "enter")
+        after = s.labels[12].paths[0].points[2]
+        assert after[0] > before[0] + 5 and s.labels[12].is_keyframe
+        # Leaving the corrected frame runs the backward blend in the background.
+        await pilot.press("full_stop")
+        await wait_idle(pilot, screen)
+        assert s.labels[6].paths[0].source == "blended"
+        # Undo the blend, then the drag.
+        await pilot.press("u")
+        assert s.labels[6].paths[0].source == "tracked"
+        await pilot.press("u")
+        assert s.labels[12].paths[0].points[2] == pytest.approx(before)
+        # Tag issues: curves (first) and motion blur (third), and a note.
+        await pilot.press("i")
+        await pilot.pause()
+        await pilot.press("space", "down", "down", "space", "tab")
+        await pilot.press(*"muddy")
+        await pilot.press("enter")
+        await pilot.pause()
+        await pilot.press("q")
+        await pilot.pause()
+    labels = read_labels(tmp_path / "trail.tester.labels.csv")
+    assert labels[0].is_keyframe and len(labels[0].paths[0]) == 3
+    assert max(labels.frames) >= tracked_to
+    assert not journal_path(tmp_path / "trail.tester.labels.csv").exists()
+    row = read_schema(tmp_path / "schema.csv")[0]
+    assert (row.annotator, row.video, row.frames) == ("tester", "trail.mp4", 120)
+    assert row.issues == ("curves", "motion_blur") and row.notes == "muddy"
+    assert row.labeled_frames == len(labels) and row.active_seconds >= 0
+
+
+async def test_a_crash_loses_no_committed_edit(video, tmp_path):
+    app = make_app(video, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        await _place_three(pilot)
+        # The app goes away without saving (as on a crash: no quit, no save).
+        app.session.store.close_journal()
+        app.session = None
+    label_file = tmp_path / "trail.tester.labels.csv"
+    assert not label_file.exists()
+    app2 = make_app(video, "tester")
+    assert app2.session.store.recovered == 3
+    assert len(app2.session.labels[0].paths[0]) == 3
+    app2.session.store.close()
+
+
+async def test_second_session_on_the_same_file_is_refused(video):
+    app = make_app(video, "tester")
+    try:
+        with pytest.raises(LabelLockedError, match="already open in another labeler session"):
+            make_app(video, "tester")
+        other = make_app(video, "someone_else")  # another annotator's file: fine
+        other.session.store.close()
+    finally:
+        app.session.store.close()
+
+
+async def test_bad_label_file_is_reported_and_left_alone(video, tmp_path):
+    bad = tmp_path / "trail.tester.labels.csv"
+    bad.write_text("frame,path,point,x,y\n0,0,0,1,oops\n")
+    with pytest.raises(LabelFileError, match="line 2: y 'oops' is not a number"):
+        make_app(video, "tester")
+    assert bad.read_text() == "frame,path,point,x,y\n0,0,0,1,oops\n"
+
+
+async def test_too_small_a_terminal_shows_a_message(video):
+    app = make_app(video, "tester")
+    async with app.run_test(size=(60, 14)) as pilot:
+        await pilot.pause()
+        text = "".join(
+            seg.text
+            for y in range(app.screen.view.size.height)
+            for seg in app.screen.view.render_line(y)._segments
+        )
+        assert "terminal too small" in text
+        await pilot.press("space", "q")  # still usable
+    assert app.return_code in (0, None)
+
+
+async def test_cursor_move_refreshes_only_the_rows_it_touched(video):
+    app = make_app(video, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        view = app.screen.view
+        view.render_line(0)  # render once
+        calls = []
+        real = view.refresh
+
+        def spy(*regions, **kw):
+            calls.append(regions)
+            return real(*regions, **kw)
+
+        view.refresh = spy
+        await pilot.press("l")
+        assert calls and all(regions for regions in calls)
+        rows = sum(r.height for regions in calls for r in regions)
+        assert rows <= 10  # a few rows, not the whole frame
+        await pilot.press("q")
+
+
+async def test_project_mode_lists_videos_and_survives_a_broken_one(tmp_path):
+    sample_copy(tmp_path)
+    (tmp_path / "broken.mp4").write_text("not a video")
+    app = make_app(tmp_path, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        table = app.screen.query_one("DataTable")
+        assert table.row_count == 2
+        await pilot.press("enter")  # broken.mp4 sorts first: an error, not a crash
+        await pilot.pause()
+        assert app.session is None
+        await pilot.press("down", "enter")
+        await pilot.pause()
+        assert isinstance(app.screen, LabelScreen) and app.session.video_name == "trail.mp4"
+        await pilot.press("space", "ctrl+l")
+        await pilot.pause()
+        assert app.session is None
+        await pilot.press("q")
+    assert read_labels(tmp_path / "trail.tester.labels.csv")[0].is_keyframe
+
+
+async def test_keys_are_remappable(video, tmp_path):
+    from tuilabel.tui.keymap import load_config
+
+    cfg = tmp_path / "config.toml"
+    cfg.write_text('[keys]\nadd_point = "a"\n\n[settings]\ntrack_frames = 5\n')
+    app = make_app(video, "tester", config=load_config(cfg))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("a", "k", "k", "k", "a", "t")
+        await wait_idle(pilot, app.screen)
+        assert app.session.frame == 5 and len(app.session.labels[0].paths[0]) == 2
+        await pilot.press("q")

@@ -1,0 +1,149 @@
+"""The labeling session's logic, without a UI: edits, undo/redo, attention, time, files."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import noise_frames
+
+from tuilabel.core.frames import ArrayFrames
+from tuilabel.core.labels import FrameLabel, LabelStore, read_labels
+from tuilabel.core.schema import read_schema
+from tuilabel.core.track import propagate
+from tuilabel.tui.session import (
+    ActiveTimer,
+    Session,
+    Settings,
+    check_annotator,
+    default_label_path,
+)
+
+
+@pytest.fixture
+def session(tmp_path):
+    src = ArrayFrames(noise_frames(40, size_wh=(320, 240)))
+    store = LabelStore(tmp_path / "v.a.labels.csv", (320, 240))
+    store.lock()
+    s = Session(src, store, "a", "v.mp4", tmp_path / "schema.csv", Settings())
+    yield s
+    store.close()
+
+
+def _place(s, points):
+    for x, y in points:
+        s.cursor = np.array([x, y], float)
+        assert s.add_point()
+
+
+def test_points_are_appended_with_fresh_ids_and_make_a_keyframe(session):
+    _place(session, [(160, 220), (165, 150), (170, 90)])
+    path = session.current_path()
+    assert path.points == ((160.0, 220.0), (165.0, 150.0), (170.0, 90.0))
+    assert path.ids == (0, 1, 2) and session.current().is_keyframe
+    req = session.track_request()
+    session.apply_track(propagate(session.source, 0, req.label, 5, session.config, session.geom))
+    session.delete_point()  # at frame 5; no point grabbed: the last one goes
+    _place(session, [(175, 60)])
+    # Id 2 lives on in frames 0..4: a new point must not take it, or blends would mix them.
+    assert session.current_path().ids == (0, 1, 3)
+
+
+def test_eleventh_point_is_refused(session):
+    _place(session, [(160, 230 - 10 * i) for i in range(10)])
+    session.cursor = np.array([10.0, 10.0])
+    assert not session.add_point()
+    assert "at most 10" in session.last_message and len(session.current_path()) == 10
+
+
+def test_grab_move_release_and_drag_is_one_undo_step(session):
+    _place(session, [(160, 220), (165, 150)])
+    session.grab(1)  # tab: first point
+    assert session.grabbed == 0 and tuple(session.cursor) == (160.0, 220.0)
+    session.grab(1)
+    assert session.grabbed == 1
+    for _ in range(5):
+        session.move(1, 0)
+    assert session.current_path().points[1] == (170.0, 150.0)
+    session.release()
+    session.undo()
+    assert session.current_path().points[1] == (165.0, 150.0)  # the whole drag, at once
+    session.redo()
+    assert session.current_path().points[1] == (170.0, 150.0)
+
+
+def test_undo_redo_of_tracking(session):
+    _place(session, [(160, 220), (165, 150), (170, 90)])
+    req = session.track_request()
+    run = propagate(session.source, req.start, req.label, 10, session.config, session.geom)
+    session.apply_track(run)
+    assert session.frame == 10 and len(session.labels) == 11
+    session.undo()
+    assert len(session.labels) == 1
+    session.redo()
+    assert len(session.labels) == 11
+
+
+def test_copy_previous(session):
+    _place(session, [(160, 220), (165, 150)])
+    session.goto(5)
+    assert session.copy_previous()
+    assert session.current().source == "copied"
+    assert session.current_path().points == session.labels[0].paths[0].points
+
+
+def test_attention_frames_are_stops_and_gaps(session):
+    _place(session, [(160, 220), (165, 150)])
+    session.goto(3)
+    _place(session, [(160, 220), (165, 150)])
+    assert session.attention_frames() == [1, 4]
+    session.frame = 1
+    assert session.next_attention(1) == 4 and session.next_attention(-1) is None
+
+
+def test_blend_is_due_when_leaving_an_edited_keyframe(session):
+    _place(session, [(160, 220), (165, 150)])
+    assert session.take_blend() is None  # the first keyframe has nothing to blend to
+    session.goto(8)
+    _place(session, [(160, 220), (165, 150)])
+    assert session.take_blend() == 8
+    assert session.take_blend() is None  # taken once
+
+
+def test_active_timer_pauses_when_idle():
+    now = [0.0]
+    t = ActiveTimer(idle=60, start=10.0, clock=lambda: now[0])
+    for dt in (0, 5, 5, 100, 2):  # a 100 s pause does not count
+        now[0] += dt
+        t.tick()
+    assert t.total == pytest.approx(10 + 5 + 5 + 2)
+
+
+def test_save_writes_labels_and_schema_row(session, tmp_path):
+    _place(session, [(160, 220), (165, 150)])
+    session.toggle_issue("glare", True)
+    session.set_notes("sun low\nover the ridge")
+    session.timer.total = 42.0
+    session.save()
+    row = read_schema(tmp_path / "schema.csv")[0]
+    assert (row.annotator, row.video, row.frames, row.labeled_frames, row.keyframes) == (
+        "a",
+        "v.mp4",
+        40,
+        1,
+        1,
+    )
+    assert row.issues == ("glare",) and row.notes == "sun low over the ridge"
+    assert row.active_seconds == 42.0
+    assert read_labels(tmp_path / "v.a.labels.csv")[0] == session.labels[0]
+
+
+def test_label_path_and_annotator_names(tmp_path):
+    assert default_label_path(tmp_path / "walk.mp4", "ann") == tmp_path / "walk.ann.labels.csv"
+    assert check_annotator("j.doe-2") == "j.doe-2"
+    with pytest.raises(Exception, match="part of a file name"):
+        check_annotator("a,b")
+
+
+def test_frame_label_single_roundtrip_identity():
+    lab = FrameLabel.single([(1, 2), (3, 4)], ids=[5, 9])
+    assert lab.paths[0].ids == (5, 9)

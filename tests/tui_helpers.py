@@ -1,0 +1,32 @@
+"""Helpers for the labeler's Pilot and tmux tests."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
+
+
+def sample_copy(tmp_path: Path) -> Path:
+    """The sample clip alone (no labels, no schema) in ``tmp_path``."""
+    dst = tmp_path / "trail.mp4"
+    shutil.copy(SAMPLE / "trail.mp4", dst)
+    return dst
+
+
+async def wait_idle(pilot, screen, timeout: float = 20.0) -> None:
+    """Wait until the labeling screen's worker (tracking, blending) is done."""
+    waited = 0.0
+    await pilot.pause()
+    while screen.busy or workers_running(screen):
+        await pilot.pause(0.05)
+        waited += 0.05
+        if waited > timeout:
+            pytest.fail(f"worker still running after {timeout} s")
+
+
+def workers_running(screen) -> bool:
+    return any(w.group == "track" and not w.is_finished for w in screen.workers)

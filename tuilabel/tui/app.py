@@ -1,0 +1,206 @@
+"""The labeler app: one factory shared by the command line and the tests."""
+
+from __future__ import annotations
+
+import asyncio
+import gc
+import os
+import signal
+from dataclasses import replace
+from pathlib import Path
+
+from textual.app import App
+
+from ..core.errors import TuilabelError
+from ..core.frames import VIDEO_SUFFIXES, open_frames
+from ..core.labels import read_labels
+from ..core.lk import TrackConfig
+from ..core.schema import find_row, read_schema, schema_path
+from .halfblock import StyleCache
+from .keymap import Config
+from .screens import LabelScreen, VideoEntry, VideoListScreen
+from .session import Session, Settings, default_label_path, open_session
+
+
+class LabelerApp(App):
+    """``tuilabel label``: a video, an image folder, or a folder of videos (project mode)."""
+
+    TITLE = "tuilabel"
+    ENABLE_COMMAND_PALETTE = True
+
+    def __init__(
+        self,
+        path: Path,
+        annotator: str,
+        labels: Path | None = None,
+        settings: Settings | None = None,
+        keymap: dict[str, str] | None = None,
+        config: TrackConfig | None = None,
+    ) -> None:
+        super().__init__()
+        self.path = Path(path)
+        self.annotator = annotator
+        self.labels_path = labels
+        self.settings = settings or Settings()
+        self.keymap = keymap or {}
+        self.track_config = config or TrackConfig()
+        self.style_cache = StyleCache()
+        self.session: Session | None = None
+        self.project = self.path.is_dir() and not _is_image_folder(self.path)
+        self.videos: list[Path] = []
+        if self.project:
+            self.videos = sorted(
+                p for p in self.path.iterdir() if p.is_file() and p.suffix.lower() in VIDEO_SUFFIXES
+            )
+            if not self.videos:
+                raise TuilabelError(
+                    f"{self.path}: no videos ({', '.join(VIDEO_SUFFIXES)}) "
+                    "and no images in this folder"
+                )
+            if labels is not None:
+                raise TuilabelError("--labels names one label file: give a video, not a folder")
+        else:
+            self._open(self.path)  # bad video or label file: one clear error, before start-up
+
+    def on_mount(self) -> None:
+        if self.keymap:
+            self.set_keymap(self.keymap)
+        try:  # a closed SSH connection: save, release the lock, leave
+            asyncio.get_running_loop().add_signal_handler(signal.SIGHUP, self.action_save_and_quit)
+        except (NotImplementedError, RuntimeError, ValueError):
+            pass
+        self.set_interval(60, self._autosave_schema)
+        if self.project:
+            self.push_screen(VideoListScreen())
+        else:
+            self._show_session()
+        gc.freeze()  # start-up objects (textures, caches) need no more GC scans
+
+    # ------------------------------------------------------------------ sessions
+
+    def _open(self, video: Path) -> None:
+        source = open_frames(video)
+        try:
+            self.session = open_session(
+                video,
+                source,
+                self.annotator,
+                self.labels_path,
+                replace(self.settings),
+                self.track_config,
+                dataset=self.path if self.project else None,
+            )
+        except BaseException:
+            source.close()
+            raise
+
+    def open_video(self, video: Path) -> None:
+        """Project mode: open one of the folder's videos (errors are shown, not fatal)."""
+        self.close_session()
+        try:
+            self._open(video)
+        except TuilabelError as e:
+            self.notify(str(e), severity="error", timeout=10)
+            return
+        self._show_session()
+
+    def _show_session(self) -> None:
+        assert self.session is not None
+        if self.session.store.recovered:
+            self.notify(
+                f"recovered {self.session.store.recovered} edit(s) from the journal "
+                "of a session that did not close",
+                timeout=8,
+            )
+        self.push_screen(LabelScreen(self.session, self.style_cache, self.project))
+
+    def close_session(self) -> None:
+        if self.session is None:
+            return
+        try:
+            self.session.save()
+        finally:
+            self.session.store.close()
+            self.session.source.close()
+            self.session = None
+
+    def show_list(self) -> None:
+        self.close_session()
+        while len(self.screen_stack) > 2:
+            self.pop_screen()
+        if not isinstance(self.screen, VideoListScreen):
+            self.pop_screen()
+
+    def next_video(self) -> None:
+        current = self.session.source.path if self.session else None
+        entries = self.video_entries()
+        order = [e.path for e in entries]
+        start = order.index(current) + 1 if current in order else 0
+        for e in entries[start:] + entries[:start]:
+            if not e.finished and e.path != current and not e.error:
+                self.show_list()
+                self.open_video(e.path)
+                return
+        self.notify("every video is labeled to the end")
+
+    def video_entries(self) -> list[VideoEntry]:
+        rows = read_schema(schema_path(self.path))
+        out = []
+        for v in self.videos:
+            row = find_row(rows, self.annotator, v.name)
+            frames = row.frames if row else 0
+            error = ""
+            try:
+                if not frames:
+                    with open_frames(v, cache_bytes=0) as src:
+                        frames = src.info.frame_count
+                lab_path = default_label_path(v, self.annotator)
+                n = len(read_labels(lab_path)) if lab_path.exists() else 0
+            except TuilabelError as e:
+                error, n = str(e), 0
+            out.append(
+                VideoEntry(
+                    v,
+                    frames,
+                    n / frames if frames else 0.0,
+                    row.active_seconds if row else 0.0,
+                    row.issues if row else (),
+                    error,
+                )
+            )
+        return out
+
+    def _autosave_schema(self) -> None:
+        if self.session is not None:
+            self.session.save_schema()
+
+    def action_save_and_quit(self) -> None:
+        try:
+            self.close_session()
+        finally:
+            self.exit()
+
+
+def _is_image_folder(path: Path) -> bool:
+    from ..core.frames import IMAGE_SUFFIXES
+
+    return any(p.suffix.lower() in IMAGE_SUFFIXES for p in path.iterdir() if p.is_file())
+
+
+def make_app(
+    path: str | os.PathLike[str],
+    annotator: str,
+    labels: str | None = None,
+    config: Config | None = None,
+    track: TrackConfig | None = None,
+) -> LabelerApp:
+    """The app factory: the CLI and the tests build the labeler the same way."""
+    settings = Settings()
+    keymap: dict[str, str] = {}
+    if config is not None:
+        keymap = config.keymap
+        for k, v in config.settings.items():
+            setattr(settings, k, v)
+    return LabelerApp(
+        Path(path), annotator, Path(labels) if labels else None, settings, keymap, track
+    )

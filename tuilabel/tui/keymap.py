@@ -1,0 +1,145 @@
+"""The labeler's key bindings, as data: each has an id, default keys and a description.
+
+The help screen is generated from this table; a TOML config file remaps any binding by id::
+
+    [keys]
+    add_point = "space,a"
+    track = "t"
+
+    [settings]
+    track_frames = 30
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+from textual.binding import Binding
+
+from ..core.errors import TuilabelError
+
+
+@dataclass(frozen=True)
+class Key:
+    id: str
+    keys: str  # comma-separated Textual key names
+    action: str
+    description: str
+    show: bool = False  # in the footer
+    group: str = "edit"
+
+
+KEYS: tuple[Key, ...] = (
+    Key("cursor_left", "left,h", "move(-1,0)", "cursor / grabbed point left", group="move"),
+    Key("cursor_right", "right,l", "move(1,0)", "cursor / grabbed point right", group="move"),
+    Key("cursor_up", "up,k", "move(0,-1)", "cursor / grabbed point up", group="move"),
+    Key("cursor_down", "down,j", "move(0,1)", "cursor / grabbed point down", group="move"),
+    Key("fine_left", "shift+left,H", "fine(-1,0)", "one source pixel left", group="move"),
+    Key("fine_right", "shift+right,L", "fine(1,0)", "one source pixel right", group="move"),
+    Key("fine_up", "shift+up,K", "fine(0,-1)", "one source pixel up", group="move"),
+    Key("fine_down", "shift+down,J", "fine(0,1)", "one source pixel down", group="move"),
+    Key("add_point", "space", "add_point", "add a point at the cursor (far end)", True),
+    Key("grab_next", "tab", "grab(1)", "grab the next point", True),
+    Key("grab_prev", "shift+tab", "grab(-1)", "grab the previous point"),
+    Key("release", "enter,escape", "release", "release the point / cancel tracking"),
+    Key("delete_point", "x,delete", "delete_point", "delete the grabbed (or last) point"),
+    Key("copy", "c", "copy_previous", "copy the nearest labeled frame before"),
+    Key("track", "t", "track", "track forward N frames", True, "track"),
+    Key("next_frame", "full_stop", "step(1)", "next frame", True, "navigate"),
+    Key("prev_frame", "comma", "step(-1)", "previous frame", True, "navigate"),
+    Key("skip_forward", "greater_than_sign", "skip(1)", "skip K frames forward", False, "navigate"),
+    Key("skip_back", "less_than_sign", "skip(-1)", "skip K frames back", False, "navigate"),
+    Key("goto", "g", "goto", "go to frame ...", False, "navigate"),
+    Key("next_attention", "n", "attention(1)", "next frame needing attention", True, "navigate"),
+    Key(
+        "prev_attention",
+        "N",
+        "attention(-1)",
+        "previous frame needing attention",
+        False,
+        "navigate",
+    ),
+    Key("play", "p", "play", "play / pause", True, "navigate"),
+    Key("narrower", "left_square_bracket", "width(-1)", "narrower path (max width)", group="track"),
+    Key("wider", "right_square_bracket", "width(1)", "wider path (max width)", group="track"),
+    Key("blend", "b", "toggle_blend", "backward blend on commit: on/off", group="track"),
+    Key("overlay", "o", "toggle_overlay", "show / hide overlays", group="view"),
+    Key("issues", "i", "issues", "issues and notes for this video", True, "view"),
+    Key("undo", "u", "undo", "undo", True),
+    Key("redo", "ctrl+r", "redo", "redo"),
+    Key("help", "question_mark,f1", "help", "help: every binding", True, "view"),
+    Key("next_video", "ctrl+n", "next_video", "next unfinished video (project)", False, "view"),
+    Key("video_list", "ctrl+l", "video_list", "the video list (project)", False, "view"),
+    Key("quit", "q", "quit_app", "save and quit", True, "view"),
+)
+
+GROUPS = {
+    "move": "Cursor and points",
+    "edit": "Editing",
+    "track": "Tracking and path",
+    "navigate": "Frames",
+    "view": "View",
+}
+
+
+_DISPLAY = {
+    "full_stop": ".",
+    "comma": ",",
+    "greater_than_sign": ">",
+    "less_than_sign": "<",
+    "left_square_bracket": "[",
+    "right_square_bracket": "]",
+    "question_mark": "?",
+}
+
+
+def key_display(keys: str) -> str:
+    """Key names as a person reads them: ``full_stop,comma`` -> ``.  ,``."""
+    return "  ".join(_DISPLAY.get(k.strip(), k.strip()) for k in keys.split(","))
+
+
+def bindings() -> list[Binding]:
+    return [Binding(k.keys, k.action, k.description, show=k.show, id=k.id) for k in KEYS]
+
+
+@dataclass
+class Config:
+    keymap: dict[str, str]
+    settings: dict[str, object]
+
+
+def load_config(path: Path | None) -> Config:
+    """Read the TOML config (``--config``, else ``~/.config/tuilabel/config.toml`` if any)."""
+    from .session import Settings
+
+    if path is None:
+        path = Path.home() / ".config" / "tuilabel" / "config.toml"
+        if not path.exists():
+            return Config({}, {})
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise TuilabelError(f"{path}: no such config file") from None
+    except tomllib.TOMLDecodeError as e:
+        raise TuilabelError(f"{path}: not valid TOML ({e})") from None
+    keys = data.get("keys", {})
+    ids = {k.id for k in KEYS}
+    bad = [k for k in keys if k not in ids]
+    if bad:
+        raise TuilabelError(
+            f"{path}: [keys] has unknown binding id(s) {', '.join(bad)}; "
+            f"known: {', '.join(sorted(ids))}"
+        )
+    for k, v in keys.items():
+        if not isinstance(v, str) or not v.strip():
+            raise TuilabelError(f"{path}: [keys] {k} must be a string of key names")
+    settings = data.get("settings", {})
+    known = {f.name: f.type for f in fields(Settings)}
+    bad = [k for k in settings if k not in known]
+    if bad:
+        raise TuilabelError(
+            f"{path}: [settings] has unknown key(s) {', '.join(bad)}; known: {', '.join(known)}"
+        )
+    return Config(dict(keys), dict(settings))

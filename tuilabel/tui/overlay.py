@@ -1,0 +1,191 @@
+"""Drawing the labels into a downsampled frame (before it becomes half-block cells).
+
+Everything is drawn into the pixels — the path polygon as a translucent tint, the centre line,
+the numbered points, the horizon row and the cursor — so that it moves with the image and
+needs no separate text layer. Pure numpy/OpenCV: no UI here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..core.geometry import PathShape, rasterize
+
+TINT = np.array([255, 64, 160], np.float32)  # RGB, magenta: rare in forests
+LINE = (255, 255, 255)
+POINT = (255, 220, 0)
+SELECTED = (0, 255, 255)
+CURSOR = (255, 40, 40)
+HORIZON = (120, 200, 255)
+
+# A 3x5 pixel font for point numbers (rows top to bottom, 3 bits each).
+_DIGITS = {
+    "0": (7, 5, 5, 5, 7),
+    "1": (2, 6, 2, 2, 7),
+    "2": (7, 1, 7, 4, 7),
+    "3": (7, 1, 7, 1, 7),
+    "4": (5, 5, 7, 1, 1),
+    "5": (7, 4, 7, 1, 7),
+    "6": (7, 4, 7, 5, 7),
+    "7": (7, 1, 2, 2, 2),
+    "8": (7, 5, 7, 5, 7),
+    "9": (7, 5, 7, 1, 7),
+}
+
+
+@dataclass(frozen=True)
+class Fit:
+    """How a source frame maps into a view of ``view_wh`` pixels (aspect ratio kept)."""
+
+    source_wh: tuple[int, int]
+    view_wh: tuple[int, int]
+
+    @property
+    def scale(self) -> float:
+        sw, sh = self.source_wh
+        vw, vh = self.view_wh
+        return min(vw / sw, vh / sh)
+
+    @property
+    def image_wh(self) -> tuple[int, int]:
+        sw, sh = self.source_wh
+        s = self.scale
+        return max(1, int(round(sw * s))), max(2, int(round(sh * s)) // 2 * 2)
+
+    @property
+    def offset(self) -> tuple[int, int]:
+        """Top-left of the image in the view (y even, so that cells split cleanly)."""
+        vw, vh = self.view_wh
+        iw, ih = self.image_wh
+        return (vw - iw) // 2, ((vh - ih) // 2) // 2 * 2
+
+    def to_view(self, xy: np.ndarray) -> np.ndarray:
+        """Source pixel coordinates -> view pixel coordinates (continuous)."""
+        sx = self.image_wh[0] / self.source_wh[0]
+        sy = self.image_wh[1] / self.source_wh[1]
+        ox, oy = self.offset
+        xy = np.asarray(xy, float)
+        return np.stack([xy[..., 0] * sx + ox, xy[..., 1] * sy + oy], axis=-1)
+
+
+def draw_digit(img: np.ndarray, text: str, x: int, y: int, colour) -> None:
+    h, w = img.shape[:2]
+    for ci, ch in enumerate(text):
+        rows = _DIGITS.get(ch)
+        if rows is None:
+            continue
+        for ry, bits in enumerate(rows):
+            for rx in range(3):
+                if bits & (4 >> rx):
+                    px, py = x + ci * 4 + rx, y + ry
+                    if 0 <= px < w and 0 <= py < h:
+                        img[py, px] = colour
+
+
+def frame_image(frame_bgr: np.ndarray, fit: Fit) -> np.ndarray:
+    """The frame resized into the view (RGB), letterboxed in black."""
+    vw, vh = fit.view_wh
+    iw, ih = fit.image_wh
+    ox, oy = fit.offset
+    out = np.zeros((vh, vw, 3), np.uint8)
+    small = cv2.resize(frame_bgr, (iw, ih), interpolation=cv2.INTER_AREA)
+    out[oy : oy + ih, ox : ox + iw] = cv2.cvtColor(small, cv2.COLOR_BGR2RGB)
+    return out
+
+
+def draw_labels(
+    img: np.ndarray,
+    fit: Fit,
+    paths_xy: list[np.ndarray],
+    shape: PathShape,
+    selected: tuple[int, int] | None = None,
+    active_path: int = 0,
+) -> None:
+    """Tint, centre lines, numbered points and the horizon, drawn into ``img`` in place."""
+    iw, ih = fit.image_wh
+    ox, oy = fit.offset
+    if paths_xy:
+        mask = rasterize(paths_xy, shape, out_wh=(iw, ih)) > 0
+        region = img[oy : oy + ih, ox : ox + iw]
+        sel = region[mask].astype(np.float32)
+        region[mask] = (sel * 0.6 + TINT * 0.4).astype(np.uint8)
+    hy = int(round(fit.to_view(np.array([0.0, shape.horizon]))[1]))
+    img[hy, ox : ox + iw : 3] = HORIZON
+    for p_idx, pts in enumerate(paths_xy):
+        if len(pts) == 0:
+            continue
+        v = fit.to_view(pts)
+        vi = np.round(v).astype(np.int32)
+        for a, b in zip(vi[:-1], vi[1:], strict=True):
+            cv2.line(img, tuple(int(c) for c in a), tuple(int(c) for c in b), LINE, 1)
+        for i, (x, y) in enumerate(vi):
+            is_sel = selected == (p_idx, i)
+            colour = SELECTED if is_sel else POINT
+            cv2.circle(img, (int(x), int(y)), 2 if is_sel else 1, colour, -1)
+            if p_idx == active_path:
+                draw_digit(img, str(i), int(x) + 3, int(y) - 6, colour)
+
+
+def draw_cursor(
+    img: np.ndarray, fit: Fit, cursor_xy: np.ndarray, y_offset: int = 0
+) -> tuple[int, int]:
+    """A small cross at the cursor, into ``img`` (view rows from ``y_offset`` on); returns
+    the view rows it spans (first, last)."""
+    x, y = np.round(fit.to_view(np.asarray(cursor_xy, float))).astype(int)
+    y -= y_offset
+    h, w = img.shape[:2]
+    for dx in (-3, -2, 2, 3):
+        if 0 <= x + dx < w and 0 <= y < h:
+            img[y, x + dx] = CURSOR
+    for dy in (-3, -2, 2, 3):
+        if 0 <= x < w and 0 <= y + dy < h:
+            img[y + dy, x] = CURSOR
+    if 0 <= x < w and 0 <= y < h:
+        img[y, x] = CURSOR
+    return y_offset + y - 3, y_offset + y + 3
+
+
+def loupe_image(
+    frame_bgr: np.ndarray,
+    cursor_xy: np.ndarray,
+    view_wh: tuple[int, int],
+    zoom: int,
+    paths_xy: list[np.ndarray],
+    selected: tuple[int, int] | None,
+) -> np.ndarray:
+    """A magnified full-resolution crop centred on the cursor (RGB, ``view_wh`` pixels).
+
+    ``zoom`` view pixels per source pixel; the cursor's source pixel is outlined, points
+    are marked at their exact (sub-pixel) positions.
+    """
+    vw, vh = view_wh
+    h, w = frame_bgr.shape[:2]
+    cw, ch = -(-vw // zoom), -(-vh // zoom)
+    cx, cy = int(np.floor(cursor_xy[0])), int(np.floor(cursor_xy[1]))
+    x0, y0 = cx - cw // 2, cy - ch // 2
+    crop = np.zeros((ch, cw, 3), np.uint8)
+    sx0, sy0, sx1, sy1 = max(0, x0), max(0, y0), min(w, x0 + cw), min(h, y0 + ch)
+    if sx0 < sx1 and sy0 < sy1:
+        crop[sy0 - y0 : sy1 - y0, sx0 - x0 : sx1 - x0] = frame_bgr[sy0:sy1, sx0:sx1]
+    big = cv2.resize(crop, (cw * zoom, ch * zoom), interpolation=cv2.INTER_NEAREST)
+    big = cv2.cvtColor(big, cv2.COLOR_BGR2RGB)[:vh, :vw].copy()
+
+    def to_loupe(p):
+        return (np.asarray(p, float) - (x0, y0)) * zoom
+
+    for p_idx, pts in enumerate(paths_xy):
+        if len(pts) == 0:
+            continue
+        v = np.round(to_loupe(pts)).astype(int)
+        for a, b in zip(v[:-1], v[1:], strict=True):
+            cv2.line(big, tuple(int(c) for c in a), tuple(int(c) for c in b), LINE, 1)
+        for i, (x, y) in enumerate(v):
+            colour = SELECTED if selected == (p_idx, i) else POINT
+            cv2.circle(big, (int(x), int(y)), 2, colour, -1)
+    # The cursor's source pixel, outlined.
+    px, py = (cx - x0) * zoom, (cy - y0) * zoom
+    cv2.rectangle(big, (px - 1, py - 1), (px + zoom, py + zoom), CURSOR, 1)
+    return big

@@ -1,0 +1,532 @@
+"""The labeler's screens: labeling, help, go-to-frame, issues, the video list."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from textual import on, work
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.screen import ModalScreen, Screen
+from textual.widgets import DataTable, Footer, Input, Label, ProgressBar, SelectionList, Static
+from textual.worker import get_current_worker
+
+from ..core.errors import TuilabelError
+from ..core.schema import ISSUES
+from ..core.track import backward_blend, propagate
+from .halfblock import StyleCache
+from .keymap import GROUPS, KEYS, bindings, key_display
+from .session import Session
+from .widgets import FrameView, Loupe, StatusBar
+
+
+def _fmt_time(seconds: float) -> str:
+    m, s = divmod(int(seconds), 60)
+    h, m = divmod(m, 60)
+    return f"{h}:{m:02d}:{s:02d}" if h else f"{m}:{s:02d}"
+
+
+class LabelScreen(Screen):
+    """Label one video."""
+
+    BINDINGS = bindings()
+    DEFAULT_CSS = """
+    LabelScreen #side { width: 34; padding: 0 1; }
+    LabelScreen #info { height: 1fr; }
+    LabelScreen ProgressBar { height: 1; display: none; }
+    LabelScreen ProgressBar.busy { display: block; }
+    """
+
+    def __init__(self, session: Session, style_cache: StyleCache, project: bool = False) -> None:
+        super().__init__()
+        self.session = session
+        self.style_cache = style_cache
+        self.project = project
+        self.busy: str | None = None  # what a worker is doing
+        self._cancel = False
+        self._play_timer = None
+        self._play_t0 = 0.0
+        self._play_f0 = 0
+
+    def compose(self) -> ComposeResult:
+        self.view = FrameView(self.session, self.style_cache, id="frame")
+        with Horizontal():
+            yield self.view
+            with Vertical(id="side"):
+                yield Loupe(self.session, self.view, self.style_cache, id="loupe")
+                yield Static(id="info")
+        yield ProgressBar(total=100, show_eta=False, id="progress")
+        yield StatusBar(id="status")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        self.refresh_all()
+        self.prefetch()
+
+    # ------------------------------------------------------------------ display
+
+    def refresh_all(self, cursor_only: bool = False) -> None:
+        if cursor_only:
+            self.view.move_cursor()
+        else:
+            self.view.invalidate()
+        self.query_one(Loupe).refresh()
+        self.update_status()
+
+    def update_status(self) -> None:
+        s = self.session
+        n = s.info.frame_count
+        t = s.frame / s.info.fps
+        state = self.busy or ("playing" if self._play_timer else "ready")
+        if s.grabbed is not None:
+            state = f"point {s.grabbed} grabbed"
+        lab = s.current()
+        src = lab.source if lab else "unlabeled"
+        text = (
+            f" frame {s.frame}/{n - 1} {_fmt_time(t)} [{src}] | labeled "
+            f"{s.labeled_fraction():.0%} | keyframes {len(s.labels.keyframes())} | {state} | "
+            f"width {s.shape.max_width:.0f} | blend {'on' if s.settings.blend else 'off'} | "
+            f"{s.annotator} {_fmt_time(s.timer.total)}"
+        )
+        if s.last_message:
+            text += f" | {s.last_message}"
+        self.query_one(StatusBar).update(text)
+        path = s.current_path()
+        lines = [f"[b]{s.video_name}[/b]", f"cursor {s.cursor[0]:.1f}, {s.cursor[1]:.1f}", ""]
+        if path:
+            for i, (x, y) in enumerate(path.points):
+                mark = ">" if s.grabbed == i else " "
+                lines.append(f"{mark}{i}: {x:7.1f} {y:6.1f}")
+        else:
+            lines.append("no points: space adds one")
+        stop = s.stops.get(s.frame)
+        if stop:
+            lines += ["", f"[yellow]stopped here:[/] {stop.describe()}"]
+        if s.schema_row.issues:
+            lines += ["", "issues: " + ", ".join(ISSUES[i] for i in s.schema_row.issues)]
+        self.query_one("#info", Static).update("\n".join(lines))
+
+    # ------------------------------------------------------------------ helpers
+
+    def _key(self) -> None:
+        self.session.timer.tick()
+        self.session.last_message = ""
+
+    def _editable(self) -> bool:
+        if self.busy:
+            self.session.last_message = f"busy: {self.busy} (esc cancels)"
+            self.update_status()
+            return False
+        return True
+
+    def _coarse(self) -> float:
+        return max(1.0, round(1.0 / self.view.fit().scale))
+
+    def _leave_frame(self) -> None:
+        k = self.session.take_blend()
+        if k is not None:
+            self.run_blend(k)
+
+    # ------------------------------------------------------------------ actions
+
+    def action_move(self, dx: int, dy: int) -> None:
+        self._key()
+        if self.session.grabbed is not None and not self._editable():
+            return
+        step = self._coarse()
+        moved_point = self.session.grabbed is not None
+        self.session.move(dx * step, dy * step)
+        self.refresh_all(cursor_only=not moved_point)
+
+    def action_fine(self, dx: int, dy: int) -> None:
+        self._key()
+        if self.session.grabbed is not None and not self._editable():
+            return
+        moved_point = self.session.grabbed is not None
+        self.session.move(dx, dy)
+        self.refresh_all(cursor_only=not moved_point)
+
+    def action_add_point(self) -> None:
+        self._key()
+        if self._editable():
+            self.session.add_point()
+            self.refresh_all()
+
+    def action_grab(self, step: int) -> None:
+        self._key()
+        self.session.grab(step)
+        self.refresh_all()
+
+    def action_release(self) -> None:
+        self._key()
+        if self.busy:
+            self._cancel = True
+            self.session.last_message = "cancelling ..."
+        elif self._play_timer:
+            self.action_play()
+        self.session.release()
+        self.refresh_all()
+
+    def action_delete_point(self) -> None:
+        self._key()
+        if self._editable():
+            self.session.delete_point()
+            self.refresh_all()
+
+    def action_copy_previous(self) -> None:
+        self._key()
+        if self._editable():
+            self.session.copy_previous()
+            self.refresh_all()
+
+    def action_undo(self) -> None:
+        self._key()
+        if self._editable():
+            self.session.undo()
+            self.refresh_all()
+
+    def action_redo(self) -> None:
+        self._key()
+        if self._editable():
+            self.session.redo()
+            self.refresh_all()
+
+    def action_width(self, sign: int) -> None:
+        self._key()
+        self.session.change_width(sign)
+        self.refresh_all()
+
+    def action_toggle_blend(self) -> None:
+        self._key()
+        s = self.session
+        s.settings.blend = not s.settings.blend
+        s.last_message = f"backward blend {'on' if s.settings.blend else 'off'}"
+        self.update_status()
+
+    def action_toggle_overlay(self) -> None:
+        self._key()
+        self.view.show_overlay = not self.view.show_overlay
+        self.refresh_all()
+
+    def go(self, f: int) -> None:
+        if f != self.session.frame:
+            self._leave_frame()
+        self.session.goto(f)
+        self.refresh_all()
+        self.prefetch()
+
+    def action_step(self, d: int) -> None:
+        self._key()
+        self.go(self.session.frame + d)
+
+    def action_skip(self, d: int) -> None:
+        self._key()
+        self.go(self.session.frame + d * self.session.settings.skip_frames)
+
+    def action_attention(self, d: int) -> None:
+        self._key()
+        f = self.session.next_attention(d)
+        if f is not None:
+            self.go(f)
+        else:
+            self.update_status()
+
+    def action_goto(self) -> None:
+        self._key()
+
+        def done(value: int | None) -> None:
+            if value is not None:
+                self.go(value)
+
+        self.app.push_screen(GotoScreen(self.session.info.frame_count), done)
+
+    def action_play(self) -> None:
+        self._key()
+        if self._play_timer is not None:
+            self._play_timer.stop()
+            self._play_timer = None
+            self.update_status()
+            return
+        self._play_t0, self._play_f0 = time.monotonic(), self.session.frame
+        self._play_timer = self.set_interval(1 / self.session.info.fps, self._play_tick)
+        self.update_status()
+
+    def _play_tick(self) -> None:
+        # Frames are taken by the clock: when drawing is slower than the video, frames are
+        # dropped rather than queued.
+        s = self.session
+        f = self._play_f0 + int((time.monotonic() - self._play_t0) * s.info.fps)
+        if f >= s.info.frame_count - 1:
+            f = s.info.frame_count - 1
+            self.action_play()
+        if f != s.frame:
+            s.goto(f)
+            self.refresh_all()
+
+    def action_issues(self) -> None:
+        self._key()
+
+        def done(result: tuple[list[str], str] | None) -> None:
+            if result is not None:
+                issues, notes = result
+                for key in ISSUES:
+                    self.session.toggle_issue(key, key in issues)
+                self.session.set_notes(notes)
+                self.session.save_schema()
+                self.session.last_message = "issues saved"
+            self.update_status()
+
+        self.app.push_screen(
+            IssuesScreen(self.session.schema_row.issues, self.session.schema_row.notes), done
+        )
+
+    def action_help(self) -> None:
+        self.app.push_screen(HelpScreen())
+
+    def action_quit_app(self) -> None:
+        self.app.action_save_and_quit()
+
+    def action_next_video(self) -> None:
+        if self.project:
+            self.app.next_video()
+        else:
+            self.session.last_message = "not in project mode (open a folder of videos)"
+            self.update_status()
+
+    def action_video_list(self) -> None:
+        if self.project:
+            self.app.show_list()
+
+    # ------------------------------------------------------------------ workers
+
+    def action_track(self) -> None:
+        self._key()
+        if not self._editable():
+            return
+        req = self.session.track_request()
+        if req is None:
+            self.update_status()
+            return
+        blend_k = self.session.take_blend()
+        self.run_track(req, blend_k)
+
+    def _start(self, what: str) -> None:
+        self.busy = what
+        self._cancel = False
+        bar = self.query_one(ProgressBar)
+        bar.add_class("busy")
+        bar.update(total=100, progress=0)
+        self.update_status()
+
+    def _progress(self, done: int, total: int) -> None:
+        self.app.call_from_thread(
+            self.query_one(ProgressBar).update, total=max(total, 1), progress=done
+        )
+
+    def _finish(self) -> None:
+        self.busy = None
+        self.query_one(ProgressBar).remove_class("busy")
+        self.refresh_all()
+
+    @work(thread=True, exclusive=True, group="track")
+    def run_track(self, req, blend_k: int | None) -> None:
+        s = self.session
+        self.app.call_from_thread(self._start, "tracking")
+        try:
+            if blend_k is not None:
+                res = backward_blend(
+                    s.source,
+                    s.labels,
+                    blend_k,
+                    s.config,
+                    s.geom,
+                    progress=self._progress,
+                    cancel=lambda: self._cancel,
+                )
+                self.app.call_from_thread(s.apply_blend, res)
+            run = propagate(
+                s.source,
+                req.start,
+                req.label,
+                req.n_frames,
+                s.config,
+                s.geom,
+                stop_at=req.stop_at,
+                velocity=req.velocity,
+                progress=self._progress,
+                cancel=lambda: self._cancel,
+            )
+            self.app.call_from_thread(s.apply_track, run)
+        except TuilabelError as e:
+            self.app.call_from_thread(self.app.notify, str(e), severity="error")
+        finally:
+            self.app.call_from_thread(self._finish)
+
+    @work(thread=True, exclusive=True, group="track")
+    def run_blend(self, k: int) -> None:
+        s = self.session
+        self.app.call_from_thread(self._start, f"blending to frame {k}")
+        try:
+            res = backward_blend(
+                s.source,
+                s.labels,
+                k,
+                s.config,
+                s.geom,
+                progress=self._progress,
+                cancel=lambda: self._cancel,
+            )
+            self.app.call_from_thread(s.apply_blend, res)
+        except TuilabelError as e:
+            self.app.call_from_thread(self.app.notify, str(e), severity="error")
+        finally:
+            self.app.call_from_thread(self._finish)
+
+    @work(thread=True, exclusive=True, group="prefetch")
+    def prefetch(self) -> None:
+        """Decode the next frames ahead, so that stepping on is instant."""
+        s = self.session
+        worker = get_current_worker()
+        for f in range(s.frame + 1, min(s.frame + 9, s.info.frame_count)):
+            if worker.is_cancelled or self.busy:
+                return
+            try:
+                s.source.read(f)
+            except TuilabelError:
+                return
+
+
+class GotoScreen(ModalScreen[int | None]):
+    DEFAULT_CSS = "GotoScreen { align: center middle; } GotoScreen Input { width: 40; }"
+    BINDINGS = [Binding("escape", "cancel", "cancel")]
+
+    def __init__(self, n_frames: int) -> None:
+        super().__init__()
+        self.n_frames = n_frames
+
+    def compose(self) -> ComposeResult:
+        yield Input(placeholder=f"go to frame (0..{self.n_frames - 1})", type="integer")
+
+    @on(Input.Submitted)
+    def submitted(self, event: Input.Submitted) -> None:
+        try:
+            self.dismiss(int(event.value))
+        except ValueError:
+            self.dismiss(None)
+
+    def action_cancel(self) -> None:
+        self.dismiss(None)
+
+
+class IssuesScreen(ModalScreen[tuple[list[str], str] | None]):
+    """The thesis's issue categories for this video, and free-text notes."""
+
+    DEFAULT_CSS = """
+    IssuesScreen { align: center middle; }
+    IssuesScreen Vertical { width: 60; height: auto; border: round $accent; padding: 0 1; }
+    IssuesScreen SelectionList { height: 13; }
+    """
+    BINDINGS = [Binding("escape", "close", "save and close"), Binding("ctrl+s", "close", "save")]
+
+    def __init__(self, issues: tuple[str, ...], notes: str) -> None:
+        super().__init__()
+        self.issues = issues
+        self.notes = notes
+
+    def compose(self) -> ComposeResult:
+        with Vertical():
+            yield Label("Issues met in this video (space toggles, tab to notes, esc saves)")
+            yield SelectionList[str](
+                *[(name, key, key in self.issues) for key, name in ISSUES.items()]
+            )
+            yield Input(value=self.notes, placeholder="notes")
+
+    def action_close(self) -> None:
+        chosen = list(self.query_one(SelectionList).selected)
+        self.dismiss((chosen, self.query_one(Input).value))
+
+    @on(Input.Submitted)
+    def submitted(self) -> None:
+        self.action_close()
+
+
+class HelpScreen(ModalScreen[None]):
+    """Every binding, generated from the keymap (as remapped by the config)."""
+
+    DEFAULT_CSS = """
+    HelpScreen { align: center middle; }
+    HelpScreen > Vertical { width: 80; height: 90%; border: round $accent; }
+    """
+    BINDINGS = [Binding("escape,q,question_mark,f1", "close", "close")]
+
+    def compose(self) -> ComposeResult:
+        keymap = getattr(self.app, "keymap", {}) or {}
+        table = DataTable(zebra_stripes=True, cursor_type="row")
+        table.add_columns("keys", "action")
+        for group, title in GROUPS.items():
+            table.add_row(f"[b]{title}[/b]", "")
+            for k in KEYS:
+                if k.group == group:
+                    keys = keymap.get(k.id, k.keys)
+                    table.add_row(key_display(keys), k.description)
+        with Vertical():
+            yield Label(" tuilabel: keys (ctrl+p: command palette; esc closes)")
+            yield table
+
+    def action_close(self) -> None:
+        self.dismiss(None)
+
+
+@dataclass
+class VideoEntry:
+    path: Path
+    frames: int
+    labeled: float
+    active: float
+    issues: tuple[str, ...]
+    error: str = ""
+
+    @property
+    def finished(self) -> bool:
+        return self.frames > 0 and self.labeled >= 1.0
+
+
+class VideoListScreen(Screen):
+    """Project mode: the folder's videos for this annotator."""
+
+    BINDINGS = [Binding("q", "app.save_and_quit", "quit"), Binding("r", "reload", "reload")]
+
+    def compose(self) -> ComposeResult:
+        yield Label(
+            " Videos (enter opens; in a video, ctrl+n goes to the next unfinished, "
+            "ctrl+l back here)"
+        )
+        yield DataTable(cursor_type="row", id="videos")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        self.action_reload()
+
+    def on_screen_resume(self) -> None:
+        self.action_reload()
+
+    def action_reload(self) -> None:
+        table = self.query_one(DataTable)
+        table.clear(columns=True)
+        table.add_columns("video", "frames", "labeled", "active", "issues")
+        for e in self.app.video_entries():
+            table.add_row(
+                e.path.name,
+                str(e.frames) if e.frames else "?",
+                f"{e.labeled:.0%}" if not e.error else e.error[:40],
+                _fmt_time(e.active),
+                ", ".join(e.issues),
+                key=str(e.path),
+            )
+
+    @on(DataTable.RowSelected)
+    def open_video(self, event: DataTable.RowSelected) -> None:
+        self.app.open_video(Path(str(event.row_key.value)))

@@ -1,0 +1,428 @@
+"""The labeling session: everything the labeler's keys do, with no UI in it.
+
+The screen owns a :class:`Session` and calls its methods; the session edits labels through a
+:class:`~tuilabel.core.labels.LabelStore` (every edit journaled before the call returns),
+keeps undo/redo, the cursor and the grabbed point, the tracking stops the ``n``/``N`` keys
+visit, and the active labeling time. Slow work (tracking, the backward blend) is asked for
+with a request and applied with the result, so that the UI can run it in a worker.
+"""
+
+from __future__ import annotations
+
+import getpass
+import re
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from ..core.errors import TuilabelError
+from ..core.frames import FrameSource, VideoInfo
+from ..core.geometry import PathShape
+from ..core.labels import MAX_POINTS, FrameLabel, Labels, LabelStore, PathLabel, copy_previous
+from ..core.lk import TrackConfig
+from ..core.schema import SchemaRow, find_row, read_schema, schema_path, update_schema
+from ..core.track import BlendResult, StopEvent, TrackGeometry, TrackRun
+
+ANNOTATOR_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
+
+
+def default_annotator() -> str:
+    try:
+        name = getpass.getuser()
+    except (KeyError, OSError):
+        name = "annotator"
+    name = re.sub(r"[^A-Za-z0-9._-]", "_", name) or "annotator"
+    return name if ANNOTATOR_RE.match(name) else "annotator"
+
+
+def check_annotator(name: str) -> str:
+    if not ANNOTATOR_RE.match(name):
+        raise TuilabelError(
+            f"annotator {name!r}: use letters, digits, '.', '_' or '-' (it is part of a file name)"
+        )
+    return name
+
+
+def default_label_path(video: Path, annotator: str) -> Path:
+    """``<folder>/<video stem>.<annotator>.labels.csv``, beside the video (or image folder)."""
+    video = Path(video)
+    stem = video.name if video.is_dir() else video.stem
+    return video.parent / f"{stem}.{annotator}.labels.csv"
+
+
+@dataclass
+class Settings:
+    """Labeler settings (the ``[settings]`` table of the config file)."""
+
+    track_frames: int = 30
+    skip_frames: int = 10
+    idle_seconds: float = 60.0
+    blend: bool = True
+    max_width: float | None = None  # source px; None: the thesis's 300 at 1280 wide, scaled
+    width_step: float = 25.0  # source px per [ or ] press
+    truecolor: bool = False
+
+
+class ActiveTimer:
+    """Active labeling time: gaps between key presses count unless longer than ``idle``."""
+
+    def __init__(
+        self, idle: float = 60.0, start: float = 0.0, clock: Callable[[], float] = time.monotonic
+    ) -> None:
+        self.idle = idle
+        self.total = start
+        self.clock = clock
+        self._last: float | None = None
+
+    def tick(self) -> None:
+        now = self.clock()
+        if self._last is not None and now - self._last <= self.idle:
+            self.total += now - self._last
+        self._last = now
+
+
+class SharedFrames(FrameSource):
+    """A frame source shared by the UI and a worker thread (reads are serialised)."""
+
+    def __init__(self, inner: FrameSource) -> None:
+        self.inner = inner
+        self.path = inner.path
+        self.info: VideoInfo = inner.info
+        self.cache = inner.cache
+        self.bad_frames = inner.bad_frames
+        self._lock = threading.Lock()
+
+    def read(self, idx: int) -> np.ndarray:
+        with self._lock:
+            return self.inner.read(idx)
+
+    def gray(self, idx: int) -> np.ndarray:
+        with self._lock:
+            return self.inner.gray(idx)
+
+    def close(self) -> None:
+        self.inner.close()
+
+
+@dataclass
+class UndoStep:
+    what: str
+    changes: dict[int, tuple[FrameLabel | None, FrameLabel | None]]
+    merge_key: object = None  # consecutive steps with the same key merge (point drags)
+
+
+@dataclass
+class TrackRequest:
+    start: int
+    label: FrameLabel
+    n_frames: int
+    stop_at: list[int]
+    velocity: dict | None = None
+
+
+@dataclass
+class Session:
+    source: FrameSource
+    store: LabelStore
+    annotator: str
+    video_name: str
+    schema_file: Path
+    settings: Settings = field(default_factory=Settings)
+    config: TrackConfig = field(default_factory=TrackConfig)
+
+    def __post_init__(self) -> None:
+        w, h = self.source.info.size_wh
+        self.frame = 0
+        self.cursor = np.array([w / 2.0, h * 0.8])
+        self.grabbed: int | None = None
+        self.path_idx = 0
+        self.undo_stack: list[UndoStep] = []
+        self.redo_stack: list[UndoStep] = []
+        self.stops: dict[int, StopEvent] = {}
+        self.pending_blend: int | None = None
+        self.last_message = ""
+        rows = read_schema(self.schema_file)
+        row = find_row(rows, self.annotator, self.video_name)
+        self.schema_row = row or SchemaRow(
+            self.annotator, self.video_name, self.source.info.frame_count
+        )
+        self.timer = ActiveTimer(self.settings.idle_seconds, self.schema_row.active_seconds)
+        self.shape = PathShape.for_size((w, h), max_width=self.settings.max_width)
+        self.geom = TrackGeometry.for_size((w, h), config=self.config)
+        self.last_velocity: tuple[int, dict] | None = None
+        if self.labels.frames:
+            self.frame = min(self.labels.frames)
+
+    # ------------------------------------------------------------------ state
+
+    @property
+    def labels(self) -> Labels:
+        return self.store.labels
+
+    @property
+    def info(self) -> VideoInfo:
+        return self.source.info
+
+    def current(self) -> FrameLabel | None:
+        return self.labels.get(self.frame)
+
+    def current_path(self) -> PathLabel | None:
+        lab = self.current()
+        if lab is None or self.path_idx >= len(lab.paths):
+            return None
+        return lab.paths[self.path_idx]
+
+    def labeled_fraction(self) -> float:
+        return len(self.labels) / max(1, self.info.frame_count)
+
+    # ------------------------------------------------------------------ edits
+
+    def _apply(
+        self, changes: dict[int, FrameLabel | None], what: str, merge_key: object = None
+    ) -> None:
+        """Commit ``changes`` (journaled before returning) as one undoable step."""
+        if not changes:
+            return
+        before = {f: self.labels.get(f) for f in changes}
+        self.store.commit(changes)
+        step = UndoStep(what, {f: (before[f], changes[f]) for f in changes}, merge_key)
+        top = self.undo_stack[-1] if self.undo_stack else None
+        if merge_key is not None and top is not None and top.merge_key == merge_key:
+            for f, (_, after) in step.changes.items():
+                old_before = top.changes[f][0] if f in top.changes else before[f]
+                top.changes[f] = (old_before, after)
+        else:
+            self.undo_stack.append(step)
+        self.redo_stack.clear()
+
+    def _edit_path(self, new: PathLabel | None, what: str, merge_key: object = None) -> None:
+        lab = self.current()
+        paths = list(lab.paths) if lab else []
+        while len(paths) <= self.path_idx:
+            paths.append(PathLabel((), ()))
+        if new is None or len(new) == 0:
+            paths[self.path_idx] = PathLabel((), ())
+        else:
+            paths[self.path_idx] = replace(new, source="manual")
+        paths = [p for p in paths if len(p)]
+        self._apply({self.frame: FrameLabel(tuple(paths)) if paths else None}, what, merge_key)
+        self.pending_blend = self.frame if paths else None
+
+    def add_point(self) -> bool:
+        path = self.current_path()
+        pts = list(path.points) if path else []
+        ids = list(path.ids) if path else []
+        if len(pts) >= MAX_POINTS:
+            self.last_message = f"a path has at most {MAX_POINTS} points"
+            return False
+        pts.append((float(self.cursor[0]), float(self.cursor[1])))
+        pid = max(self.labels.next_point_id(self.path_idx), max(ids, default=-1) + 1)
+        ids.append(pid)
+        self._edit_path(
+            PathLabel(tuple(pts), tuple(ids), "manual", path.width if path else None), "add point"
+        )
+        self.grabbed = None
+        return True
+
+    def grab(self, step: int) -> None:
+        path = self.current_path()
+        if path is None or len(path) == 0:
+            self.grabbed = None
+            self.last_message = "no points to grab on this frame"
+            return
+        if self.grabbed is None:
+            self.grabbed = 0 if step > 0 else len(path) - 1
+        else:
+            self.grabbed = (self.grabbed + step) % len(path)
+        self.cursor = np.array(path.points[self.grabbed], float)
+
+    def release(self) -> None:
+        self.grabbed = None
+
+    def move(self, dx: float, dy: float) -> None:
+        w, h = self.info.size_wh
+        self.cursor = np.clip(self.cursor + (dx, dy), (0, 0), (w - 1, h - 1))
+        path = self.current_path()
+        if self.grabbed is None or path is None or self.grabbed >= len(path):
+            return
+        pts = list(path.points)
+        pts[self.grabbed] = (float(self.cursor[0]), float(self.cursor[1]))
+        self._edit_path(
+            replace(path, points=tuple(pts)),
+            "move point",
+            merge_key=("move", self.frame, self.path_idx, path.ids[self.grabbed]),
+        )
+
+    def delete_point(self) -> None:
+        path = self.current_path()
+        if path is None or len(path) == 0:
+            self.last_message = "no point to delete"
+            return
+        i = self.grabbed if self.grabbed is not None else len(path) - 1
+        pts = path.points[:i] + path.points[i + 1 :]
+        ids = path.ids[:i] + path.ids[i + 1 :]
+        self._edit_path(PathLabel(pts, ids, "manual", path.width), "delete point")
+        self.grabbed = None
+
+    def copy_previous(self) -> bool:
+        copied = copy_previous(self.labels, self.frame)
+        if copied is None:
+            self.last_message = "no labeled frame before this one to copy"
+            return False
+        self._apply({self.frame: copied}, "copy points")
+        self.pending_blend = self.frame
+        return True
+
+    def change_width(self, sign: int) -> None:
+        w = max(10.0, self.shape.max_width + sign * self.settings.width_step)
+        self.shape = replace(self.shape, max_width=w)
+        self.settings.max_width = w
+
+    def undo(self) -> bool:
+        if not self.undo_stack:
+            self.last_message = "nothing to undo"
+            return False
+        step = self.undo_stack.pop()
+        self.store.commit({f: before for f, (before, _) in step.changes.items()})
+        self.redo_stack.append(step)
+        self.grabbed = None
+        self.last_message = f"undid: {step.what}"
+        return True
+
+    def redo(self) -> bool:
+        if not self.redo_stack:
+            self.last_message = "nothing to redo"
+            return False
+        step = self.redo_stack.pop()
+        self.store.commit({f: after for f, (_, after) in step.changes.items()})
+        self.undo_stack.append(step)
+        self.last_message = f"redid: {step.what}"
+        return True
+
+    # ------------------------------------------------------------------ navigation
+
+    def goto(self, f: int) -> None:
+        f = int(np.clip(f, 0, self.info.frame_count - 1))
+        if f != self.frame:
+            self.grabbed = None
+        self.frame = f
+
+    def attention_frames(self) -> list[int]:
+        """Frames needing a look: where tracking stopped, and the first frame of each gap
+        (an unlabeled frame right after a labeled one)."""
+        labeled = self.labels.frames
+        gaps = [f + 1 for f in labeled if f + 1 < self.info.frame_count and f + 1 not in labeled]
+        return sorted(set(gaps) | {f for f in self.stops if f < self.info.frame_count})
+
+    def next_attention(self, direction: int) -> int | None:
+        """The next (direction 1) or previous (-1) frame needing attention, or None."""
+        frames = self.attention_frames()
+        pick = (
+            [f for f in frames if f > self.frame]
+            if direction > 0
+            else [f for f in frames if f < self.frame][::-1]
+        )
+        if not pick:
+            self.last_message = "no frame needs attention " + (
+                "ahead" if direction > 0 else "behind"
+            )
+            return None
+        return pick[0]
+
+    # ------------------------------------------------------------------ tracking
+
+    def track_request(self) -> TrackRequest | None:
+        lab = self.current()
+        if lab is None or not any(len(p) for p in lab.paths):
+            self.last_message = "no points on this frame to track"
+            return None
+        later = [k for k in self.labels.keyframes() if k > self.frame]
+        velocity = None
+        if self.last_velocity is not None and self.last_velocity[0] == self.frame:
+            velocity = self.last_velocity[1]
+        return TrackRequest(self.frame, lab, self.settings.track_frames, later, velocity)
+
+    def apply_track(self, run: TrackRun) -> None:
+        changes = {f: lab for f, lab in run.frames.items()}
+        self._apply(changes, f"track {len(changes)} frames")
+        for f in list(self.stops):
+            if run.start < f <= run.start + self.settings.track_frames:
+                del self.stops[f]
+        if run.stop is not None and run.stop.reason not in ("cancelled", "end_of_video"):
+            self.stops[run.stop.frame] = run.stop
+            self.last_message = "tracking stopped: " + run.stop.describe()
+        elif run.stop is not None and run.stop.reason == "cancelled":
+            self.last_message = f"tracking cancelled after {len(changes)} frames"
+        else:
+            self.last_message = f"tracked {len(changes)} frames"
+        if run.frames:
+            self.goto(run.last_frame)
+            self.last_velocity = (run.last_frame, run.velocity)
+
+    def take_blend(self) -> int | None:
+        """The keyframe whose backward blend is due (edited, and now being left)."""
+        k, self.pending_blend = self.pending_blend, None
+        if k is None or not self.settings.blend or k not in self.labels:
+            return None
+        if not self.labels[k].is_keyframe or self.labels.previous_keyframe(k) is None:
+            return None
+        if k - self.labels.previous_keyframe(k) < 2:
+            return None
+        return k
+
+    def apply_blend(self, res: BlendResult) -> None:
+        if res.edits:
+            self._apply(res.edits, f"blend {res.j}..{res.k}")
+            self.last_message = f"blended frames {res.j + 1}..{res.k - 1}"
+
+    # ------------------------------------------------------------------ schema
+
+    def toggle_issue(self, issue: str, on: bool) -> None:
+        self.schema_row = self.schema_row.with_issue(issue, on)
+
+    def set_notes(self, notes: str) -> None:
+        self.schema_row = replace(self.schema_row, notes=notes.replace("\n", " ").strip())
+
+    def save(self) -> None:
+        """Write the label file (atomically) and this video's schema row."""
+        self.store.save()
+        self.save_schema()
+
+    def save_schema(self) -> None:
+        self.schema_row = replace(
+            self.schema_row,
+            frames=self.info.frame_count,
+            labeled_frames=len(self.labels),
+            keyframes=len(self.labels.keyframes()),
+            active_seconds=round(self.timer.total, 1),
+        )
+        update_schema(self.schema_file, self.schema_row)
+
+
+def open_session(
+    video: Path,
+    source: FrameSource,
+    annotator: str,
+    labels: Path | None,
+    settings: Settings,
+    config: TrackConfig | None = None,
+    dataset: Path | None = None,
+) -> Session:
+    """A session on ``video`` (already opened as ``source``), locking its label file."""
+    label_path = labels or default_label_path(video, annotator)
+    store = LabelStore(label_path, source.info.size_wh)
+    store.lock()
+    folder = dataset or Path(video).parent
+    return Session(
+        SharedFrames(source),
+        store,
+        annotator,
+        Path(video).name,
+        schema_path(folder),
+        settings,
+        config or TrackConfig(),
+    )
