@@ -29,6 +29,12 @@ def _fmt_time(seconds: float) -> str:
     return f"{h}:{m:02d}:{s:02d}" if h else f"{m}:{s:02d}"
 
 
+def _fmt_stamp(seconds: float) -> str:
+    """A video time stamp, m:ss.cc."""
+    m, s = divmod(seconds, 60)
+    return f"{int(m)}:{s:05.2f}"
+
+
 class LabelScreen(Screen):
     """Label one video."""
 
@@ -86,7 +92,7 @@ class LabelScreen(Screen):
         lab = s.current()
         src = lab.source if lab else "unlabeled"
         text = (
-            f" frame {s.frame}/{n - 1} {_fmt_time(t)} [{src}] | labeled "
+            f" frame {s.frame}/{n - 1} {_fmt_stamp(t)} [{src}] | labeled "
             f"{s.labeled_fraction():.0%} | keyframes {len(s.labels.keyframes())} | {state} | "
             f"width {s.shape.max_width:.0f} | blend {'on' if s.settings.blend else 'off'} | "
             f"{s.annotator} {_fmt_time(s.timer.total)}"
