@@ -1,0 +1,405 @@
+"""Batch tools: agreement, sweep and knee, statistics, export, overlay — each against an
+independent computation."""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+import scipy.stats
+from PIL import Image
+
+from tuilabel.cli import main
+from tuilabel.core.agreement import frame_areas, shapely_areas
+from tuilabel.core.geometry import PathShape, rasterize
+from tuilabel.core.labels import FrameLabel, Labels, write_labels
+from tuilabel.core.schema import SchemaRow, write_schema
+from tuilabel.tools import stats as st
+from tuilabel.tools.agree import find_knee, parse_widths, read_table
+from tuilabel.tools.pairs import video_key
+
+THESIS_38 = [
+    (100, 0.3183),
+    (125, 0.3745),
+    (150, 0.4246),
+    (175, 0.4652),
+    (200, 0.5020),
+    (225, 0.5324),
+    (250, 0.5604),
+    (275, 0.5840),
+    (300, 0.6060),
+    (325, 0.6246),
+    (350, 0.6422),
+    (375, 0.6574),
+    (400, 0.6718),
+    (425, 0.6843),
+    (450, 0.6964),
+    (475, 0.7069),
+    (500, 0.7172),
+    (525, 0.7262),
+    (550, 0.7350),
+    (575, 0.7428),
+    (600, 0.7505),
+]
+
+
+# --------------------------------------------------------------------------- IoU
+
+
+@pytest.mark.parametrize("d", [0.0, 50.0, 120.0, 400.0])
+def test_intersection_of_two_parallel_lines_hand_worked(d):
+    # Two vertical lines d apart; width 300 at the bottom, 0 at the horizon 150. Row y has
+    # intervals of width w(y) = a (y - 150), a = 300/570, that overlap by max(0, w(y) - d).
+    a = 300 / 570
+    u0 = min(d / a, 570)
+    expect = a / 2 * (570**2 - u0**2) - d * (570 - u0)
+    la = np.array([[640.0, 720], [640, 150]])
+    lb = la + [d, 0]
+    res = frame_areas([([la], [lb])], [300], (1280, 720), 150)
+    assert res.inter[0, 0] == pytest.approx(expect, rel=1e-12, abs=1e-9)
+    assert res.area_a[0, 0] == pytest.approx(0.5 * 300 * 570)
+    iou = expect / (2 * 0.5 * 300 * 570 - expect)
+    assert res.iou()[0, 0] == pytest.approx(iou)
+
+
+def _random_frames(rng, n):
+    frames = []
+    for i in range(n):
+        k = int(rng.integers(2, 11))
+        ys = np.sort(rng.uniform(130, 720, k))[::-1]
+        if i % 5 == 0:
+            ys = rng.uniform(100, 720, k)  # folds back: the exact polygon fallback
+        xs = rng.uniform(-50, 1330) + np.cumsum(rng.normal(0, 90, k))  # edges too
+        a = np.column_stack([xs, ys])
+        b = a + rng.normal(0, 40, a.shape)
+        b = b[np.argsort(-b[:, 1])] if i % 5 else b
+        pa, pb = [a], [b]
+        if i % 11 == 0:
+            pb = [b, b + [300, 0]]  # two paths in one frame
+        if i % 13 == 0:
+            pa = []  # one annotator left the frame unlabeled
+        frames.append((pa, pb))
+    return frames
+
+
+def test_areas_equal_shapely_on_random_lines_including_curving_and_clipped():
+    rng = np.random.default_rng(42)
+    frames = _random_frames(rng, 120)
+    widths = [100, 250, 300, 475, 600]
+    res = frame_areas(frames, widths, (1280, 720), 150)
+    for i, (a, b) in enumerate(frames):
+        for j, w in enumerate(widths):
+            ra, rb, ri = shapely_areas(a, b, PathShape((1280, 720), 150, float(w)))
+            assert res.area_a[i, j] == pytest.approx(ra, abs=1e-6)
+            assert res.area_b[i, j] == pytest.approx(rb, abs=1e-6)
+            assert res.inter[i, j] == pytest.approx(ri, abs=1e-6)
+
+
+def test_empty_union_counts_zero_or_is_skipped():
+    above = np.array([[600.0, 140], [610, 100]])  # wholly above the horizon
+    res = frame_areas([([above], [above])], [300], (1280, 720), 150)
+    assert res.iou("zero")[0, 0] == 0.0 and np.isnan(res.iou("skip")[0, 0])
+
+
+# --------------------------------------------------------------------------- knee & widths
+
+
+def test_knee_of_thesis_table_3_8():
+    xs, ys = np.array(THESIS_38).T
+    assert find_knee(xs, ys) == (300.0, pytest.approx(0.6060))
+
+
+def test_knee_command_on_the_thesis_table(tmp_path, capsys):
+    f = tmp_path / "t.csv"
+    f.write_text("width,iou\n" + "".join(f"{w},{i}\n" for w, i in THESIS_38))
+    assert main(["knee", str(f)]) == 0
+    assert capsys.readouterr().out.splitlines()[0] == "knee: width 300, IoU 0.6060"
+    assert read_table(f)[0][0] == 100
+
+
+def test_bad_tables_and_widths(tmp_path, capsys):
+    f = tmp_path / "t.csv"
+    f.write_text("width,iou\n100,0.3\n125,abc\n150,0.5\n")
+    assert main(["knee", str(f)]) == 2
+    assert "t.csv:3: expected two numbers" in capsys.readouterr().err
+    assert list(parse_widths("100:200:50")) == [100, 150, 200]
+    assert list(parse_widths("300,400")) == [300, 400]
+    with pytest.raises(Exception, match="LO:HI:STEP"):
+        parse_widths("100-600")
+
+
+# --------------------------------------------------------------------------- agree & sweep
+
+
+@pytest.fixture
+def two_annotators(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir()
+    b.mkdir()
+    la, lb = Labels(), Labels()
+    for f in range(6):
+        line = np.array([[640.0 + 3 * f, 719], [630, 400], [620, 200]])
+        la.set(f, FrameLabel.single(line))
+        lb.set(f, FrameLabel.single(line + [20, 0]))
+    lb.set(6, FrameLabel.single([[100.0, 700], [120, 300]]))  # only B labeled frame 6
+    write_labels(a / "walk.ann.labels.csv", la)
+    write_labels(b / "walk.bob.labels.csv", lb)
+    write_labels(a / "other.ann.labels.csv", la)  # no partner
+    return a, b
+
+
+def test_agree_folders_paired_by_video(two_annotators, tmp_path, capsys):
+    a, b = two_annotators
+    out = tmp_path / "pf.csv"
+    assert main(["agree", str(a), str(b), "--per-frame", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "unpaired:" in text and "other.ann.labels.csv" in text
+    rows = out.read_text().splitlines()
+    assert rows[0] == "video,frame,iou,area_a,area_b,intersection,union"
+    assert len(rows) == 1 + 7 and rows[-1].startswith("walk,6,0.000000")
+    # Independent check of one frame by polygons:
+    shape = PathShape.for_size((1280, 720))
+    la = np.array([[640.0, 719], [630, 400], [620, 200]])
+    ra, rb, ri = shapely_areas([la], [la + [20, 0]], shape)
+    assert float(rows[1].split(",")[2]) == pytest.approx(ri / (ra + rb - ri), abs=1e-6)
+    mean = (6 * ri / (ra + rb - ri)) / 7
+    assert f"mean IoU {mean:.4f} over 7 frames" in text
+
+
+def test_agree_skip_empty_and_bad_input(two_annotators, tmp_path, capsys):
+    a, b = two_annotators
+    assert main(["agree", str(a / "walk.ann.labels.csv"), str(tmp_path / "nope.csv")]) == 2
+    assert "no such label file" in capsys.readouterr().err
+    assert main(["agree", str(a / "walk.ann.labels.csv"), str(b)]) == 2
+    assert "two label files, or two folders" in capsys.readouterr().err
+
+
+def test_sweep_writes_table_plot_and_knee(two_annotators, tmp_path, capsys):
+    a, b = two_annotators
+    table, plot = tmp_path / "s.csv", tmp_path / "s.png"
+    assert (
+        main(
+            [
+                "sweep",
+                str(a),
+                str(b),
+                "--widths",
+                "100:600:100",
+                "-o",
+                str(table),
+                "--plot",
+                str(plot),
+            ]
+        )
+        == 0
+    )
+    out = capsys.readouterr().out
+    assert "knee:" in out
+    rows = table.read_text().splitlines()
+    assert rows[0] == "width,iou" and len(rows) == 7
+    ious = [float(r.split(",")[1]) for r in rows[1:]]
+    assert ious == sorted(ious)  # wider paths agree more
+    assert Image.open(plot).size[0] > 300
+
+
+def test_video_keys():
+    from pathlib import Path
+
+    assert video_key(Path("walk.2.ann.labels.csv")) == "walk.2"
+    assert video_key(Path("walk.csv")) == "walk"
+
+
+# --------------------------------------------------------------------------- stats
+
+
+def _schema(tmp_path):
+    rows = []
+    minutes = {"l1": [3.0, 5.5, 6.0, 9.5, 15.0], "l2": [1.0, 5.0, 5.2, 4.4]}
+    issues = {
+        "l1": [(), ("glare",), ("glare", "curves"), (), ("motion_blur",)],
+        "l2": [(), (), ("short_path",), ("glare",)],
+    }
+    for who, ms in minutes.items():
+        for i, m in enumerate(ms):
+            rows.append(SchemaRow(who, f"v{i}.mp4", 900, 900, 20, m * 60, issues[who][i]))
+    f = tmp_path / "schema.csv"
+    write_schema(f, rows)
+    return f, minutes
+
+
+def test_statistics_against_numpy_and_scipy(tmp_path):
+    f, minutes = _schema(tmp_path)
+    data = st.by_annotator(st.load_rows([f]))
+    t = st.time_table(data).set_index("annotator")
+    for who, ms in minutes.items():
+        x = np.array(ms)
+        assert t.loc[who, "mean_min"] == pytest.approx(x.mean())
+        assert t.loc[who, "median_min"] == pytest.approx(np.median(x))
+        assert t.loc[who, "sd_min"] == pytest.approx(x.std(ddof=1))
+        assert t.loc[who, "seconds_per_frame"] == pytest.approx(x.sum() * 60 / (900 * len(x)))
+        n = len(x)
+        # scipy's (biased) skew divides by the population sd; the thesis by the sample sd.
+        assert st.fisher_pearson(x) == pytest.approx(
+            scipy.stats.skew(x, bias=True) * ((n - 1) / n) ** 1.5
+        )
+        assert st.pearson2(x) == pytest.approx(3 * (x.mean() - np.median(x)) / x.std(ddof=1))
+
+
+def test_pearson2_reproduces_thesis_table_3_3_from_table_3_2():
+    # Table 3.2: labeler 1 mean 6.14, median 5.56, sd 2.62 -> Table 3.3 gives 0.658
+    # (rounded inputs: 0.664); labeler 2: 4.69, 5.00, 1.73 -> -0.535 (-0.538).
+    assert 3 * (6.14 - 5.56) / 2.62 == pytest.approx(0.658, abs=0.01)
+    assert 3 * (4.69 - 5.00) / 1.73 == pytest.approx(-0.535, abs=0.01)
+
+
+def test_issue_tables(tmp_path):
+    f, _ = _schema(tmp_path)
+    data = st.by_annotator(st.load_rows([f]))
+    freq = st.issue_table(data).set_index("annotator")
+    assert freq.loc["l1", "Glare"] == pytest.approx(40.0)
+    assert freq.loc["l1", "No Issues"] == pytest.approx(40.0)
+    assert freq.loc["l2", "Short path"] == pytest.approx(25.0)
+    times = st.issue_time_table(data).set_index("group")
+    assert times.loc["No Issues", "l1"] == pytest.approx((3.0 + 9.5) / 2)
+    assert times.loc["Has Glare", "l1"] == pytest.approx((5.5 + 6.0) / 2)
+    assert math.isnan(times.loc["Has Curves", "l2"])  # never reported: NA
+
+
+def test_stats_command_writes_report(tmp_path, capsys):
+    f, _ = _schema(tmp_path)
+    rep = tmp_path / "rep"
+    assert main(["stats", str(f), "-o", str(rep)]) == 0
+    out = capsys.readouterr().out
+    assert "Table 3.2" in out and "NA" in out and "#" in out
+    assert {p.name for p in rep.iterdir()} >= {
+        "time.csv",
+        "skewness.csv",
+        "issues.csv",
+        "issue_time.csv",
+        "hist_l1.png",
+        "hist_l2.png",
+    }
+    assert main(["stats", str(tmp_path / "none.csv")]) == 2
+
+
+# --------------------------------------------------------------------------- export & overlay
+
+
+@pytest.fixture
+def dataset(tmp_path):
+    from conftest import noise_frames, write_video
+
+    vids = tmp_path / "videos"
+    vids.mkdir()
+    for name in ("walk1", "walk2"):
+        write_video(vids / f"{name}.mp4", noise_frames(12))
+        lab = Labels()
+        for f in (0, 3, 7):
+            lab.set(f, FrameLabel.single([[160.0 + f, 239], [150, 150], [140, 90]]))
+        write_labels(vids / f"{name}.ann.labels.csv", lab)
+    return vids
+
+
+def _check_export(out, vids):
+    manifest = (out / "manifest.csv").read_text().splitlines()
+    assert manifest[0] == "video,frame,image,mask,mask_area" and len(manifest) == 1 + 6
+    shape = PathShape.for_size((320, 240))
+    for row in manifest[1:]:
+        video, frame, image, mask, area = row.split(",")
+        m = Image.open(out / mask)
+        assert m.mode == "1"  # bilevel PNG
+        mm = cv2.imread(str(out / mask), cv2.IMREAD_GRAYSCALE)
+        assert set(np.unique(mm)) <= {0, 255}
+        expect = rasterize([np.array([[160.0 + int(frame), 239], [150, 150], [140, 90]])], shape)
+        assert np.array_equal(mm, expect) and int(area) == (expect > 0).sum()
+        img = cv2.imread(str(out / image))
+        src = cv2.VideoCapture(str(vids / f"{video}.mp4"))
+        for _ in range(int(frame) + 1):
+            ok, ref = src.read()
+        assert img.shape == ref.shape and np.abs(img.astype(int) - ref).mean() < 3
+
+
+def test_export_masks_equal_rasterised_polygons_and_resume(dataset, tmp_path, capsys):
+    out = tmp_path / "ds"
+    assert main(["export", str(dataset), str(dataset), "-o", str(out), "--workers", "2"]) == 0
+    _check_export(out, dataset)
+    stamp = {p: p.stat().st_mtime_ns for p in out.rglob("*.png")}
+    assert main(["export", str(dataset), str(dataset), "-o", str(out)]) == 0  # resumable
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("*.png")} == stamp
+    (out / "masks" / "walk1" / "000003.png").unlink()
+    assert main(["export", str(dataset), str(dataset), "-o", str(out), "--workers", "1"]) == 0
+    _check_export(out, dataset)
+
+
+def test_export_on_a_local_dask_cluster(dataset, tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    from tuilabel.tools.export import plan, run_export
+
+    out = tmp_path / "ds"
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        run_export(plan(dataset, dataset, out, None, "png"), scheduler=cluster.scheduler_address)
+    _check_export(out, dataset)
+
+
+def test_export_needs_one_annotator(dataset, tmp_path, capsys):
+    write_labels(
+        dataset / "walk1.bob.labels.csv", Labels({0: FrameLabel.single([[100.0, 200], [110, 120]])})
+    )
+    assert main(["export", str(dataset), str(dataset), "-o", str(tmp_path / "x")]) == 2
+    assert "choose one annotator with --annotator" in capsys.readouterr().err
+    assert (
+        main(
+            [
+                "export",
+                str(dataset),
+                str(dataset),
+                "-o",
+                str(tmp_path / "x"),
+                "--annotator",
+                "bob",
+                "--workers",
+                "1",
+            ]
+        )
+        == 0
+    )
+
+
+def test_overlay_frames_and_video(dataset, tmp_path, capsys):
+    from tuilabel.core.frames import open_frames
+
+    v, a = dataset / "walk1.mp4", dataset / "walk1.ann.labels.csv"
+    frames = tmp_path / "ov"
+    assert main(["overlay", str(v), str(a), str(a), "--frames", str(frames)]) == 0
+    assert len(list(frames.glob("*.png"))) == 12
+    img = cv2.imread(str(frames / "000003.png"))
+    mask = (
+        rasterize([np.array([[163.0, 239], [150, 150], [140, 90]])], PathShape.for_size((320, 240)))
+        > 0
+    )
+    # A and B identical: the polygon is all overlap colour (magenta-ish: blue and red high).
+    inside = img[mask & (np.arange(240)[:, None] > 200)].mean(0)
+    assert inside[0] > 90 and inside[2] > 90
+    out = tmp_path / "ov.mp4"
+    assert main(["overlay", str(v), str(a), "-o", str(out)]) == 0
+    assert open_frames(out).info.frame_count == 12
+    assert main(["overlay", str(v), str(a)]) == 2
+
+
+def test_general_route_equals_shapely_on_folding_lines_near_the_edges():
+    from tuilabel.core.agreement import _general_areas
+
+    rng = np.random.default_rng(3)
+    widths = np.array([100.0, 300.0, 600.0])
+    for _ in range(60):
+        k = int(rng.integers(3, 9))
+        a = np.column_stack([rng.uniform(-100, 1380, k), rng.uniform(100, 720, k)])
+        b = np.column_stack([rng.uniform(0, 1280, k), rng.uniform(100, 720, k)])
+        got = _general_areas([a], [b, a[::-1] + 15], widths, (1280, 720), 150)
+        for j, w in enumerate(widths):
+            ref = shapely_areas([a], [b, a[::-1] + 15], PathShape((1280, 720), 150, w))
+            assert np.allclose([g[j] for g in got], ref, atol=1e-6)

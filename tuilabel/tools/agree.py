@@ -1,0 +1,244 @@
+"""Inter-rater agreement (IoU per frame) and the width sweep with its knee."""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..core.agreement import frame_areas
+from ..core.errors import TuilabelError
+from ..core.geometry import REF_SIZE_WH, PathShape
+from ..core.labels import Labels, atomic_write_text, read_labels
+from .pairs import Pair, find_video, video_size
+
+
+@dataclass
+class VideoAgreement:
+    key: str
+    size_wh: tuple[int, int]
+    horizon: float
+    frames: np.ndarray  # frame indices compared
+    area_a: np.ndarray  # (F, W)
+    area_b: np.ndarray
+    inter: np.ndarray
+    iou: np.ndarray  # (F, W), NaN where skipped
+
+
+def _frames(la: Labels, lb: Labels) -> list[int]:
+    """Frames compared: labeled by either annotator (one without a label scores 0)."""
+    return sorted(set(la.frames) | set(lb.frames))
+
+
+def load_pair(pair: Pair, size: tuple[int, int] | None, horizon: float | None):
+    video = find_video(pair.key, [pair.a.parent, pair.b.parent])
+    size_wh = video_size(video, size or REF_SIZE_WH)  # the video's own size when found
+    la, lb = read_labels(pair.a, size_wh), read_labels(pair.b, size_wh)
+    hz = horizon if horizon is not None else PathShape.for_size(size_wh).horizon
+    return la, lb, size_wh, hz
+
+
+def agree_pair(
+    pair: Pair,
+    widths: Sequence[float],
+    size: tuple[int, int] | None = None,
+    horizon: float | None = None,
+    empty: str = "zero",
+) -> VideoAgreement:
+    la, lb, size_wh, hz = load_pair(pair, size, horizon)
+    frames = _frames(la, lb)
+    data = [
+        (
+            [p.xy for p in la.frames[f].paths] if f in la else [],
+            [p.xy for p in lb.frames[f].paths] if f in lb else [],
+        )
+        for f in frames
+    ]
+    areas = frame_areas(data, widths, size_wh, hz)
+    return VideoAgreement(
+        pair.key,
+        size_wh,
+        hz,
+        np.array(frames, int),
+        areas.area_a,
+        areas.area_b,
+        areas.inter,
+        areas.iou(empty),
+    )
+
+
+def agree_all(
+    pairs: list[Pair],
+    widths: Sequence[float],
+    size=None,
+    horizon=None,
+    empty: str = "zero",
+    progress: Callable[[int, int], None] | None = None,
+) -> list[VideoAgreement]:
+    out = []
+    for i, p in enumerate(pairs):
+        out.append(agree_pair(p, widths, size, horizon, empty))
+        if progress is not None:
+            progress(i + 1, len(pairs))
+    return out
+
+
+def total_iou(results: list[VideoAgreement]) -> np.ndarray:
+    """Mean IoU over all frames of all videos, per width (skipped frames left out)."""
+    if not results:
+        return np.array([])
+    allf = np.concatenate([r.iou for r in results], axis=0)
+    with np.errstate(invalid="ignore"):
+        return np.nanmean(allf, axis=0) if len(allf) else np.full(allf.shape[1], np.nan)
+
+
+def per_frame_csv(results: list[VideoAgreement], width_idx: int = 0) -> str:
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(["video", "frame", "iou", "area_a", "area_b", "intersection", "union"])
+    for r in results:
+        for k, f in enumerate(r.frames):
+            iou = r.iou[k, width_idx]
+            a, b, i = r.area_a[k, width_idx], r.area_b[k, width_idx], r.inter[k, width_idx]
+            w.writerow(
+                [
+                    r.key,
+                    int(f),
+                    "" if np.isnan(iou) else f"{iou:.6f}",
+                    f"{a:.3f}",
+                    f"{b:.3f}",
+                    f"{i:.3f}",
+                    f"{a + b - i:.3f}",
+                ]
+            )
+    return out.getvalue()
+
+
+# --------------------------------------------------------------------------- widths & knee
+
+
+def parse_widths(text: str) -> np.ndarray:
+    """``100:600:25`` (inclusive) or ``100,200,300``."""
+    try:
+        if ":" in text:
+            lo, hi, step = (float(v) for v in text.split(":"))
+            if step <= 0 or hi < lo:
+                raise ValueError
+            return np.arange(lo, hi + step / 2, step)
+        vals = np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        raise TuilabelError(
+            f"--widths {text!r}: expected LO:HI:STEP (e.g. 100:600:25) or a "
+            "comma-separated list of positive widths"
+        ) from None
+    if (vals <= 0).any():
+        raise TuilabelError(f"--widths {text!r}: widths must be > 0")
+    return vals
+
+
+def read_table(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """A two-column (width, iou) CSV, header optional."""
+    try:
+        rows = list(csv.reader(Path(path).read_text(encoding="utf-8-sig").splitlines()))
+    except FileNotFoundError:
+        raise TuilabelError(f"{path}: no such table") from None
+    xs, ys = [], []
+    for line, row in enumerate(rows, start=1):
+        row = [c.strip() for c in row if c.strip()]
+        if not row:
+            continue
+        try:
+            x, y = float(row[0]), float(row[1])
+        except (ValueError, IndexError):
+            if line == 1:
+                continue  # a header
+            raise TuilabelError(
+                f"{path}:{line}: expected two numbers (width, iou), got {','.join(row)!r}"
+            ) from None
+        xs.append(x)
+        ys.append(y)
+    if len(xs) < 3:
+        raise TuilabelError(f"{path}: a knee needs at least 3 rows, found {len(xs)}")
+    order = np.argsort(xs)
+    return np.array(xs)[order], np.array(ys)[order]
+
+
+def find_knee(widths: np.ndarray, ious: np.ndarray) -> tuple[float, float] | None:
+    """The knee of an increasing, concave curve (kneed, as the thesis did)."""
+    from kneed import KneeLocator
+
+    k = KneeLocator(list(widths), list(ious), curve="concave", direction="increasing")
+    if k.knee is None:
+        return None
+    return float(k.knee), float(ious[list(widths).index(k.knee)])
+
+
+def table_csv(widths: np.ndarray, ious: np.ndarray) -> str:
+    return "width,iou\n" + "".join(f"{w:g},{i:.4f}\n" for w, i in zip(widths, ious, strict=True))
+
+
+def ascii_curve(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    knee: tuple[float, float] | None,
+    width: int = 60,
+    height: int = 12,
+) -> str:
+    """The curve drawn with characters, for the terminal."""
+    grid = [[" "] * width for _ in range(height)]
+    x0, x1 = float(xs.min()), float(xs.max())
+    y0, y1 = float(np.nanmin(ys)), float(np.nanmax(ys))
+    span_x, span_y = (x1 - x0) or 1, (y1 - y0) or 1
+    for x, y in zip(xs, ys, strict=True):
+        c = int(round((x - x0) / span_x * (width - 1)))
+        r = height - 1 - int(round((y - y0) / span_y * (height - 1)))
+        grid[r][c] = "*"
+    if knee is not None:
+        c = int(round((knee[0] - x0) / span_x * (width - 1)))
+        for r in range(height):
+            if grid[r][c] == " ":
+                grid[r][c] = "|"
+        r = height - 1 - int(round((knee[1] - y0) / span_y * (height - 1)))
+        grid[r][c] = "K"
+    lines = [f"{y1:6.3f} +" + "".join(grid[0])]
+    lines += ["       |" + "".join(row) for row in grid[1:-1]]
+    lines += [f"{y0:6.3f} +" + "".join(grid[-1])]
+    lines += ["        " + f"{x0:<10g}" + " " * (width - 20) + f"{x1:>10g}"]
+    return "\n".join(lines)
+
+
+def plot_png(path: Path, xs, ys, knee, title="IoU against max width") -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
+    ax.plot(xs, ys, "o-", color="#1f77b4")
+    if knee is not None:
+        ax.axvline(knee[0], color="#d62728", ls="--", lw=1)
+        ax.plot(
+            [knee[0]],
+            [knee[1]],
+            "o",
+            color="#d62728",
+            label=f"knee: {knee[0]:g} px, IoU {knee[1]:.4f}",
+        )
+        ax.legend(loc="lower right")
+    ax.set_xlabel("max width (px)")
+    ax.set_ylabel("IoU")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    fig.savefig(tmp)
+    plt.close(fig)
+    tmp.replace(path)
+
+
+def write_text(path: Path, text: str) -> None:
+    atomic_write_text(path, text)

@@ -1,0 +1,194 @@
+"""Dataset export: every labeled frame as an image and a binary path mask.
+
+Layout (the thesis's figure 2.12, one folder per video)::
+
+    DATASET/
+      images/VIDEO/000123.jpg     the frame, as decoded while labeling
+      masks/VIDEO/000123.png      1-bit PNG: 255 inside the path polygon, 0 outside
+      manifest.csv                video,frame,image,mask,mask_area  (paths relative)
+
+Every file is written to a temporary name and renamed, so an existing file is complete: a
+second run skips them (resumable, idempotent). Videos are exported in parallel by a process
+pool, or by a Dask cluster (``--scheduler``).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+from PIL import Image
+
+from ..core.errors import TuilabelError
+from ..core.frames import VIDEO_SUFFIXES, open_frames
+from ..core.geometry import PathShape, rasterize
+from ..core.labels import atomic_write_text, read_labels
+from .pairs import annotator_of, label_files, video_key
+
+MANIFEST_COLUMNS = ("video", "frame", "image", "mask", "mask_area")
+
+
+@dataclass(frozen=True)
+class Job:
+    video: str
+    labels: str
+    out: str
+    width: float | None
+    image_format: str
+
+
+def plan(
+    videos: Path,
+    labels: Path,
+    out: Path,
+    width: float | None,
+    image_format: str,
+    annotator: str | None = None,
+) -> list[Job]:
+    """One job per (video, label file)."""
+    videos, labels = Path(videos), Path(labels)
+    if not videos.exists():
+        raise TuilabelError(f"{videos}: no such video or folder")
+    if not labels.exists():
+        raise TuilabelError(f"{labels}: no such label file or folder")
+    if videos.is_file():
+        if labels.is_dir():
+            cands = [f for f in label_files(labels) if video_key(f) == videos.stem]
+            labels = _pick(videos.stem, cands, annotator, labels)
+        return [Job(str(videos), str(labels), str(out), width, image_format)]
+    if labels.is_file():
+        raise TuilabelError(f"{labels} is one label file: give one video, not the folder {videos}")
+    by_key: dict[str, list[Path]] = {}
+    for f in label_files(labels):
+        by_key.setdefault(video_key(f), []).append(f)
+    jobs = []
+    for v in sorted(p for p in videos.iterdir() if p.suffix.lower() in VIDEO_SUFFIXES):
+        cands = by_key.get(v.stem, [])
+        if annotator is not None:  # a folder: videos this annotator did not label are skipped
+            cands = [c for c in cands if annotator_of(c) == annotator]
+        if cands:
+            f = _pick(v.stem, cands, annotator, labels)
+            jobs.append(Job(str(v), str(f), str(out), width, image_format))
+    if not jobs:
+        raise TuilabelError(f"{labels}: no label file matches a video in {videos}")
+    return jobs
+
+
+def _pick(key: str, cands: list[Path], annotator: str | None, where: Path) -> Path:
+    if annotator is not None:
+        cands = [c for c in cands if annotator_of(c) == annotator]
+    if not cands:
+        raise TuilabelError(
+            f"{where}: no label file for video {key!r}" + (f" by {annotator}" if annotator else "")
+        )
+    if len(cands) > 1:
+        names = ", ".join(c.name for c in cands)
+        raise TuilabelError(
+            f"{where}: several label files for video {key!r} ({names}); "
+            "choose one annotator with --annotator"
+        )
+    return cands[0]
+
+
+def _write_atomic(path: Path, write: Callable[[Path], None]) -> None:
+    tmp = path.with_name(f".{path.stem}.partial{path.suffix}")
+    write(tmp)
+    os.replace(tmp, path)
+
+
+def export_video(job: Job) -> list[tuple]:
+    """Export one video's labeled frames; returns its manifest rows. Skips complete files."""
+    out = Path(job.out)
+    key = Path(job.video).stem
+    img_dir, mask_dir = out / "images" / key, out / "masks" / key
+    img_dir.mkdir(parents=True, exist_ok=True)
+    mask_dir.mkdir(parents=True, exist_ok=True)
+    rows = []
+    with open_frames(job.video) as src:
+        size = src.info.size_wh
+        labels = read_labels(job.labels, size)
+        shape = PathShape.for_size(size, max_width=job.width)
+        for f in sorted(labels.frames):
+            if f >= src.info.frame_count:
+                raise TuilabelError(
+                    f"{job.labels}: frame {f} is past the end of {job.video} "
+                    f"({src.info.frame_count} frames)"
+                )
+            img_path = img_dir / f"{f:06d}.{job.image_format}"
+            mask_path = mask_dir / f"{f:06d}.png"
+            mask = rasterize([p.xy for p in labels[f].paths], shape) > 0
+            if not img_path.exists():
+                frame = src.read(f)
+                params = [cv2.IMWRITE_JPEG_QUALITY, 95] if job.image_format == "jpg" else []
+                _write_atomic(img_path, lambda p, fr=frame, prm=params: _imwrite(p, fr, prm))
+            if not mask_path.exists():
+                _write_atomic(mask_path, lambda p, m=mask: Image.fromarray(m).save(p, "PNG"))
+            rows.append(
+                (
+                    key,
+                    f,
+                    str(img_path.relative_to(out)),
+                    str(mask_path.relative_to(out)),
+                    int(mask.sum()),
+                )
+            )
+    return rows
+
+
+def _imwrite(path: Path, frame: np.ndarray, params) -> None:
+    ext = ".jpg" if path.suffix == ".jpg" else ".png"
+    ok, buf = cv2.imencode(ext, frame, params)
+    if not ok:
+        raise TuilabelError(f"{path}: could not encode the frame")
+    path.write_bytes(buf.tobytes())
+
+
+def run_export(
+    jobs: list[Job],
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Path:
+    """Run the jobs and write the manifest; returns its path."""
+    out = Path(jobs[0].out)
+    out.mkdir(parents=True, exist_ok=True)
+    results: list[list[tuple]] = []
+    if scheduler:
+        try:
+            from dask.distributed import Client
+            from dask.distributed import as_completed as dask_completed
+        except ImportError:
+            raise TuilabelError("--scheduler needs Dask: pip install 'tuilabel[dask]'") from None
+        with Client(scheduler) as client:
+            futures = client.map(export_video, jobs, pure=False)
+            for i, fut in enumerate(dask_completed(futures), start=1):
+                results.append(fut.result())
+                if progress is not None:
+                    progress(i, len(jobs))
+    elif (workers or 0) == 1 or len(jobs) == 1:
+        for i, job in enumerate(jobs, start=1):
+            results.append(export_video(job))
+            if progress is not None:
+                progress(i, len(jobs))
+    else:
+        with ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
+            futs = [pool.submit(export_video, j) for j in jobs]
+            for i, fut in enumerate(as_completed(futs), start=1):
+                results.append(fut.result())
+                if progress is not None:
+                    progress(i, len(jobs))
+    rows = sorted(r for part in results for r in part)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(MANIFEST_COLUMNS)
+    w.writerows(rows)
+    manifest = out / "manifest.csv"
+    atomic_write_text(manifest, buf.getvalue())
+    return manifest
