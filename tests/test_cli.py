@@ -102,3 +102,11 @@ def test_help_lists_subcommands():
         [sys.executable, "-m", "tuilabel", "--help"], capture_output=True, text=True, check=True
     ).stdout
     assert "track" in out
+
+
+def test_track_robust_and_thesis_flags(labeled, capsys):
+    video, f = labeled
+    assert main(["track", str(video), "--labels", str(f), "--frames", "8", "--robust"]) == 0
+    assert len(read_labels(f)) == 9
+    assert main(["track", str(video), "--labels", str(f), "--thesis", "--robust"]) == 2
+    assert "exclude each other" in capsys.readouterr().err

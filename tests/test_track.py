@@ -362,3 +362,83 @@ def test_backward_blend_needs_a_keyframe_and_skips_neighbours(walk):
     labels.set(3, _line().with_source("tracked"))
     with pytest.raises(TrackingError, match="not a manual keyframe"):
         backward_blend(walk, labels, 3, CFG)
+
+
+# --------------------------------------------------------------------------- robust tracker
+
+
+def test_robust_tracker_follows_the_ground_where_point_lk_stops():
+    from tuilabel.synth import TrailWalk, WalkSpec
+    from tuilabel.synth.annotator import distance_to_polyline, resample
+
+    spec = WalkSpec(seconds=1.4, size_wh=(640, 360), seed=7, curves=True)
+    walk = TrailWalk(spec)
+    src = ArrayFrames([walk.frame(k) for k in range(spec.n_frames)])
+    dense = {k: walk.truth_line(k, n_points=300) for k in range(spec.n_frames)}
+    start = FrameLabel.single(resample(dense[0], 7))
+    robust = propagate(src, 0, start, 40, TrackConfig.robust())
+    assert robust.stop is None and len(robust.frames) == 40
+    err = np.concatenate(
+        [distance_to_polyline(robust.frames[k].paths[0].xy[1:-1], dense[k]) for k in range(1, 41)]
+    )
+    assert np.median(err) < 1.5, np.median(err)  # the inner points stay on the trail
+    # The thesis's rule stops where the second point comes down to the first one's height;
+    # the robust tracker drops the first point there and goes on.
+    plain = propagate(src, 0, start, 40, TrackConfig())
+    assert plain.stop is not None and plain.last_frame < 40
+    assert len(robust.frames[40].paths[0]) < 7
+
+
+def test_robust_tracker_stops_when_the_ground_is_lost():
+    frames = noise_frames(12, size_wh=(320, 240))
+    for k in range(6, 12):
+        frames[k] = np.full_like(frames[k], 120)
+    run = propagate(
+        ArrayFrames(frames),
+        0,
+        FrameLabel.single([(160, 230), (165, 150)]),
+        10,
+        TrackConfig.robust(),
+    )
+    assert run.stop.frame == 6 and run.stop.reason == LOST
+    assert "ground" in run.stop.detail
+
+
+def test_bottom_rule_drop_makes_the_second_point_the_first():
+    from dataclasses import replace
+
+    cfg = replace(CFG, bottom_rule="drop")
+    res = apply_boundary_rules(
+        np.array([(640, 700), (650, 700.5), (660, 400)], float),
+        (4, 5, 6),
+        np.ones(3, bool),
+        GEOM,
+        cfg,
+    )
+    assert res.ids == (5, 6) and not res.same_height
+
+
+def test_blend_past_ten_points_keeps_shared_then_forward_points():
+    fwd = PathLabel.from_xy([(0, 700 - 50 * i) for i in range(8)], range(8), "tracked")
+    bwd = PathLabel.from_xy(
+        [(4, 700 - 50 * i) for i in range(4, 8)] + [(9, 300), (9, 280), (9, 260), (9, 240)],
+        [4, 5, 6, 7, 20, 21, 22, 23],
+        "tracked",
+    )
+    out = blend_paths(fwd, bwd, 0.5, 0.5)
+    assert len(out) == 10
+    assert set(out.ids) == set(range(8)) | {20, 21}  # two of the four carried-back dropped
+
+
+def test_robust_tracker_reacquires_after_one_bad_frame():
+    frames = noise_frames(14, size_wh=(320, 240), drift=(0.5, 1.0))
+    frames[6] = np.full_like(frames[6], 250)  # a glare-white frame
+    start = FrameLabel.single([(160, 230), (165, 150), (170, 100)])
+    run = propagate(ArrayFrames(frames), 0, start, 12, TrackConfig.robust())
+    assert run.stop is None and sorted(run.frames) == list(range(1, 13))
+    # Frame 6 is interpolated between its neighbours; frame 12 is where the drift says.
+    p5, p6, p7 = (run.frames[k].paths[0].xy for k in (5, 6, 7))
+    assert p6 == pytest.approx((p5 + p7) / 2, abs=0.05)
+    assert run.frames[12].paths[0].xy[1:] == pytest.approx(
+        start.paths[0].xy[1:] + [6.0, 12.0], abs=0.5
+    )

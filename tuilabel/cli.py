@@ -117,6 +117,12 @@ def _add_track(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="the thesis's tracker exactly: plain LK, status only, no prediction",
     )
+    p.add_argument(
+        "--robust",
+        action="store_true",
+        help="move points by the local ground motion (many features, RANSAC); the first "
+        "point is dropped, not stopped at, when the second comes down to it",
+    )
     p.set_defaults(func=cmd_track)
 
 
@@ -125,7 +131,13 @@ def _track_config(args: argparse.Namespace):
 
     from .core.lk import TrackConfig
 
-    cfg = TrackConfig.thesis() if args.thesis else TrackConfig()
+    if args.thesis and args.robust:
+        raise TuilabelError("--thesis and --robust exclude each other")
+    cfg = (
+        TrackConfig.thesis()
+        if args.thesis
+        else (TrackConfig.robust() if args.robust else TrackConfig())
+    )
     changes = {}
     if args.no_fb_check:
         changes["fb_check"] = False
@@ -295,7 +307,13 @@ def _add_label(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="force 24-bit colour (SSH does not forward COLORTERM)",
     )
-    p.add_argument("--thesis", action="store_true", help="track with the thesis's tracker")
+    p.add_argument(
+        "--tracker",
+        choices=("robust", "points", "thesis"),
+        default="robust",
+        help="robust: points moved by the local ground motion (default); points: "
+        "each by its own LK window; thesis: the thesis's tracker exactly",
+    )
     p.set_defaults(func=cmd_label)
 
 
@@ -315,9 +333,8 @@ def cmd_label(args: argparse.Namespace) -> int:
     annotator = check_annotator(args.annotator or default_annotator())
     from .tui.app import make_app
 
-    app = make_app(
-        args.path, annotator, args.labels, config, TrackConfig.thesis() if args.thesis else None
-    )
+    tracker = {"robust": TrackConfig.robust, "points": TrackConfig, "thesis": TrackConfig.thesis}
+    app = make_app(args.path, annotator, args.labels, config, tracker[args.tracker]())
     app.run()
     return 0
 

@@ -43,11 +43,22 @@ class TrackConfig:
     predict_levels: int = 1
     #: When every point's last prediction was this close (px), try full resolution alone.
     fast_error: float = 1.0
+    #: "points": each label point by its own LK window (the thesis's way, made robust);
+    #: "ground": by the ground's motion around it (many features, RANSAC; see core.ground).
+    method: str = "points"
+    #: When the second point comes down to the first one's height: "stop" (the thesis:
+    #: readjust the points) or "drop" the first point and go on.
+    bottom_rule: str = "stop"
 
     @classmethod
     def thesis(cls) -> TrackConfig:
         """The thesis's tracker: plain pyramidal LK, its status as the only loss rule."""
         return cls(fb_check=False, predict=False)
+
+    @classmethod
+    def robust(cls) -> TrackConfig:
+        """Points moved by the local ground motion; the first point dropped at the bottom."""
+        return cls(method="ground", bottom_rule="drop")
 
     def __post_init__(self) -> None:
         if self.win_size < 3 or self.win_size % 2 == 0:
@@ -56,6 +67,10 @@ class TrackConfig:
             raise ValueError(f"max_level must be 0..8, got {self.max_level}")
         if self.fb_threshold <= 0:
             raise ValueError(f"fb_threshold must be > 0 px, got {self.fb_threshold}")
+        if self.method not in ("points", "ground"):
+            raise ValueError(f"method must be 'points' or 'ground', got {self.method!r}")
+        if self.bottom_rule not in ("stop", "drop"):
+            raise ValueError(f"bottom_rule must be 'stop' or 'drop', got {self.bottom_rule!r}")
 
 
 class Pyramid:

@@ -13,13 +13,14 @@ The numerics are pure functions (the LK step itself is in :mod:`tuilabel.core.lk
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from .errors import FrameDecodeError, TrackingError
 from .frames import FrameSource
 from .geometry import REF_HORIZON, REF_SIZE_WH
+from .ground import GroundState, ground_step
 from .labels import MAX_POINTS, FrameLabel, Labels, PathLabel
 from .lk import Patches, Pyramid, TrackConfig, lk_track_fb
 
@@ -181,6 +182,12 @@ def apply_boundary_rules(
         else:
             failed.append((int(pos[i]), FB_ERROR, f"{fb[i]:.2f} px > {config.fb_threshold:g}"))
     same = len(xy) >= 2 and xy[1, 1] >= xy[0, 1] - config.min_separation
+    if same and config.bottom_rule == "drop" and len(xy) >= 3 and not failed:
+        # The second point has come down to the bottom: it becomes the first.
+        xy, ids_t = xy[1:].copy(), ids_t[1:]
+        if xy[0, 1] >= geom.y_max:
+            xy[0] = slide_to_row(xy[0], xy[1], geom.y_max)
+        same = xy[1, 1] >= xy[0, 1] - config.min_separation
     return RuleResult(xy, ids_t, tuple(failed), bool(same))
 
 
@@ -244,6 +251,11 @@ def propagate(
         raise TrackingError(f"direction must be 1 or -1, got {direction}")
     if not label.paths or all(len(p) == 0 for p in label.paths):
         raise TrackingError(f"frame {start} has no points to track")
+    if config.method == "ground":
+        # Moved by the ground's motion, the first point needs no window of its own: let it
+        # go down to the bottom row, then cut the line there (an interpolation, not the
+        # thesis's extrapolation along the first two points).
+        geom = replace(geom, bottom_margin=0.0)
     stop_set = set(stop_at)
     run = TrackRun(start=start, direction=direction)
     paths = [(p.xy, p.ids) for p in label.paths]
@@ -253,13 +265,16 @@ def propagate(
     last_vel: np.ndarray | None = None
     carried: Patches | None = None
     last_pred_err = np.inf  # the worst prediction error of the last step
+    ground: GroundState | None = None  # the ground features (method "ground")
     widths = [p.width for p in label.paths]
     total = max(0, int(n_frames))
     try:
         prev_pyr = Pyramid(source.gray(start), config.max_level)
     except FrameDecodeError as e:
         raise TrackingError(f"cannot track from frame {start}: {e}") from None
-    for step in range(1, total + 1):
+    step = 0
+    while step < total:
+        step += 1
         f = start + direction * step
         if progress is not None:
             progress(step - 1, total)
@@ -283,9 +298,51 @@ def propagate(
             vel, reuse = _realign(keys, last_keys, last_vel, velocity, carried)
         else:
             vel, reuse = last_vel, carried
-        fast = vel is not None and last_pred_err < config.fast_error
-        lk = lk_track_fb(prev_pyr, next_pyr, all_xy, config, vel, reuse, fast)
-        nxt, ok, fb = lk.next_xy, lk.ok, lk.fb_error
+        if config.method == "ground":
+            gs = ground_step(prev_pyr, next_pyr, all_xy, vel, ground, config, geom.horizon)
+            ground = gs.state
+            if not gs.ok:
+                # A bad frame (glare, blur): re-acquire the ground a frame or two later and
+                # label the frames skipped by interpolation.
+                found = _reacquire(
+                    source,
+                    prev_pyr,
+                    all_xy,
+                    vel,
+                    config,
+                    geom,
+                    f,
+                    direction,
+                    min(MAX_SKIP, total - step),
+                    stop_set,
+                )
+                if found is None:
+                    run.stop = StopEvent(f, LOST, 0, 0, paths[0][1][0], gs.detail)
+                    break
+                skip, next_pyr, gs = found
+                ground = gs.state
+                for s_ in range(skip):
+                    t = (s_ + 1) / (skip + 1)
+                    mid_xy = all_xy + t * (gs.next_xy - all_xy)
+                    at_ = 0
+                    mids = []
+                    for (xy_, ids_), w_ in zip(paths, widths, strict=True):
+                        part = mid_xy[at_ : at_ + len(xy_)]
+                        at_ += len(xy_)
+                        mids.append(
+                            PathLabel(tuple(map(tuple, part.tolist())), ids_, "tracked", w_)
+                        )
+                    run.frames[f + direction * s_] = FrameLabel(tuple(mids))
+                step += skip
+                f = start + direction * step
+                if vel is not None:
+                    vel = (gs.next_xy - all_xy) / (skip + 1)
+            nxt, ok, fb = gs.next_xy, np.ones(len(all_xy), bool), np.zeros(len(all_xy))
+            lk = None
+        else:
+            fast = vel is not None and last_pred_err < config.fast_error
+            lk = lk_track_fb(prev_pyr, next_pyr, all_xy, config, vel, reuse, fast)
+            nxt, ok, fb = lk.next_xy, lk.ok, lk.fb_error
         new_paths = []
         at = 0
         stop = None
@@ -317,8 +374,11 @@ def propagate(
             run.stop = stop
             break
         paths = new_paths
-        last_keys, last_vel, carried, velocity = keys, nxt - all_xy, lk.next_patches, None
-        last_pred_err = float(lk.pred_error.max()) if lk.pred_error is not None else np.inf
+        last_keys, last_vel, velocity = keys, nxt - all_xy, None
+        carried = lk.next_patches if lk is not None else None
+        last_pred_err = (
+            float(lk.pred_error.max()) if lk is not None and lk.pred_error is not None else np.inf
+        )
         run.frames[f] = FrameLabel(
             tuple(
                 PathLabel(tuple(map(tuple, xy.tolist())), ids, "tracked", w)
@@ -331,6 +391,29 @@ def propagate(
     if last_vel is not None:
         run.velocity = dict(zip(last_keys, last_vel, strict=True))
     return run
+
+
+MAX_SKIP = 3  # frames the robust tracker may jump over to re-acquire the ground
+
+
+def _reacquire(source, prev_pyr, all_xy, vel, config, geom, f, direction, max_skip, stop_set):
+    """Try the ground motion from the last good frame straight to 1..max_skip frames past
+    ``f``; returns (frames skipped, that frame's pyramid, the step) or None."""
+    for skip in range(1, max_skip + 1):
+        g = f + direction * skip
+        if not 0 <= g < source.info.frame_count or any(
+            f + direction * s in stop_set for s in range(skip + 1)
+        ):
+            return None
+        try:
+            pyr = Pyramid(source.gray(g), config.max_level)
+        except FrameDecodeError:
+            continue
+        v = None if vel is None else vel * (skip + 1)
+        gs = ground_step(prev_pyr, pyr, all_xy, v, None, config, geom.horizon)
+        if gs.ok:
+            return skip, pyr, gs
+    return None
 
 
 def _realign(
@@ -380,7 +463,7 @@ def blend_paths(
     A point only in the forward track (deleted at the newer keyframe) keeps its forward
     position; a point only in the backward track (added there) takes its backward one.
     Order follows the backward track, forward-only points staying after their forward
-    predecessor.
+    predecessor. Past ten points, those only the backward track carried are left out first.
     """
     if fwd is None and bwd is None:
         return None
@@ -396,8 +479,14 @@ def blend_paths(
             continue
         before = [q for q in fwd.ids[:i] if q in order]
         order.insert(order.index(before[-1]) + 1 if before else 0, pid)
-    if len(order) > MAX_POINTS:  # the backward track's points win
-        order = [pid for pid in order if pid in b_pos or len(order) <= MAX_POINTS][:MAX_POINTS]
+    if len(order) > MAX_POINTS:
+        # Keep the points both tracks know, then the forward track's (tracked the shorter
+        # way from where a person put them), then those carried back from the new keyframe.
+        rank = {
+            pid: (0 if pid in f_pos and pid in b_pos else 1 if pid in f_pos else 2) for pid in order
+        }
+        keep = set(sorted(order, key=lambda pid: rank[pid])[:MAX_POINTS])
+        order = [pid for pid in order if pid in keep]
     pts = []
     blended = False
     for pid in order:

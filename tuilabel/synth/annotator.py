@@ -35,6 +35,8 @@ class Habits:
     tolerance_px: float = 10.0  # drift that makes them correct a frame
     track_frames: int = 30  # N of the 't' key
     blend: bool = True  # backward blend on commit ('b')
+    coverage_px: float = 60.0  # re-label when the path ends this far short of the trail's end
+    min_points: int = 4  # re-label when fewer points are left
 
 
 @dataclass
@@ -91,10 +93,18 @@ def _cursor_keys(dx: float, dy: float) -> int:
 class SimulatedAnnotator:
     """Labels ``source`` given the truth ``truth`` (frame -> FrameLabel of the true line)."""
 
-    def __init__(self, habits: Habits, config: TrackConfig | None = None) -> None:
+    def __init__(
+        self,
+        habits: Habits,
+        config: TrackConfig | None = None,
+        dense_truth: dict[int, np.ndarray] | None = None,
+    ) -> None:
         self.habits = habits
         self.config = config or TrackConfig()
         self.rng = np.random.default_rng(habits.seed)
+        #: The true centre line densely sampled (a label file holds at most 10 points, whose
+        #: chords cut the corners of a winding trail): used to judge drift when given.
+        self.dense = dense_truth or {}
 
     def _place(self, truth_xy: np.ndarray, size_wh) -> np.ndarray:
         pts = resample(truth_xy, min(self.habits.points, 10))
@@ -121,16 +131,11 @@ class SimulatedAnnotator:
             effort.keystrokes += 1  # 't'
             labels.update(run.frames)
             tracked = sorted(run.frames)
-            bad = next(
-                (
-                    g
-                    for g in tracked
-                    if self._drift(labels[g], truth.get(g)) > self.habits.tolerance_px
-                ),
-                None,
-            )
+            bad = next((g for g in tracked if self._needs_fix(labels[g], truth.get(g), g)), None)
+            respace = False
             if bad is None and run.stop is not None and run.stop.frame < n:
                 bad = run.stop.frame  # tracking stopped: the person labels that frame
+                respace = run.stop.reason == "same_height"  # "readjust the points"
             if bad is None:
                 if not tracked:
                     break
@@ -141,19 +146,35 @@ class SimulatedAnnotator:
                 f = bad
                 continue
             effort.keystrokes += 2 + len(str(bad))  # g, the frame number, enter
-            self._new_keyframe(
-                labels, bad, truth, size, effort, previous=labels.get(bad) or labels.get(bad - 1)
-            )
+            previous = labels.get(bad) or labels.get(bad - 1)
+            self._new_keyframe(labels, bad, truth, size, effort, previous, respace)
             if self.habits.blend:
                 res = backward_blend(source, labels, bad, self.config)
                 labels.update(res.edits)
             f = bad
         return labels, effort
 
-    def _drift(self, label: FrameLabel | None, truth: FrameLabel | None) -> float:
+    def _needs_fix(self, label: FrameLabel | None, truth: FrameLabel | None, f: int) -> bool:
+        """Drifted past the tolerance, too few points, or stopping well short of the trail's
+        far end: what makes a person correct a frame."""
+        if truth is None:
+            return False
+        if label is None or len(label.paths[0]) < self.habits.min_points:
+            return True
+        if self._drift(label, truth, f) > self.habits.tolerance_px:
+            return True
+        top_label = label.paths[0].xy[:, 1].min()
+        top_truth = self._line(f, truth)[:, 1].min()
+        return bool(top_label - top_truth > self.habits.coverage_px)
+
+    def _line(self, f: int, truth: FrameLabel) -> np.ndarray:
+        dense = self.dense.get(f)
+        return dense if dense is not None else truth.paths[0].xy
+
+    def _drift(self, label: FrameLabel | None, truth: FrameLabel | None, f: int = -1) -> float:
         if label is None or truth is None:
             return math.inf if truth is not None else 0.0
-        return float(distance_to_polyline(label.paths[0].xy, truth.paths[0].xy).max())
+        return float(distance_to_polyline(label.paths[0].xy, self._line(f, truth)).max())
 
     def _new_keyframe(
         self,
@@ -163,8 +184,9 @@ class SimulatedAnnotator:
         size,
         effort: Effort,
         previous: FrameLabel | None,
+        respace: bool = False,
     ) -> None:
-        target = self._place(truth[f].paths[0].xy, size)
+        target = self._place(self._line(f, truth[f]), size)
         effort.keyframes += 1
         effort.keyframe_frames.append(f)
         if previous is None or not previous.paths:
@@ -181,11 +203,15 @@ class SimulatedAnnotator:
             old = previous.paths[0]
             keep = min(len(old), len(target))
             ids = list(old.ids[:keep])
+            line = self._line(f, truth[f])
+            off = distance_to_polyline(old.xy[:keep], line) if keep else np.zeros(0)
             for i in range(keep):
+                if off[i] <= self.habits.tolerance_px / 2 and not respace:
+                    target[i] = old.xy[i]  # close enough: a person leaves it be
+                    continue
                 d = target[i] - old.xy[i]
-                if np.hypot(*d) > 1.0:
-                    effort.points_moved += 1
-                    effort.keystrokes += 2 + _cursor_keys(*d)
+                effort.points_moved += 1
+                effort.keystrokes += 2 + _cursor_keys(*d)
             cursor = old.xy[keep - 1] if keep else np.array(size, float) / 2
             nxt = labels.next_point_id(0)
             for p in target[keep:]:
@@ -198,17 +224,21 @@ class SimulatedAnnotator:
         labels.set(f, FrameLabel((PathLabel.from_xy(target, ids, "manual"),)))
 
 
-def compare_with_truth(labels: Labels, truth: Labels, size_wh) -> dict[str, float]:
+def compare_with_truth(
+    labels: Labels, truth: Labels, size_wh, dense: dict[int, np.ndarray] | None = None
+) -> dict[str, float]:
     """Point error (distance of labeled points to the true line) and mean IoU of polygons."""
     shape = PathShape.for_size(size_wh)
     errs, ious = [], []
+    dense = dense or {}
     for f, t in truth.frames.items():
         lab = labels.get(f)
-        tp = path_polygon(t.paths[0].xy, shape)
+        line = dense.get(f, t.paths[0].xy)
+        tp = path_polygon(line, shape)
         if lab is None:
             ious.append(0.0)
             continue
-        errs.append(distance_to_polyline(lab.paths[0].xy, t.paths[0].xy))
+        errs.append(distance_to_polyline(lab.paths[0].xy, line))
         lp = path_polygon(lab.paths[0].xy, shape)
         union = tp.union(lp).area
         ious.append(tp.intersection(lp).area / union if union > 0 else 0.0)

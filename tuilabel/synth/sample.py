@@ -11,9 +11,10 @@ from pathlib import Path
 
 from ..core.frames import open_frames
 from ..core.labels import read_labels, write_labels
+from ..core.lk import TrackConfig
 from ..core.schema import SchemaRow, schema_path, write_schema
 from .annotator import Habits, SimulatedAnnotator
-from .walk import WalkSpec
+from .walk import TrailWalk, WalkSpec
 from .writer import write_walk
 
 NAME = "trail"
@@ -39,11 +40,18 @@ def make_sample(out_dir: str | Path = "sample_data") -> list[Path]:
     out = Path(out_dir)
     files = write_walk(SPEC, out, NAME, bitrate=BITRATE)
     truth = read_labels(files.truth)
+    walk = TrailWalk(SPEC)
+    dense = {
+        k: line
+        for k in range(SPEC.n_frames)
+        if (line := walk.truth_line(k, n_points=400)) is not None
+    }
     rows = []
     written = [files.video, files.truth, files.camera]
     with open_frames(files.video) as src:
         for who, habits in ANNOTATORS.items():
-            labels, effort = SimulatedAnnotator(habits).label(src, truth)
+            annotator = SimulatedAnnotator(habits, TrackConfig.robust(), dense)
+            labels, effort = annotator.label(src, truth)
             path = label_file(out, NAME, who)
             write_labels(path, labels)
             written.append(path)

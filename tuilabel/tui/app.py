@@ -43,7 +43,7 @@ class LabelerApp(App):
         self.labels_path = labels
         self.settings = settings or Settings()
         self.keymap = keymap or {}
-        self.track_config = config or TrackConfig()
+        self.track_config = config or TrackConfig.robust()
         self.style_cache = StyleCache()
         self.session: Session | None = None
         self.project = self.path.is_dir() and not _is_image_folder(self.path)

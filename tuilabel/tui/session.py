@@ -132,7 +132,7 @@ class Session:
     video_name: str
     schema_file: Path
     settings: Settings = field(default_factory=Settings)
-    config: TrackConfig = field(default_factory=TrackConfig)
+    config: TrackConfig = field(default_factory=TrackConfig.robust)
 
     def __post_init__(self) -> None:
         w, h = self.source.info.size_wh
@@ -424,5 +424,5 @@ def open_session(
         Path(video).name,
         schema_path(folder),
         settings,
-        config or TrackConfig(),
+        config or TrackConfig.robust(),
     )

@@ -1,0 +1,125 @@
+"""The labeling-effort benchmark: what a person must do, measured by a simulated annotator.
+
+    python bench/effort.py [--seconds 10] [--seeds 0 1 2] [--size 1280x720] [--tiny]
+
+Renders trail walks (``tuilabel.synth``) for several seeds, plain and with the thesis's
+troubles (curves, glare, motion blur, obstacles), and lets the simulated annotator
+(``tuilabel.synth.annotator``) label each through the same core calls the labeler's keys make,
+once per tracker configuration:
+
+* ``thesis``: the thesis exactly — plain pyramidal LK, status the only stop rule, no
+  forward–backward check, fixed N;
+* ``points``: tuilabel's point tracker (``TrackConfig()``: forward–backward check, predicted
+  tiled LK) — the thesis's method made robust point by point;
+* ``ours``: ``TrackConfig.robust()`` — each point moved by the local ground motion (many
+  features, RANSAC), the first point dropped when the second reaches the bottom.
+
+Drift and errors are measured against the true centre line sampled densely (a label file's
+ten points cut the corners of a winding trail).
+
+Prints per configuration: manual keyframes per 100 frames, points moved per 100 frames,
+keystrokes per frame (default keymap, cursor steps counted one by one), the final labels'
+mean and 95th-percentile point error against the truth, and the mean IoU of their polygons
+with the truth's; then the keyframe ratio thesis / ours measured in the same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from tuilabel.core.frames import open_frames  # noqa: E402
+from tuilabel.core.labels import read_labels  # noqa: E402
+from tuilabel.core.lk import TrackConfig  # noqa: E402
+from tuilabel.synth import TrailWalk, WalkSpec, write_walk  # noqa: E402
+from tuilabel.synth.annotator import Habits, SimulatedAnnotator, compare_with_truth  # noqa: E402
+
+CONFIGS = {"thesis": TrackConfig.thesis(), "points": TrackConfig(), "ours": TrackConfig.robust()}
+TROUBLES = {
+    "plain": {},
+    "troubles": {"curves": True, "glare": True, "blur": True, "obstacles": True},
+}
+
+
+def run(seconds: float, seeds: list[int], size: tuple[int, int]) -> list[dict]:
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for trouble, flags in TROUBLES.items():
+            for seed in seeds:
+                spec = WalkSpec(seconds=seconds, size_wh=size, seed=seed, **flags)
+                files = write_walk(spec, tmp, f"w{seed}-{trouble}")
+                truth = read_labels(files.truth)
+                walk = TrailWalk(spec)
+                dense = {
+                    k: line
+                    for k in range(spec.n_frames)
+                    if (line := walk.truth_line(k, n_points=400)) is not None
+                }
+                with open_frames(files.video) as src:
+                    for name, cfg in CONFIGS.items():
+                        t = time.perf_counter()
+                        ann = SimulatedAnnotator(Habits(seed=seed), cfg, dense)
+                        labels, eff = ann.label(src, truth)
+                        q = compare_with_truth(labels, truth, size, dense)
+                        rows.append(
+                            dict(
+                                trouble=trouble,
+                                seed=seed,
+                                config=name,
+                                frames=eff.frames,
+                                keyframes=eff.keyframes,
+                                moved=eff.points_moved,
+                                keys=eff.keystrokes,
+                                seconds=time.perf_counter() - t,
+                                **q,
+                            )
+                        )
+    return rows
+
+
+def summarise(rows: list[dict]) -> None:
+    print(
+        f"{'walks':9s} {'config':7s} {'keyframes/100':>13s} {'moved/100':>9s} "
+        f"{'keys/frame':>10s} {'mean err':>8s} {'p95 err':>7s} {'IoU':>6s}"
+    )
+    for trouble in TROUBLES:
+        per = {}
+        for name in CONFIGS:
+            sel = [r for r in rows if r["trouble"] == trouble and r["config"] == name]
+            frames = sum(r["frames"] for r in sel)
+            kf = 100 * sum(r["keyframes"] for r in sel) / frames
+            per[name] = kf
+            print(
+                f"{trouble:9s} {name:7s} {kf:13.2f} "
+                f"{100 * sum(r['moved'] for r in sel) / frames:9.2f} "
+                f"{sum(r['keys'] for r in sel) / frames:10.2f} "
+                f"{sum(r['mean_error_px'] for r in sel) / len(sel):8.2f} "
+                f"{max(r['p95_error_px'] for r in sel):7.2f} "
+                f"{sum(r['mean_iou'] for r in sel) / len(sel):6.3f}"
+            )
+        print(
+            f"{trouble:9s} keyframes thesis / ours = {per['thesis'] / per['ours']:.2f} "
+            f"(target >= 2); thesis / points = {per['thesis'] / per['points']:.2f}"
+        )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--size", default="1280x720")
+    ap.add_argument("--tiny", action="store_true", help="1 s, 320x180, one seed (for tests)")
+    args = ap.parse_args()
+    size = tuple(int(v) for v in args.size.split("x"))
+    if args.tiny:
+        args.seconds, args.seeds, size = 1.0, [0], (320, 180)
+    summarise(run(args.seconds, args.seeds, size))
+
+
+if __name__ == "__main__":
+    main()
