@@ -55,11 +55,7 @@ def run(seconds: float, seeds: list[int], size: tuple[int, int]) -> list[dict]:
                 files = write_walk(spec, tmp, f"w{seed}-{trouble}")
                 truth = read_labels(files.truth)
                 walk = TrailWalk(spec)
-                dense = {
-                    k: line
-                    for k in range(spec.n_frames)
-                    if (line := walk.truth_line(k, n_points=400)) is not None
-                }
+                dense = walk.dense_truth()
                 with open_frames(files.video) as src:
                     for name, cfg in CONFIGS.items():
                         t = time.perf_counter()

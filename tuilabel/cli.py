@@ -502,15 +502,7 @@ def cmd_agree(args: argparse.Namespace) -> int:
     pairs, unpaired = pair_label_files(Path(args.a), Path(args.b))
     for u in unpaired:
         print(f"unpaired: {u}")
-    widths = [args.width] if args.width else [None]
-    results = []
-    for pair in pairs:
-        from .tools.agree import load_pair
-
-        _, _, size_wh, _ = load_pair(pair, args.size, args.horizon)
-        w = args.width or 300.0 * size_wh[0] / 1280
-        results += agree_all([pair], [w], args.size, args.horizon, args.empty)
-    del widths
+    results = agree_all(pairs, [args.width], args.size, args.horizon, args.empty)
     for r in results:
         with np.errstate(invalid="ignore"):
             mean = np.nanmean(r.iou[:, 0]) if len(r.iou) else float("nan")

@@ -41,11 +41,7 @@ def make_sample(out_dir: str | Path = "sample_data") -> list[Path]:
     files = write_walk(SPEC, out, NAME, bitrate=BITRATE)
     truth = read_labels(files.truth)
     walk = TrailWalk(SPEC)
-    dense = {
-        k: line
-        for k in range(SPEC.n_frames)
-        if (line := walk.truth_line(k, n_points=400)) is not None
-    }
+    dense = walk.dense_truth()
     rows = []
     written = [files.video, files.truth, files.camera]
     with open_frames(files.video) as src:

@@ -505,3 +505,13 @@ class TrailWalk:
             return None
         at = np.linspace(0, arc[-1], min(n_points, len(line)))
         return np.column_stack([np.interp(at, arc, line[:, 0]), np.interp(at, arc, line[:, 1])])
+
+    def dense_truth(self, n_points: int = 400) -> dict[int, np.ndarray]:
+        """The true centre line of every frame where it is in view, densely sampled (a label
+        file's ten points cut the corners of a winding trail)."""
+        out = {}
+        for k in range(self.spec.n_frames):
+            line = self.truth_line(k, n_points=n_points)
+            if line is not None:
+                out[k] = line
+        return out

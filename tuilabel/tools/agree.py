@@ -50,6 +50,9 @@ def agree_pair(
     empty: str = "zero",
 ) -> VideoAgreement:
     la, lb, size_wh, hz = load_pair(pair, size, horizon)
+    # A width of None: the thesis's 300 px at 1280 wide, scaled to this video.
+    default = PathShape.for_size(size_wh).max_width
+    widths = [default if w is None else w for w in widths]
     frames = _frames(la, lb)
     data = [
         (
