@@ -42,7 +42,7 @@ class TrackConfig:
     predict: bool = True
     predict_levels: int = 1
     #: When every point's last prediction was this close (px), try full resolution alone.
-    fast_error: float = 1.0
+    fast_error: float = 2.0
     #: "points": each label point by its own LK window (the thesis's way, made robust);
     #: "ground": by the ground's motion around it (many features, RANSAC; see core.ground).
     method: str = "points"
