@@ -80,8 +80,9 @@ class Pty:
                 if t_end is not None:
                     break
                 continue
+            tail = got[-len(SYNC_END):]
             got += data
-            if SYNC_END in data:
+            if SYNC_END in tail + data:  # the sequence may straddle two reads
                 t_end = time.perf_counter()
         if t_end is None:
             raise RuntimeError(f"no screen update after key {k!r}")
