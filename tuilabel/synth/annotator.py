@@ -197,31 +197,90 @@ class SimulatedAnnotator:
                 effort.keystrokes += _cursor_keys(*(p - cursor)) + 1
                 cursor = p
             effort.points_placed += len(target)
+        elif respace or len(previous.paths[0]) < self.habits.min_points:
+            target, ids = self._respace(previous.paths[0], target, labels, effort)
         else:
-            # Grab each existing point (tab), move it onto the truth, release (enter); place
-            # or delete the difference.
-            old = previous.paths[0]
-            keep = min(len(old), len(target))
-            ids = list(old.ids[:keep])
-            line = self._line(f, truth[f])
-            off = distance_to_polyline(old.xy[:keep], line) if keep else np.zeros(0)
-            for i in range(keep):
-                if off[i] <= self.habits.tolerance_px / 2 and not respace:
-                    target[i] = old.xy[i]  # close enough: a person leaves it be
-                    continue
-                d = target[i] - old.xy[i]
+            target, ids = self._mend(
+                previous.paths[0], self._line(f, truth[f]), labels, effort, size
+            )
+        labels.set(f, FrameLabel((PathLabel.from_xy(target, ids, "manual"),)))
+
+    def _respace(self, old: PathLabel, target: np.ndarray, labels: Labels, effort: Effort):
+        """Move every existing point to its new place (tab, cursor steps, enter), add or
+        delete the difference: what "readjust the points" takes."""
+        keep = min(len(old), len(target))
+        ids = list(old.ids[:keep])
+        for i in range(keep):
+            effort.points_moved += 1
+            effort.keystrokes += 2 + _cursor_keys(*(target[i] - old.xy[i]))
+        cursor = old.xy[keep - 1] if keep else target[0]
+        nxt = labels.next_point_id(0)
+        for p in target[keep:]:
+            effort.keystrokes += _cursor_keys(*(p - cursor)) + 1
+            effort.points_placed += 1
+            ids.append(nxt)
+            nxt += 1
+            cursor = p
+        effort.keystrokes += len(old) - keep  # x deletes the extra points
+        return target, ids
+
+    def _mend(self, old: PathLabel, line: np.ndarray, labels: Labels, effort: Effort, size):
+        """Keep the points that are on the trail, move the ones that drifted onto it, bring
+        the first one down to the bottom row, and add points at the far end where the path
+        stops short: each point keeps its identity (its ground spot), as a person's would."""
+        tol = self.habits.tolerance_px / 2
+        pts = old.xy.copy()
+        ids = list(old.ids)
+        near, arc = _project(pts, line)
+        off = np.linalg.norm(pts - near, axis=1)
+        for i in range(len(pts)):
+            bottom = i == 0 and pts[0, 1] < line[0, 1] - tol
+            if off[i] > tol or bottom:
+                dest = line[0] if bottom else near[i]
+                dest = dest + self.rng.normal(0, self.habits.noise_px, 2)
                 effort.points_moved += 1
-                effort.keystrokes += 2 + _cursor_keys(*d)
-            cursor = old.xy[keep - 1] if keep else np.array(size, float) / 2
+                effort.keystrokes += 2 + _cursor_keys(*(dest - pts[i]))
+                pts[i] = dest
+        # Extend to the trail's far end: new points appended (space) beyond the last one.
+        seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
+        total = float(seg.sum())
+        last_arc = float(arc[-1]) if len(arc) else 0.0
+        room = min(10 - len(pts), max(0, self.habits.points - len(pts) + 2))
+        gap = total - last_arc
+        spacing = total / max(1, self.habits.points - 1)
+        n_new = min(room, int(gap // spacing)) if gap > self.habits.coverage_px / 2 else 0
+        if n_new > 0:
+            at = np.linspace(last_arc, total, n_new + 1)[1:]
+            cum = np.concatenate([[0.0], np.cumsum(seg)])
+            new = np.column_stack([np.interp(at, cum, line[:, 0]), np.interp(at, cum, line[:, 1])])
+            new = new + self.rng.normal(0, self.habits.noise_px, new.shape)
+            cursor = pts[-1]
             nxt = labels.next_point_id(0)
-            for p in target[keep:]:
+            for p in new:
                 effort.keystrokes += _cursor_keys(*(p - cursor)) + 1
                 effort.points_placed += 1
-                ids.append(nxt)
-                nxt += 1
                 cursor = p
-            effort.keystrokes += len(old) - keep  # x deletes the extra points
-        labels.set(f, FrameLabel((PathLabel.from_xy(target, ids, "manual"),)))
+            pts = np.concatenate([pts, new])
+            ids += list(range(nxt, nxt + len(new)))
+        w, h = size
+        pts[:, 0] = np.clip(pts[:, 0], 0, w - 1)
+        pts[:, 1] = np.clip(pts[:, 1], 0, h - 1)
+        return pts, ids
+
+
+def _project(points: np.ndarray, line: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each point's nearest point on ``line`` and its arc-length position there."""
+    a, b = line[:-1], line[1:]
+    ab = b - a
+    seg_len = np.linalg.norm(ab, axis=1)
+    arc0 = np.concatenate([[0.0], np.cumsum(seg_len)])[:-1]
+    ap = points[:, None, :] - a[None]
+    t = np.clip((ap * ab[None]).sum(-1) / np.maximum((ab**2).sum(1), 1e-12)[None], 0, 1)
+    closest = a[None] + t[..., None] * ab[None]
+    d = np.linalg.norm(points[:, None, :] - closest, axis=-1)
+    j = d.argmin(axis=1)
+    idx = np.arange(len(points))
+    return closest[idx, j], arc0[j] + t[idx, j] * seg_len[j]
 
 
 def compare_with_truth(
