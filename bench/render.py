@@ -80,7 +80,7 @@ class Pty:
                 if t_end is not None:
                     break
                 continue
-            tail = got[-len(SYNC_END):]
+            tail = got[-len(SYNC_END) :]
             got += data
             if SYNC_END in tail + data:  # the sequence may straddle two reads
                 t_end = time.perf_counter()
