@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from flow import read_flo, sample  # noqa: E402
+from flow import opencv_lk, read_flo, sample  # noqa: E402
 
 from tuilabel.core.lk import Pyramid, TrackConfig, lk_track_fb  # noqa: E402
 
@@ -35,19 +35,6 @@ PAIRS = [
     ("tartanair", "000380_left.png", "000381_left.png", "000380_000381_flow.npy"),
     ("tartanair", "000010_left.png", "000009_left.png", "000010_000009_flow.npy"),
 ]
-
-
-def opencv_lk(a, b, pts, cfg):
-    nxt, st, _ = cv2.calcOpticalFlowPyrLK(
-        a,
-        b,
-        pts.astype(np.float32).reshape(-1, 1, 2),
-        None,
-        winSize=(cfg.win_size, cfg.win_size),
-        maxLevel=cfg.max_level,
-        criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, cfg.max_iter, cfg.epsilon),
-    )
-    return nxt.reshape(-1, 2).astype(float), st.reshape(-1).astype(bool)
 
 
 def flow_pairs(data: Path, cfg: TrackConfig) -> None:

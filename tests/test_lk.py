@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 from conftest import known_motion_frames, known_positions, shared, trail_photo
-from flow import read_flo, sample
+from flow import opencv_lk, read_flo, sample
 
 from tuilabel.core.lk import Pyramid, TrackConfig, lk_track, lk_track_fb, lk_track_predicted
 
@@ -31,16 +31,7 @@ def _features(gray, n=300):
 
 
 def _opencv(a, b, pts, cfg=CFG):
-    nxt, st, _ = cv2.calcOpticalFlowPyrLK(
-        a,
-        b,
-        pts.astype(np.float32).reshape(-1, 1, 2),
-        None,
-        winSize=(cfg.win_size, cfg.win_size),
-        maxLevel=cfg.max_level,
-        criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, cfg.max_iter, cfg.epsilon),
-    )
-    return nxt.reshape(-1, 2).astype(float), st.reshape(-1).astype(bool)
+    return opencv_lk(a, b, pts, cfg)
 
 
 @pytest.mark.parametrize(("name", "a", "b", "flo"), FLOW_PAIRS)
