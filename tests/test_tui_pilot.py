@@ -178,3 +178,15 @@ async def test_keys_are_remappable(video, tmp_path):
         await wait_idle(pilot, app.screen)
         assert app.session.frame == 5 and len(app.session.labels[0].paths[0]) == 2
         await pilot.press("q")
+
+
+async def test_ctrl_arrows_jump_five_cells(video):
+    app = make_app(video, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        x0 = app.session.cursor[0]
+        await pilot.press("l")
+        step = app.session.cursor[0] - x0
+        await pilot.press("ctrl+right")
+        assert app.session.cursor[0] - x0 == pytest.approx(6 * step)
+        await pilot.press("q")

@@ -21,8 +21,10 @@ from ..core.labels import FrameLabel, Labels, PathLabel
 from ..core.lk import TrackConfig
 from ..core.track import backward_blend, propagate
 
-#: Default keymap costs (see the labeler's bindings): coarse cursor step in source pixels.
+#: Default keymap costs (see the labeler's bindings): a cursor step (one cell, ~8 source px at
+#: 160 columns), and ctrl+arrows jumping five cells.
 COARSE_STEP_PX = 8
+JUMP_CELLS = 5
 
 
 @dataclass(frozen=True)
@@ -78,16 +80,24 @@ def distance_to_polyline(points: np.ndarray, line: np.ndarray) -> np.ndarray:
     return np.linalg.norm(points[:, None, :] - closest, axis=-1).min(axis=1)
 
 
+def _axis_keys(d: float) -> int:
+    """Fewest presses of jump (5 cells), coarse (1 cell) and fine (1 px) steps, either way,
+    that move the cursor ``d`` source px along one axis."""
+    d = abs(d)
+    jump = JUMP_CELLS * COARSE_STEP_PX
+    best = None
+    for n_jump in (int(d // jump), int(d // jump) + 1):
+        rem = abs(d - n_jump * jump)
+        for n_coarse in (int(rem // COARSE_STEP_PX), int(rem // COARSE_STEP_PX) + 1):
+            fine = int(round(abs(rem - n_coarse * COARSE_STEP_PX)))
+            keys = n_jump + n_coarse + fine
+            best = keys if best is None else min(best, keys)
+    return int(best)
+
+
 def _cursor_keys(dx: float, dy: float) -> int:
-    """Keystrokes to move the cursor by (dx, dy) source px: coarse steps, then fine ones."""
-    keys = 0
-    for d in (abs(dx), abs(dy)):
-        coarse = int(d // COARSE_STEP_PX)
-        fine = int(round(d - coarse * COARSE_STEP_PX))
-        if fine > COARSE_STEP_PX / 2:  # one more coarse step and back is shorter
-            coarse, fine = coarse + 1, COARSE_STEP_PX - fine
-        keys += coarse + fine
-    return keys
+    """Keystrokes to move the cursor by (dx, dy) source px under the default keymap."""
+    return _axis_keys(dx) + _axis_keys(dy)
 
 
 class SimulatedAnnotator:

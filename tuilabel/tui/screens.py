@@ -29,6 +29,9 @@ def _fmt_time(seconds: float) -> str:
     return f"{h}:{m:02d}:{s:02d}" if h else f"{m}:{s:02d}"
 
 
+JUMP_CELLS = 5  # ctrl+arrows move the cursor this many cells
+
+
 def _fmt_stamp(seconds: float) -> str:
     """A video time stamp, m:ss.cc."""
     m, s = divmod(seconds, 60)
@@ -146,6 +149,9 @@ class LabelScreen(Screen):
         moved_point = self.session.grabbed is not None
         self.session.move(dx * step, dy * step)
         self.refresh_all(cursor_only=not moved_point)
+
+    def action_jump(self, dx: int, dy: int) -> None:
+        self.action_move(dx * JUMP_CELLS, dy * JUMP_CELLS)
 
     def action_fine(self, dx: int, dy: int) -> None:
         self._key()
