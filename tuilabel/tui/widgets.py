@@ -10,6 +10,7 @@ from textual.strip import Strip
 from textual.widget import Widget
 from textual.widgets import Static
 
+from ..core.errors import TuilabelError
 from .halfblock import StyleCache, pack_keys, strips_from_keys
 from .overlay import Fit, draw_cursor, draw_labels, frame_image, loupe_image
 from .session import Session
@@ -90,7 +91,7 @@ class FrameView(Widget):
         try:
             self.frame_bgr = s.source.read(s.frame)
             img = frame_image(self.frame_bgr, fit)
-        except Exception as e:  # noqa: BLE001 - shown in the view; the app stays usable
+        except TuilabelError as e:  # a frame that cannot be read: shown, the app goes on
             self.frame_bgr = None
             img = np.zeros((fit.view_wh[1], fit.view_wh[0], 3), np.uint8)
             self.message = str(e)
@@ -162,7 +163,7 @@ class Loupe(Widget):
             if frame is None:
                 try:
                     frame = s.source.read(s.frame)
-                except Exception:  # noqa: BLE001 - the frame view reports it
+                except TuilabelError:  # the frame view reports it
                     return Strip.blank(w)
             paths = [p.xy for p in lab.paths] if lab else []
             sel = (s.path_idx, s.grabbed) if s.grabbed is not None else None
