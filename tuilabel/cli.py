@@ -496,7 +496,8 @@ def _add_batch(sub: argparse._SubParsersAction) -> None:
 def cmd_agree(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from .tools.agree import agree_all, per_frame_csv, total_iou, write_text
+    from .core.labels import atomic_write_text
+    from .tools.agree import agree_all, per_frame_csv, total_iou
     from .tools.pairs import pair_label_files
 
     pairs, unpaired = pair_label_files(Path(args.a), Path(args.b))
@@ -517,12 +518,13 @@ def cmd_agree(args: argparse.Namespace) -> int:
         f"{len(results)} video(s)"
     )
     if args.per_frame:
-        write_text(args.per_frame, per_frame_csv(results))
+        atomic_write_text(args.per_frame, per_frame_csv(results))
         print(f"wrote {args.per_frame}")
     return 0
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    from .core.labels import atomic_write_text
     from .tools.agree import (
         agree_all,
         ascii_curve,
@@ -531,7 +533,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         plot_png,
         table_csv,
         total_iou,
-        write_text,
     )
     from .tools.pairs import pair_label_files
 
@@ -550,7 +551,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     print(f"knee: width {knee[0]:g}, IoU {knee[1]:.4f}" if knee else "knee: none found")
     print(ascii_curve(widths, ious, knee))
     if args.out:
-        write_text(args.out, table_csv(widths, ious))
+        atomic_write_text(args.out, table_csv(widths, ious))
         print(f"wrote {args.out}")
     if args.plot:
         plot_png(args.plot, widths, ious, knee)

@@ -13,8 +13,9 @@ import numpy as np
 from ..core.agreement import frame_areas
 from ..core.errors import TuilabelError
 from ..core.geometry import REF_SIZE_WH, PathShape
-from ..core.labels import Labels, atomic_write_text, read_labels
+from ..core.labels import Labels, read_labels
 from .pairs import Pair, find_video, video_size
+from .plots import new_axes, save_figure
 
 
 @dataclass
@@ -215,12 +216,7 @@ def ascii_curve(
 
 
 def plot_png(path: Path, xs, ys, knee, title="IoU against max width") -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
+    fig, ax = new_axes()
     ax.plot(xs, ys, "o-", color="#1f77b4")
     if knee is not None:
         ax.axvline(knee[0], color="#d62728", ls="--", lw=1)
@@ -236,12 +232,4 @@ def plot_png(path: Path, xs, ys, knee, title="IoU against max width") -> None:
     ax.set_ylabel("IoU")
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp)
-    plt.close(fig)
-    tmp.replace(path)
-
-
-def write_text(path: Path, text: str) -> None:
-    atomic_write_text(path, text)
+    save_figure(fig, path)

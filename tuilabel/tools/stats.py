@@ -11,6 +11,7 @@ import pandas as pd
 
 from ..core.errors import TuilabelError
 from ..core.schema import ISSUES, SchemaRow, read_schema
+from .plots import new_axes, save_figure
 
 
 @dataclass
@@ -140,12 +141,7 @@ def ascii_histogram(values: np.ndarray, bins: int = 10, width: int = 40) -> str:
 
 
 def histogram_png(path: Path, stats: AnnotatorStats, bins: int = 10) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
+    fig, ax = new_axes()
     ax.hist(stats.minutes, bins=bins, color="#1f77b4", edgecolor="white")
     ax.axvline(np.mean(stats.minutes), color="#d62728", ls="--", lw=1, label="mean")
     ax.axvline(np.median(stats.minutes), color="#2ca02c", ls=":", lw=1, label="median")
@@ -153,11 +149,7 @@ def histogram_png(path: Path, stats: AnnotatorStats, bins: int = 10) -> None:
     ax.set_ylabel("videos")
     ax.set_title(f"Labeling time distribution: {stats.annotator}")
     ax.legend()
-    fig.tight_layout()
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp)
-    plt.close(fig)
-    tmp.replace(path)
+    save_figure(fig, path)
 
 
 def fmt_table(df: pd.DataFrame, digits: int = 2) -> str:

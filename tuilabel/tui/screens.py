@@ -141,25 +141,24 @@ class LabelScreen(Screen):
 
     # ------------------------------------------------------------------ actions
 
-    def action_move(self, dx: int, dy: int) -> None:
+    def _move_by(self, dx: float, dy: float) -> None:
+        """Move the cursor (and the grabbed point, if any) by (dx, dy) source pixels."""
         self._key()
-        if self.session.grabbed is not None and not self._editable():
-            return
-        step = self._coarse()
         moved_point = self.session.grabbed is not None
-        self.session.move(dx * step, dy * step)
+        if moved_point and not self._editable():
+            return
+        self.session.move(dx, dy)
         self.refresh_all(cursor_only=not moved_point)
+
+    def action_move(self, dx: int, dy: int) -> None:
+        step = self._coarse()
+        self._move_by(dx * step, dy * step)
 
     def action_jump(self, dx: int, dy: int) -> None:
         self.action_move(dx * JUMP_CELLS, dy * JUMP_CELLS)
 
     def action_fine(self, dx: int, dy: int) -> None:
-        self._key()
-        if self.session.grabbed is not None and not self._editable():
-            return
-        moved_point = self.session.grabbed is not None
-        self.session.move(dx, dy)
-        self.refresh_all(cursor_only=not moved_point)
+        self._move_by(dx, dy)
 
     def action_add_point(self) -> None:
         self._key()
