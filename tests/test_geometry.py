@@ -10,7 +10,9 @@ from shapely.geometry import Polygon
 from tuilabel.core.geometry import (
     PathShape,
     PixelScale,
+    extend_line,
     frame_polygon,
+    nearest_segment,
     path_polygon,
     path_quads,
     polygon_area,
@@ -132,3 +134,53 @@ def test_pixel_metre_scale_reproduces_thesis_tape_measure():
     assert scale.to_metres(300, 720) == pytest.approx(282 / 351)
     assert scale.to_pixels(1.0, 720) == pytest.approx(351 * 300 / 282)
     assert np.isinf(scale.to_metres(10, 100))
+
+
+# --------------------------------------------------------------------------- extend / insert
+
+
+def test_extend_one_point_goes_straight_up_a_seventh_of_the_way_to_the_horizon():
+    # (719 - 150) / 7 = 81.29 px above the bottom point.
+    assert extend_line(np.array([[640.0, 719.0]]), THESIS) == pytest.approx([640.0, 637.714], 1e-4)
+
+
+def test_extend_two_points_repeats_the_last_step():
+    nxt = extend_line(np.array([[600.0, 700.0], [620.0, 640.0]]), THESIS)
+    assert nxt == pytest.approx([640.0, 580.0])
+
+
+def test_extend_carries_on_round_a_circle():
+    # Points on a circle at equal angles: constant curvature, so the next point on the circle
+    # (computed from the circle, not the line) is the prediction.
+    c, r = np.array([400.0, 700.0]), 300.0
+    ang = np.deg2rad([0, 12, 24, 36])
+    on = c + r * np.column_stack([np.cos(ang), -np.sin(ang)])
+    assert extend_line(on[:3], THESIS) == pytest.approx(on[3], abs=1e-6)
+
+
+def test_extend_turns_at_most_thirty_degrees_and_keeps_the_length_ratio_bounded():
+    # A right-angle turn between the last two segments: continued by 30 degrees only.
+    p = np.array([[600.0, 700.0], [600.0, 600.0], [650.0, 600.0]])
+    nxt = extend_line(p, THESIS)
+    step = nxt - p[-1]
+    assert np.degrees(np.arctan2(-step[1], step[0])) == pytest.approx(-30.0)
+    assert np.hypot(*step) == pytest.approx(50.0 * 0.75)  # 50/100 clipped to 0.75
+
+
+def test_extend_stops_on_the_horizon_and_then_refuses():
+    nxt = extend_line(np.array([[640.0, 300.0], [640.0, 200.0]]), THESIS)
+    assert nxt == pytest.approx([640.0, 150.0])
+    assert extend_line(np.array([[640.0, 300.0], [640.0, 150.0]]), THESIS) is None
+
+
+def test_extend_stays_inside_the_frame():
+    nxt = extend_line(np.array([[1200.0, 700.0], [1260.0, 650.0]]), THESIS)
+    assert nxt == pytest.approx([1279.0, 600.0])
+
+
+def test_nearest_segment():
+    line = np.array([[0.0, 0.0], [100.0, 0.0], [100.0, 100.0]])
+    assert nearest_segment(line, np.array([50.0, 10.0])) == 0
+    assert nearest_segment(line, np.array([90.0, 60.0])) == 1
+    with pytest.raises(ValueError):
+        nearest_segment(line[:1], np.array([0.0, 0.0]))

@@ -190,3 +190,27 @@ async def test_ctrl_arrows_jump_five_cells(video):
         await pilot.press("ctrl+right")
         assert app.session.cursor[0] - x0 == pytest.approx(6 * step)
         await pilot.press("q")
+
+
+async def test_extend_and_insert_keys_build_a_line(video):
+    app = make_app(video, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        s = app.session
+        x0 = s.cursor[0]
+        # e: first point on the bottom row below the cursor; e e: on up the line; l nudges
+        # the grabbed (last) point one cell right.
+        await pilot.press("e", "e", "e", "l")
+        path = s.labels[0].paths[0]
+        h = s.info.size_wh[1]
+        assert len(path) == 3 and path.points[0] == (x0, h - 1.0)
+        assert path.points[1][0] == pytest.approx(x0) and path.points[2][0] > x0
+        assert path.points[2][1] < path.points[1][1] < path.points[0][1]
+        # shift+tab grabs the last point, shift+tab again the second; m splits the segment
+        # after it, and the new point is grabbed.
+        await pilot.press("enter", "shift+tab", "shift+tab", "m")
+        path = s.labels[0].paths[0]
+        assert len(path) == 4 and s.grabbed == 2
+        mid = [(a + b) / 2 for a, b in zip(path.points[1], path.points[3], strict=True)]
+        assert path.points[2] == pytest.approx(tuple(mid))
+        await pilot.press("q")

@@ -147,3 +147,51 @@ def test_label_path_and_annotator_names(tmp_path):
 def test_frame_label_single_roundtrip_identity():
     lab = FrameLabel.single([(1, 2), (3, 4)], ids=[5, 9])
     assert lab.paths[0].ids == (5, 9)
+
+
+def test_extend_starts_on_the_bottom_row_then_continues_the_line(session):
+    session.cursor = np.array([150.0, 100.0])
+    assert session.extend_point()  # empty frame: the bottom row below the cursor
+    assert session.current_path().points == ((150.0, 239.0),)
+    assert session.grabbed == 0
+    session.move(10, 0)  # the arrows adjust the new point
+    assert session.current_path().points == ((160.0, 239.0),)
+    assert session.extend_point()  # one point: straight up (239 - 50) / 7 px (horizon 50)
+    x, y = session.current_path().points[1]
+    assert (x, y) == pytest.approx((160.0, 239.0 - 189.0 / 7))
+    assert session.grabbed == 1 and tuple(session.cursor) == pytest.approx((x, y))
+    assert session.extend_point()  # two points: the same step again
+    assert session.current_path().points[2] == pytest.approx((160.0, 239.0 - 2 * 189.0 / 7))
+    assert session.current_path().ids == (0, 1, 2) and session.current().is_keyframe
+
+
+def test_extend_refuses_at_the_horizon_and_at_ten_points(session):
+    _place(session, [(160, 200), (160, 50)])
+    assert not session.extend_point() and "horizon" in session.last_message
+    session.undo()
+    session.undo()
+    _place(session, [(160, 230 - 10 * i) for i in range(10)])
+    assert not session.extend_point() and "at most 10" in session.last_message
+
+
+def test_insert_splits_the_grabbed_segment_or_the_nearest(session):
+    _place(session, [(160, 220), (170, 150), (180, 80)])
+    session.grab(1)  # tab: the first point
+    assert session.insert_point()
+    path = session.current_path()
+    assert path.points[1] == (165.0, 185.0) and path.ids == (0, 3, 1, 2)
+    assert session.grabbed == 1
+    session.move(-5, 0)
+    assert session.current_path().points[1] == (160.0, 185.0)
+    session.release()
+    session.cursor = np.array([190.0, 110.0])  # nearest the segment (170,150)-(180,80)
+    assert session.insert_point()
+    assert session.current_path().points[3] == (175.0, 115.0)
+    assert session.current_path().ids == (0, 3, 1, 4, 2)
+    session.undo()
+    assert session.current_path().ids == (0, 3, 1, 2)
+
+
+def test_insert_needs_two_points(session):
+    _place(session, [(160, 220)])
+    assert not session.insert_point() and "two points" in session.last_message

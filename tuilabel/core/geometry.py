@@ -161,3 +161,64 @@ class PixelScale:
 
     def to_pixels(self, metres: float | np.ndarray, y: float | np.ndarray) -> np.ndarray:
         return np.asarray(metres, float) * self.pixels_per_metre_at(y)
+
+
+#: Points a fresh line is spaced for when it has a single point: the bottom-to-horizon
+#: height divided into this many steps.
+EXTEND_STEPS = 7
+MAX_TURN = np.pi / 6  # the most the extended line may turn per point
+
+
+def extend_line(points_xy: np.ndarray, shape: PathShape) -> np.ndarray | None:
+    """Where the next point of a centre line probably is: the line continued beyond its last
+    point (the labeler's extend key), or None when it already reaches the horizon.
+
+    One point: straight up by 1/EXTEND_STEPS of its height above the horizon. Two: along the
+    last segment, the same length again. Three or more: the last segment turned by the turn
+    between the last two segments (constant curvature, at most 30 degrees) and scaled by the
+    ratio of their lengths (0.75..1.25), so a bend or a perspective narrowing carries on.
+    A point that would pass the horizon stops on it; the result is clamped to the frame.
+    """
+    p = np.asarray(points_xy, float).reshape(-1, 2)
+    if len(p) == 0:
+        raise ValueError("extend_line needs at least one point")
+    hz = shape.horizon
+    last = p[-1]
+    if last[1] <= hz + 1:
+        return None
+    if len(p) == 1:
+        step = np.array([0.0, -max(4.0, (last[1] - hz) / EXTEND_STEPS)])
+    else:
+        step = last - p[-2]
+        length = float(np.hypot(*step))
+        if length < 1e-9:
+            return None
+        if len(p) >= 3:
+            before = p[-2] - p[-3]
+            before_len = float(np.hypot(*before))
+            if before_len > 1e-9:
+                turn = np.arctan2(step[1], step[0]) - np.arctan2(before[1], before[0])
+                turn = float(np.clip((turn + np.pi) % (2 * np.pi) - np.pi, -MAX_TURN, MAX_TURN))
+                c, s = np.cos(turn), np.sin(turn)
+                step = np.array([c * step[0] - s * step[1], s * step[0] + c * step[1]])
+                step *= float(np.clip(length / before_len, 0.75, 1.25))
+    nxt = last + step
+    if nxt[1] < hz:  # stop on the horizon, along the step
+        nxt = last + step * (last[1] - hz) / (last[1] - nxt[1]) if step[1] < 0 else nxt
+    w, h = shape.size_wh
+    nxt = np.array([np.clip(nxt[0], 0, w - 1), np.clip(nxt[1], hz, h - 1)])
+    if np.hypot(*(nxt - last)) < 1.0:
+        return None
+    return nxt
+
+
+def nearest_segment(points_xy: np.ndarray, at: np.ndarray) -> int:
+    """Index i of the segment (points i, i+1) of a line nearest the point ``at``."""
+    p = np.asarray(points_xy, float).reshape(-1, 2)
+    if len(p) < 2:
+        raise ValueError("a line needs two points to have a segment")
+    a, b = p[:-1], p[1:]
+    ab = b - a
+    t = np.clip(((at - a) * ab).sum(1) / np.maximum((ab**2).sum(1), 1e-12), 0, 1)
+    closest = a + t[:, None] * ab
+    return int(np.argmin(np.linalg.norm(closest - at, axis=1)))

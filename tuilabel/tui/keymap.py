@@ -29,6 +29,7 @@ class Key:
     description: str
     show: bool = False  # in the footer
     group: str = "edit"
+    footer: str = ""  # the footer's short label (default: the description)
 
 
 KEYS: tuple[Key, ...] = (
@@ -44,19 +45,43 @@ KEYS: tuple[Key, ...] = (
     Key("jump_right", "ctrl+right", "jump(1,0)", "five cells right", group="move"),
     Key("jump_up", "ctrl+up", "jump(0,-1)", "five cells up", group="move"),
     Key("jump_down", "ctrl+down", "jump(0,1)", "five cells down", group="move"),
-    Key("add_point", "space", "add_point", "add a point at the cursor (far end)", True),
-    Key("grab_next", "tab", "grab(1)", "grab the next point", True),
+    Key(
+        "add_point", "space", "add_point", "add a point at the cursor (far end)", True, footer="add"
+    ),
+    Key(
+        "extend",
+        "e",
+        "extend_point",
+        "add the next point along the path, grabbed to adjust",
+        True,
+        footer="extend",
+    ),
+    Key(
+        "insert",
+        "m",
+        "insert_point",
+        "insert a point midway after the grabbed one (or nearest)",
+    ),
+    Key("grab_next", "tab", "grab(1)", "grab the next point", True, footer="grab"),
     Key("grab_prev", "shift+tab", "grab(-1)", "grab the previous point"),
     Key("release", "enter,escape", "release", "release the point / cancel tracking"),
     Key("delete_point", "x,delete", "delete_point", "delete the grabbed (or last) point"),
     Key("copy", "c", "copy_previous", "copy the nearest labeled frame before"),
-    Key("track", "t", "track", "track forward N frames", True, "track"),
-    Key("next_frame", "full_stop", "step(1)", "next frame", True, "navigate"),
-    Key("prev_frame", "comma", "step(-1)", "previous frame", True, "navigate"),
+    Key("track", "t", "track", "track forward N frames", True, "track", footer="track"),
+    Key("next_frame", "full_stop", "step(1)", "next frame", True, "navigate", footer="next"),
+    Key("prev_frame", "comma", "step(-1)", "previous frame", True, "navigate", footer="prev"),
     Key("skip_forward", "greater_than_sign", "skip(1)", "skip K frames forward", False, "navigate"),
     Key("skip_back", "less_than_sign", "skip(-1)", "skip K frames back", False, "navigate"),
     Key("goto", "g", "goto", "go to frame ...", False, "navigate"),
-    Key("next_attention", "n", "attention(1)", "next frame needing attention", True, "navigate"),
+    Key(
+        "next_attention",
+        "n",
+        "attention(1)",
+        "next frame needing attention",
+        True,
+        "navigate",
+        footer="attention",
+    ),
     Key(
         "prev_attention",
         "N",
@@ -65,18 +90,18 @@ KEYS: tuple[Key, ...] = (
         False,
         "navigate",
     ),
-    Key("play", "p", "play", "play / pause", True, "navigate"),
+    Key("play", "p", "play", "play / pause", True, "navigate", footer="play"),
     Key("narrower", "left_square_bracket", "width(-1)", "narrower path (max width)", group="track"),
     Key("wider", "right_square_bracket", "width(1)", "wider path (max width)", group="track"),
     Key("blend", "b", "toggle_blend", "backward blend on commit: on/off", group="track"),
     Key("overlay", "o", "toggle_overlay", "show / hide overlays", group="view"),
-    Key("issues", "i", "issues", "issues and notes for this video", True, "view"),
-    Key("undo", "u", "undo", "undo", True),
+    Key("issues", "i", "issues", "issues and notes for this video", True, "view", footer="issues"),
+    Key("undo", "u", "undo", "undo", True, footer="undo"),
     Key("redo", "ctrl+r", "redo", "redo"),
-    Key("help", "question_mark,f1", "help", "help: every binding", True, "view"),
+    Key("help", "question_mark,f1", "help", "help: every binding", True, "view", footer="help"),
     Key("next_video", "ctrl+n", "next_video", "next unfinished video (project)", False, "view"),
     Key("video_list", "ctrl+l", "video_list", "the video list (project)", False, "view"),
-    Key("quit", "q", "quit_app", "save and quit", True, "view"),
+    Key("quit", "q", "quit_app", "save and quit", True, "view", footer="quit"),
 )
 
 GROUPS = {
@@ -105,7 +130,12 @@ def key_display(keys: str) -> str:
 
 
 def bindings() -> list[Binding]:
-    return [Binding(k.keys, k.action, k.description, show=k.show, id=k.id) for k in KEYS]
+    return [
+        Binding(
+            k.keys, k.action, k.footer or k.description, show=k.show, id=k.id, tooltip=k.description
+        )
+        for k in KEYS
+    ]
 
 
 @dataclass

@@ -166,6 +166,18 @@ class LabelScreen(Screen):
             self.session.add_point()
             self.refresh_all()
 
+    def action_extend_point(self) -> None:
+        self._key()
+        if self._editable():
+            self.session.extend_point()
+            self.refresh_all()
+
+    def action_insert_point(self) -> None:
+        self._key()
+        if self._editable():
+            self.session.insert_point()
+            self.refresh_all()
+
     def action_grab(self, step: int) -> None:
         self._key()
         self.session.grab(step)

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..core.errors import TuilabelError
 from ..core.frames import FrameSource, VideoInfo
-from ..core.geometry import PathShape
+from ..core.geometry import PathShape, extend_line, nearest_segment
 from ..core.labels import MAX_POINTS, FrameLabel, Labels, LabelStore, PathLabel, copy_previous
 from ..core.lk import TrackConfig
 from ..core.schema import SchemaRow, find_row, read_schema, schema_path, update_schema
@@ -226,6 +226,53 @@ class Session:
             PathLabel(tuple(pts), tuple(ids), "manual", path.width if path else None), "add point"
         )
         self.grabbed = None
+        return True
+
+    def extend_point(self) -> bool:
+        """Append a point where the line probably goes next (:func:`extend_line`) and grab
+        it, so the arrows adjust it; on an empty frame, start on the bottom row below the
+        cursor."""
+        path = self.current_path()
+        pts = list(path.points) if path else []
+        if len(pts) >= MAX_POINTS:
+            self.last_message = f"a path has at most {MAX_POINTS} points"
+            return False
+        if pts:
+            nxt = extend_line(np.array(pts), self.shape)
+            if nxt is None:
+                self.last_message = "the path already reaches the horizon"
+                return False
+        else:
+            nxt = np.array([self.cursor[0], self.info.size_wh[1] - 1.0])
+        self.cursor = np.array(nxt, float)
+        self.add_point()
+        self.grabbed = len(pts)
+        return True
+
+    def insert_point(self) -> bool:
+        """Insert a point midway along the segment after the grabbed point (nothing grabbed:
+        the segment nearest the cursor) and grab it, so the arrows adjust it."""
+        path = self.current_path()
+        if path is None or len(path) < 2:
+            self.last_message = "a path needs two points to insert one between them"
+            return False
+        if len(path) >= MAX_POINTS:
+            self.last_message = f"a path has at most {MAX_POINTS} points"
+            return False
+        xy = path.xy
+        if self.grabbed is not None and self.grabbed < len(path) - 1:
+            i = self.grabbed
+        elif self.grabbed is not None:
+            i = len(path) - 2  # the last point: the segment before it
+        else:
+            i = nearest_segment(xy, self.cursor)
+        mid = (xy[i] + xy[i + 1]) / 2
+        pid = max(self.labels.next_point_id(self.path_idx), max(path.ids) + 1)
+        pts = path.points[: i + 1] + ((float(mid[0]), float(mid[1])),) + path.points[i + 1 :]
+        ids = path.ids[: i + 1] + (pid,) + path.ids[i + 1 :]
+        self._edit_path(PathLabel(pts, ids, "manual", path.width), "insert point")
+        self.cursor = mid
+        self.grabbed = i + 1
         return True
 
     def grab(self, step: int) -> None:
