@@ -442,3 +442,48 @@ def test_robust_tracker_reacquires_after_one_bad_frame():
     assert run.frames[12].paths[0].xy[1:] == pytest.approx(
         start.paths[0].xy[1:] + [6.0, 12.0], abs=0.5
     )
+
+
+def test_anchored_first_point_is_slid_down_from_above_too():
+    from dataclasses import replace
+
+    cfg = replace(CFG, anchor_bottom=True)
+    pts = np.array([(640, 690), (650, 590), (660, 400)], float)
+    # Not anchored: the thesis's rule leaves a first point above the bottom margin alone.
+    assert apply_boundary_rules(pts, (0, 1, 2), np.ones(3, bool), GEOM, cfg).points_xy[0] == (
+        pytest.approx([640, 690])
+    )
+    res = apply_boundary_rules(pts, (0, 1, 2), np.ones(3, bool), GEOM, cfg, anchored=True)
+    # Along the line through (640, 690) and (650, 590) down to y_max = 707: x = 638.3.
+    assert res.points_xy[0] == pytest.approx([638.3, 707.0])
+    # First two points nearly level: the line through the second and third is used.
+    level = np.array([(640, 705), (700, 700), (720, 600)], float)
+    res = apply_boundary_rules(level, (0, 1, 2), np.ones(3, bool), GEOM, cfg, anchored=True)
+    assert res.points_xy[0] == pytest.approx([698.6, 707.0])
+
+
+def test_backward_blend_keeps_the_line_on_the_bottom_row():
+    """Forwards, the first point of a walked path sits on the bottom row (the line's end, not a
+    ground spot); tracked backwards from a later keyframe it must stay there too, or the blend
+    of the two pulls the line's end up off the bottom of the image."""
+    from tuilabel.synth import TrailWalk, WalkSpec
+    from tuilabel.synth.annotator import distance_to_polyline, resample
+
+    spec = WalkSpec(seconds=1.4, size_wh=(640, 360), seed=5)
+    walk = TrailWalk(spec)
+    src = ArrayFrames([walk.frame(k) for k in range(spec.n_frames)])
+    dense = {k: walk.truth_line(k, n_points=300) for k in range(spec.n_frames)}
+    cfg = TrackConfig.robust()
+    xy = resample(dense[0], 6)
+    xy[0, 1] = 359.0  # on the bottom row
+    labels = Labels()
+    labels.set(0, FrameLabel((PathLabel.from_xy(xy, range(6), "manual"),)))
+    # The keyframe at 40: the path tracked there, its points nudged 3 px across.
+    fwd = propagate(src, 0, labels[0], 40, cfg).frames[40].paths[0]
+    labels.set(40, FrameLabel((PathLabel.from_xy(fwd.xy + (3.0, 0.0), fwd.ids, "manual"),)))
+    assert len(fwd) >= 3 and fwd.xy[0, 1] == pytest.approx(359.0)
+    res = backward_blend(src, labels, 40, cfg)
+    for f in range(1, 40):
+        xy = res.edits[f].paths[0].xy
+        assert xy[0, 1] == pytest.approx(359.0), f
+        assert distance_to_polyline(xy, dense[f]).max() < 6.0, f

@@ -49,6 +49,10 @@ class TrackConfig:
     #: When the second point comes down to the first one's height: "stop" (the thesis:
     #: readjust the points) or "drop" the first point and go on.
     bottom_rule: str = "stop"
+    #: A path whose first point starts on the bottom row keeps it there, slid along the line
+    #: through its first two points every frame (forwards and backwards alike): that point
+    #: is the line's end at the image edge, not a spot on the ground.
+    anchor_bottom: bool = False
 
     @classmethod
     def thesis(cls) -> TrackConfig:
@@ -58,7 +62,7 @@ class TrackConfig:
     @classmethod
     def robust(cls) -> TrackConfig:
         """Points moved by the local ground motion; the first point dropped at the bottom."""
-        return cls(method="ground", bottom_rule="drop")
+        return cls(method="ground", bottom_rule="drop", anchor_bottom=True)
 
     def __post_init__(self) -> None:
         if self.win_size < 3 or self.win_size % 2 == 0:

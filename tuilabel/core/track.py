@@ -146,6 +146,7 @@ def apply_boundary_rules(
     geom: TrackGeometry,
     config: TrackConfig,
     fb_error: np.ndarray | None = None,
+    anchored: bool = False,
 ) -> RuleResult:
     """Apply the thesis's rules to one path's freshly tracked points.
 
@@ -153,7 +154,8 @@ def apply_boundary_rules(
     slides back along the line through the first two points; the last point beyond a side
     margin is clamped along its segment. Those three cases are recovered even where LK lost
     the point (it left the view as expected). Any other point that LK lost, or whose
-    forward–backward error exceeds the threshold, is reported in ``failed``.
+    forward–backward error exceeds the threshold, is reported in ``failed``. An ``anchored``
+    path's first point is slid to the bottom row from above as well as from below.
     """
     xy = np.asarray(points_xy, dtype=float).reshape(-1, 2).copy()
     ids_t = tuple(ids)
@@ -165,8 +167,20 @@ def apply_boundary_rules(
     pos = np.nonzero(keep)[0]  # original positions still on the path
     xy, failing, fb, ok = xy[keep], failing[keep], fb[keep], ok[keep]
     ids_t = tuple(ids_t[i] for i in pos)
-    if len(xy) >= 2 and xy[0, 1] >= geom.y_max:
-        xy[0] = slide_to_row(xy[0], xy[1], geom.y_max)
+
+    def off_bottom(xy: np.ndarray) -> bool:
+        return len(xy) >= 2 and (
+            xy[0, 1] >= geom.y_max or (anchored and xy[1, 1] < xy[0, 1] < geom.y_max)
+        )
+
+    def slide_first(xy: np.ndarray) -> None:
+        a, b = xy[0], xy[1]
+        if anchored and len(xy) >= 3 and abs(xy[0, 1] - xy[1, 1]) < ANCHOR_MIN_DY * geom.size_wh[1]:
+            a, b = xy[1], xy[2]  # the first two nearly level: their line's slope means nothing
+        xy[0] = slide_to_row(a, b, geom.y_max)
+
+    if off_bottom(xy):
+        slide_first(xy)
         failing[0] = False
     if len(xy) >= 2 and not geom.x_min < xy[-1, 0] < geom.x_max:
         bound = geom.x_min if xy[-1, 0] <= geom.x_min else geom.x_max
@@ -185,8 +199,8 @@ def apply_boundary_rules(
     if same and config.bottom_rule == "drop" and len(xy) >= 3 and not failed:
         # The second point has come down to the bottom: it becomes the first.
         xy, ids_t = xy[1:].copy(), ids_t[1:]
-        if xy[0, 1] >= geom.y_max:
-            xy[0] = slide_to_row(xy[0], xy[1], geom.y_max)
+        if off_bottom(xy):
+            slide_first(xy)
         same = xy[1, 1] >= xy[0, 1] - config.min_separation
     return RuleResult(xy, ids_t, tuple(failed), bool(same))
 
@@ -259,6 +273,10 @@ def propagate(
     stop_set = set(stop_at)
     run = TrackRun(start=start, direction=direction)
     paths = [(p.xy, p.ids) for p in label.paths]
+    anchored = [
+        config.anchor_bottom and len(xy) >= 2 and xy[0, 1] >= geom.y_max - ANCHOR_TOLERANCE
+        for xy, _ in paths
+    ]
     # The last step's points (path, pid), their displacement (the predicted LK start) and
     # the patches cut around them in the last frame; ``velocity`` seeds the first step.
     last_keys: tuple[tuple[int, int], ...] = ()
@@ -349,7 +367,7 @@ def propagate(
         for p_idx, (xy, ids) in enumerate(paths):
             sl = slice(at, at + len(xy))
             at += len(xy)
-            res = apply_boundary_rules(nxt[sl], ids, ok[sl], geom, config, fb[sl])
+            res = apply_boundary_rules(nxt[sl], ids, ok[sl], geom, config, fb[sl], anchored[p_idx])
             r_xy, r_ids = res.points_xy, res.ids
             if res.failed:
                 if drop_lost:
@@ -393,6 +411,8 @@ def propagate(
     return run
 
 
+ANCHOR_TOLERANCE = 2.0  # px above the bottom row where a first point counts as on it
+ANCHOR_MIN_DY = 0.015  # of the height: an anchor slides along points 1-2 when 0-1 are level
 MAX_SKIP = 3  # frames the robust tracker may jump over to re-acquire the ground
 
 
