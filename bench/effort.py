@@ -71,6 +71,7 @@ def run(seconds: float, seeds: list[int], size: tuple[int, int]) -> list[dict]:
                                 keyframes=eff.keyframes,
                                 moved=eff.points_moved,
                                 keys=eff.keystrokes,
+                                by_kind=eff.by_kind,
                                 seconds=time.perf_counter() - t,
                                 **q,
                             )
@@ -98,6 +99,16 @@ def summarise(rows: list[dict]) -> None:
                 f"{max(r['p95_error_px'] for r in sel):7.2f} "
                 f"{sum(r['mean_iou'] for r in sel) / len(sel):6.3f}"
             )
+        sel = [r for r in rows if r["trouble"] == trouble and r["config"] == "ours"]
+        frames = sum(r["frames"] for r in sel)
+        kinds: dict[str, int] = {}
+        for r in sel:
+            for k, v in r["by_kind"].items():
+                kinds[k] = kinds.get(k, 0) + v
+        print(
+            f"{trouble:9s} ours' keys per 100 frames: "
+            + ", ".join(f"{k} {100 * v / frames:.1f}" for k, v in sorted(kinds.items()))
+        )
         print(
             f"{trouble:9s} keyframes thesis / ours = {per['thesis'] / per['ours']:.2f} "
             f"(target >= 2); thesis / points = {per['thesis'] / per['points']:.2f}"

@@ -1,11 +1,18 @@
 """A simulated annotator: labels a walk through the same core calls the labeler's keys make.
 
-It places points on the truth (with a person's placement noise), tracks forward N frames
-(``t``), reviews the tracked frames, and where the tracked line drifts from the truth by more
-than its tolerance, or tracking stopped, it corrects that frame as a new keyframe (grabbing and
-moving the points, so their identities are kept) and the backward blend runs. It counts what a
-person would have had to do: keyframes, points moved, and keystrokes under the default keymap
-(cursor steps counted one by one).
+It lays a line on the truth with the extend key (``e``: each point lands where the line
+probably goes and is nudged onto the trail, with a person's placement noise), tracks forward N
+frames (``t``), reviews the tracked frames, and where the drawn line drifts from the truth by
+more than its tolerance (a point off the trail, or a segment cutting a bend), stops short of
+the trail's end, or tracking stopped, it corrects that frame as a new keyframe: it grabs and
+moves the points that drifted (so their identities are kept), inserts points where a segment
+cuts a bend (``m``), extends the line to the trail's end (``e``), and the backward blend runs.
+
+It counts what a person would have had to do: keyframes, points moved, and every key under
+the default keymap, cursor steps one by one (ctrl+arrows five cells, arrows one cell, shift
+one pixel), tab presses to reach a point included. The keys of each keyframe are logged
+(``SimulatedAnnotator.edits``), and a test replays them in a labeling session to the same
+points, so the figures are keys a person could press.
 """
 
 from __future__ import annotations
@@ -16,15 +23,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.frames import FrameSource
-from ..core.geometry import PathShape, path_polygon
-from ..core.labels import FrameLabel, Labels, PathLabel
+from ..core.geometry import PathShape, extend_line, path_polygon
+from ..core.labels import MAX_POINTS, FrameLabel, Labels, PathLabel
 from ..core.lk import TrackConfig
 from ..core.track import backward_blend, propagate
 
-#: Default keymap costs (see the labeler's bindings): a cursor step (one cell, ~8 source px at
-#: 160 columns), and ctrl+arrows jumping five cells.
-COARSE_STEP_PX = 8
+#: The labeler's cursor steps: one cell (source px per terminal column when the frame fills
+#: a TERMINAL_COLUMNS-wide terminal: 8 px at 1280 wide), ctrl+arrows five cells.
+TERMINAL_COLUMNS = 160
 JUMP_CELLS = 5
+MIN_STEP_PX = 20.0  # the shortest segment a person draws
+START_ROW = 0.8  # the labeler's cursor starts at mid-width, this far down the frame
 
 
 @dataclass(frozen=True)
@@ -32,13 +41,13 @@ class Habits:
     """How one simulated person works."""
 
     seed: int = 0
-    points: int = 8  # points placed on a fresh keyframe
+    points: int = 8  # the most points they put on a path
     noise_px: float = 2.0  # placement noise (standard deviation, source px)
     tolerance_px: float = 10.0  # drift that makes them correct a frame
     track_frames: int = 30  # N of the 't' key
     blend: bool = True  # backward blend on commit ('b')
     coverage_px: float = 60.0  # re-label when the path ends this far short of the trail's end
-    min_points: int = 4  # re-label when fewer points are left
+    min_points: int = 3  # correct a frame when fewer points are left
 
 
 @dataclass
@@ -52,6 +61,12 @@ class Effort:
     keystrokes: int = 0
     track_presses: int = 0
     keyframe_frames: list[int] = field(default_factory=list)
+    #: Keystrokes by what they did: "t", "goto", "e", "m", "tab", "arrows", "enter", "c".
+    by_kind: dict[str, int] = field(default_factory=dict)
+
+    def press(self, kind: str, n: int = 1) -> None:
+        self.keystrokes += n
+        self.by_kind[kind] = self.by_kind.get(kind, 0) + n
 
     @property
     def keystrokes_per_frame(self) -> float:
@@ -80,24 +95,66 @@ def distance_to_polyline(points: np.ndarray, line: np.ndarray) -> np.ndarray:
     return np.linalg.norm(points[:, None, :] - closest, axis=-1).min(axis=1)
 
 
-def _axis_keys(d: float) -> int:
+def cell_px(size_wh) -> int:
+    """Source pixels per cursor step (one terminal cell) when the frame fills the width of a
+    TERMINAL_COLUMNS-column terminal, rounded as the labeler rounds it."""
+    return max(1, round(size_wh[0] / TERMINAL_COLUMNS))
+
+
+def _axis_plan(
+    d: float, cell: int, at: float | None = None, size: float = math.inf
+) -> tuple[int, int, int]:
     """Fewest presses of jump (5 cells), coarse (1 cell) and fine (1 px) steps, either way,
-    that move the cursor ``d`` source px along one axis."""
-    d = abs(d)
-    jump = JUMP_CELLS * COARSE_STEP_PX
-    best = None
-    for n_jump in (int(d // jump), int(d // jump) + 1):
-        rem = abs(d - n_jump * jump)
-        for n_coarse in (int(rem // COARSE_STEP_PX), int(rem // COARSE_STEP_PX) + 1):
-            fine = int(round(abs(rem - n_coarse * COARSE_STEP_PX)))
-            keys = n_jump + n_coarse + fine
-            best = keys if best is None else min(best, keys)
-    return int(best)
+    that move the cursor from ``at`` by ``d`` source px (rounded to a pixel) along one axis,
+    never leaving 0..size-1 on the way (the labeler clamps the cursor there): the signed
+    counts (jumps, cells, pixels), pressed in that order."""
+    target = int(round(d))
+    jump = JUMP_CELLS * cell
+    best: tuple[int, int, int] | None = None
+    sign = 1 if target >= 0 else -1
+    n = abs(target)
+    for n_jump in (n // jump, n // jump + 1):
+        rem = n - n_jump * jump
+        for n_coarse in (rem // cell, rem // cell + 1):
+            fine = rem - n_coarse * cell
+            plan = (sign * n_jump, sign * n_coarse, sign * fine)
+            if at is not None:
+                mid = (at + plan[0] * jump, at + plan[0] * jump + plan[1] * cell)
+                if any(not 0 <= m <= size - 1 for m in mid):
+                    continue
+            if best is None or sum(map(abs, plan)) < sum(map(abs, best)):
+                best = plan
+    return best if best is not None else (0, 0, target)
 
 
-def _cursor_keys(dx: float, dy: float) -> int:
+def _cursor_keys(dx: float, dy: float, cell: int) -> int:
     """Keystrokes to move the cursor by (dx, dy) source px under the default keymap."""
-    return _axis_keys(dx) + _axis_keys(dy)
+    return sum(abs(k) for k in (*_axis_plan(dx, cell), *_axis_plan(dy, cell)))
+
+
+#: The keys of each axis step, by (axis, sign): jump, cell, pixel.
+_STEP_KEYS = {
+    (0, 1): ("ctrl+right", "right", "shift+right"),
+    (0, -1): ("ctrl+left", "left", "shift+left"),
+    (1, 1): ("ctrl+down", "down", "shift+down"),
+    (1, -1): ("ctrl+up", "up", "shift+up"),
+}
+
+
+@dataclass(frozen=True)
+class KeyframeEdit:
+    """One keyframe as the annotator made it: the path it started from (tracked, or copied
+    from the frame before; None on an empty frame), the cursor, the keys, the points."""
+
+    frame: int
+    start: PathLabel | None
+    cursor: np.ndarray
+    keys: tuple[str, ...]
+    points: np.ndarray
+
+
+def _clip(p: np.ndarray, size_wh) -> np.ndarray:
+    return np.array([np.clip(p[0], 0, size_wh[0] - 1), np.clip(p[1], 0, size_wh[1] - 1)])
 
 
 class SimulatedAnnotator:
@@ -115,15 +172,14 @@ class SimulatedAnnotator:
         #: The true centre line densely sampled (a label file holds at most 10 points, whose
         #: chords cut the corners of a winding trail): used to judge drift when given.
         self.dense = dense_truth or {}
-
-    def _place(self, truth_xy: np.ndarray, size_wh) -> np.ndarray:
-        pts = resample(truth_xy, min(self.habits.points, 10))
-        pts = pts + self.rng.normal(0, self.habits.noise_px, pts.shape)
-        w, h = size_wh
-        return np.column_stack([np.clip(pts[:, 0], 0, w - 1), np.clip(pts[:, 1], 0, h - 1)])
+        self.cursor: np.ndarray | None = None  # the labeler's cursor, kept across frames
+        self.cap = min(MAX_POINTS, habits.points)
+        self.size_wh = (0, 0)  # the video's, once labeling starts
+        #: Every keyframe edit with the keys it took (a test replays them in the labeler).
+        self.edits: list[KeyframeEdit] = []
 
     def label(self, source: FrameSource, truth: Labels) -> tuple[Labels, Effort]:
-        size = source.info.size_wh
+        size = self.size_wh = source.info.size_wh
         n = source.info.frame_count
         labels = Labels()
         effort = Effort(frames=n)
@@ -131,6 +187,8 @@ class SimulatedAnnotator:
         if not frames_with_truth:
             return labels, effort
         f = frames_with_truth[0]
+        w, h = size
+        self.cursor = np.array([w / 2.0, h * START_ROW])
         self._new_keyframe(labels, f, truth, size, effort, previous=None)
         while f < n - 1:
             later = [k for k in labels.keyframes() if k > f]
@@ -138,7 +196,7 @@ class SimulatedAnnotator:
                 source, f, labels[f], self.habits.track_frames, self.config, stop_at=later
             )
             effort.track_presses += 1
-            effort.keystrokes += 1  # 't'
+            effort.press("t")
             labels.update(run.frames)
             tracked = sorted(run.frames)
             bad = next((g for g in tracked if self._needs_fix(labels[g], truth.get(g), g)), None)
@@ -149,15 +207,17 @@ class SimulatedAnnotator:
             if bad is None:
                 if not tracked:
                     break
-                f = tracked[-1]
-                effort.keystrokes += 0  # the view already lands on the last tracked frame
+                f = tracked[-1]  # the view already lands on the last tracked frame
                 continue
             if truth.get(bad) is None:
                 f = bad
                 continue
-            effort.keystrokes += 2 + len(str(bad))  # g, the frame number, enter
-            previous = labels.get(bad) or labels.get(bad - 1)
-            self._new_keyframe(labels, bad, truth, size, effort, previous, respace)
+            effort.press("goto", 2 + len(str(bad)))  # g, the frame number, enter
+            previous = labels.get(bad)
+            copied = previous is None
+            if copied:
+                previous = labels.get(bad - 1)
+            self._new_keyframe(labels, bad, truth, size, effort, previous, respace, copied)
             if self.habits.blend:
                 res = backward_blend(source, labels, bad, self.config)
                 labels.update(res.edits)
@@ -173,18 +233,24 @@ class SimulatedAnnotator:
             return True
         if self._drift(label, truth, f) > self.habits.tolerance_px:
             return True
-        top_label = label.paths[0].xy[:, 1].min()
-        top_truth = self._line(f, truth)[:, 1].min()
-        return bool(top_label - top_truth > self.habits.coverage_px)
+        return _short_of_end(label.paths[0].xy, self._line(f, truth)) > self.habits.coverage_px
 
     def _line(self, f: int, truth: FrameLabel) -> np.ndarray:
         dense = self.dense.get(f)
         return dense if dense is not None else truth.paths[0].xy
 
     def _drift(self, label: FrameLabel | None, truth: FrameLabel | None, f: int = -1) -> float:
+        """How far the drawn line is off the trail: its points from the trail, and the trail
+        (over the stretch the line spans) from the line, so a chord cutting a bend counts
+        (while they would still insert a point)."""
         if label is None or truth is None:
             return math.inf if truth is not None else 0.0
-        return float(distance_to_polyline(label.paths[0].xy, self._line(f, truth)).max())
+        line = self._line(f, truth)
+        xy = label.paths[0].xy
+        off = float(distance_to_polyline(xy, line).max())
+        if 2 <= len(xy) < self.cap:  # a chord they could mend by inserting a point
+            off = max(off, float(_chord_errors(xy, line).max()))
+        return off
 
     def _new_keyframe(
         self,
@@ -195,87 +261,227 @@ class SimulatedAnnotator:
         effort: Effort,
         previous: FrameLabel | None,
         respace: bool = False,
+        copied: bool = False,
     ) -> None:
-        target = self._place(self._line(f, truth[f]), size)
+        line = self._line(f, truth[f])
         effort.keyframes += 1
         effort.keyframe_frames.append(f)
+        keys = _Keys(self.cursor, effort, size)
+        start_cursor = keys.cursor.copy()
         if previous is None or not previous.paths:
-            # Place fresh points: cursor from the frame centre to each point, then space.
-            cursor = np.array(size, float) / 2
-            ids = list(range(labels.next_point_id(0), labels.next_point_id(0) + len(target)))
-            for p in target:
-                effort.keystrokes += _cursor_keys(*(p - cursor)) + 1
-                cursor = p
-            effort.points_placed += len(target)
-        elif respace or len(previous.paths[0]) < self.habits.min_points:
-            target, ids = self._respace(previous.paths[0], target, labels, effort)
+            pts, ids, old = np.zeros((0, 2)), [], None
         else:
-            target, ids = self._mend(
-                previous.paths[0], self._line(f, truth[f]), labels, effort, size
-            )
-        labels.set(f, FrameLabel((PathLabel.from_xy(target, ids, "manual"),)))
+            if copied:
+                keys.press("c")  # the tracked frame before, copied onto this one
+            old = previous.paths[0]
+            # A full path that stops short of the trail's end is spread out along it again.
+            full = len(old) >= self.cap and _short_of_end(old.xy, line) > self.habits.coverage_px
+            pts, ids = self._mend(old, line, keys, effort, respace or full)
+        pts, ids = self._extend(pts, ids, line, labels, keys, effort, size)
+        pts, ids = self._insert(pts, ids, line, labels, keys, effort)
+        if keys.grabbed is not None:
+            keys.press("enter")  # release the point
+        self.cursor = keys.cursor
+        labels.set(f, FrameLabel((PathLabel.from_xy(pts, ids, "manual"),)))
+        self.edits.append(KeyframeEdit(f, old, start_cursor, tuple(keys.log), pts.copy()))
 
-    def _respace(self, old: PathLabel, target: np.ndarray, labels: Labels, effort: Effort):
-        """Move every existing point to its new place (tab, cursor steps, enter), add or
-        delete the difference: what "readjust the points" takes."""
-        keep = min(len(old), len(target))
-        ids = list(old.ids[:keep])
-        for i in range(keep):
-            effort.points_moved += 1
-            effort.keystrokes += 2 + _cursor_keys(*(target[i] - old.xy[i]))
-        cursor = old.xy[keep - 1] if keep else target[0]
-        nxt = labels.next_point_id(0)
-        for p in target[keep:]:
-            effort.keystrokes += _cursor_keys(*(p - cursor)) + 1
-            effort.points_placed += 1
-            ids.append(nxt)
-            nxt += 1
-            cursor = p
-        effort.keystrokes += len(old) - keep  # x deletes the extra points
-        return target, ids
+    def _target(self, at: np.ndarray, line: np.ndarray) -> np.ndarray:
+        """Where a person puts a point that is at ``at``: on the trail, by the cheaper of a
+        move across (same row) or to the nearest spot on it, with placement noise."""
+        near, _ = _project(at[None], line)
+        options = [near[0]]
+        row = _point_at_row(line, at[1])
+        if row is not None:
+            options.append(row)
+        cell = cell_px(self.size_wh)
+        best = min(options, key=lambda q: _cursor_keys(*(q - at), cell))
+        return best + self.rng.normal(0, self.habits.noise_px, 2)
 
-    def _mend(self, old: PathLabel, line: np.ndarray, labels: Labels, effort: Effort, size):
-        """Keep the points that are on the trail, move the ones that drifted onto it, bring
-        the first one down to the bottom row, and add points at the far end where the path
-        stops short: each point keeps its identity (its ground spot), as a person's would."""
+    def _mend(self, old: PathLabel, line: np.ndarray, keys: _Keys, effort: Effort, respace: bool):
+        """Keep the points that are on the trail and move the ones that drifted onto it (tab
+        to each, arrows, so each keeps its identity: its ground spot, as a person's would);
+        the first one is brought down to the bottom row. ``respace`` ("readjust the
+        points") moves every point."""
         tol = self.habits.tolerance_px / 2
         pts = old.xy.copy()
         ids = list(old.ids)
-        near, arc = _project(pts, line)
+        near, _ = _project(pts, line)
         off = np.linalg.norm(pts - near, axis=1)
+        spread = resample(line, len(pts)) if respace else None
         for i in range(len(pts)):
             bottom = i == 0 and pts[0, 1] < line[0, 1] - tol
-            if off[i] > tol or bottom:
-                dest = line[0] if bottom else near[i]
-                dest = dest + self.rng.normal(0, self.habits.noise_px, 2)
-                effort.points_moved += 1
-                effort.keystrokes += 2 + _cursor_keys(*(dest - pts[i]))
-                pts[i] = dest
-        # Extend to the trail's far end: new points appended (space) beyond the last one.
-        seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
-        total = float(seg.sum())
-        last_arc = float(arc[-1]) if len(arc) else 0.0
-        room = min(10 - len(pts), max(0, self.habits.points - len(pts) + 2))
-        gap = total - last_arc
-        spacing = total / max(1, self.habits.points - 1)
-        n_new = min(room, int(gap // spacing)) if gap > self.habits.coverage_px / 2 else 0
-        if n_new > 0:
-            at = np.linspace(last_arc, total, n_new + 1)[1:]
-            cum = np.concatenate([[0.0], np.cumsum(seg)])
-            new = np.column_stack([np.interp(at, cum, line[:, 0]), np.interp(at, cum, line[:, 1])])
-            new = new + self.rng.normal(0, self.habits.noise_px, new.shape)
-            cursor = pts[-1]
-            nxt = labels.next_point_id(0)
-            for p in new:
-                effort.keystrokes += _cursor_keys(*(p - cursor)) + 1
-                effort.points_placed += 1
-                cursor = p
-            pts = np.concatenate([pts, new])
-            ids += list(range(nxt, nxt + len(new)))
-        w, h = size
-        pts[:, 0] = np.clip(pts[:, 0], 0, w - 1)
-        pts[:, 1] = np.clip(pts[:, 1], 0, h - 1)
+            if not (respace or bottom or off[i] > tol):
+                continue
+            if i == 0:  # the line's end: on the bottom row, where the trail leaves the image
+                dest = line[0] + (self.rng.normal(0, self.habits.noise_px), 0.0)
+            elif spread is not None:  # spread out evenly along the trail again
+                dest = spread[i] + self.rng.normal(0, self.habits.noise_px, 2)
+            else:
+                dest = self._target(pts[i], line)
+            keys.grab(i, pts)
+            pts[i] = keys.move(_clip(dest, keys.size_wh))
+            effort.points_moved += 1
         return pts, ids
+
+    def _insert(self, pts, ids, line, labels: Labels, keys: _Keys, effort: Effort):
+        """Where a segment cuts a bend (or too few points are left), tab to its first point,
+        insert one midway ('m') and nudge it onto the trail; worst segment first."""
+        ids = list(ids)
+        nxt = max(labels.next_point_id(0), max(ids, default=-1) + 1)
+        while 2 <= len(pts) < self.cap:
+            err = _chord_errors(pts, line, per_segment=True)
+            i = int(np.argmax(err))
+            if err[i] <= self.habits.tolerance_px / 2 and len(pts) >= self.habits.min_points:
+                break
+            keys.grab(i, pts)
+            mid = keys.insert(i, pts)
+            dest = keys.move(_clip(self._target(mid, line), keys.size_wh))
+            pts = np.concatenate([pts[: i + 1], dest[None], pts[i + 1 :]])
+            ids.insert(i + 1, nxt)
+            nxt += 1
+            effort.points_placed += 1
+        return pts, ids
+
+    def _extend(self, pts, ids, line, labels: Labels, keys: _Keys, effort: Effort, size):
+        """Add points at the far end with the extend key until the path reaches the trail's
+        end: each lands where the line probably goes on and is nudged onto the trail; the
+        first point of an empty frame starts on the bottom row below the cursor."""
+        w, h = size
+        shape = PathShape.for_size(size)
+        reach = self.habits.coverage_px / 2
+        total = _length(line)
+        pts = np.asarray(pts, float).reshape(-1, 2)
+        ids = list(ids)
+        nxt = max(labels.next_point_id(0), max(ids, default=-1) + 1)
+        while len(pts) < self.cap:
+            if len(pts):
+                if _short_of_end(pts, line) <= reach:
+                    break  # the path reaches the trail's end
+                guess = extend_line(pts, shape)
+                if guess is None:
+                    break
+            else:
+                guess = np.array([keys.cursor[0], h - 1.0])
+            keys.extend(guess, len(pts))
+            beyond = False
+            if not len(pts):  # 'e' started it on the bottom row: nudged across only
+                dest = line[0] + (self.rng.normal(0, self.habits.noise_px), 0.0)
+            else:
+                # On along the trail by the step 'e' took: the person's idea of the next
+                # point, which the guess only approximates on a bend.
+                # Stretched where ten points would not reach the trail's end at this pace.
+                at = float(_project(pts[-1:], line)[1][0])
+                left = self.cap - len(pts)
+                at += max(MIN_STEP_PX, float(np.linalg.norm(guess - pts[-1])), (total - at) / left)
+                beyond = total - at <= reach
+                dest = _point_at_arc(line, min(at, total))
+                dest = dest + self.rng.normal(0, self.habits.noise_px, 2)
+            dest = keys.move(_clip(dest, size))
+            pts = np.concatenate([pts, dest[None]])
+            ids.append(nxt)
+            nxt += 1
+            effort.points_placed += 1
+            if beyond:
+                break
+        return pts, ids
+
+
+class _Keys:
+    """The labeler's cursor and grab state, counting (and logging) every key pressed."""
+
+    def __init__(self, cursor: np.ndarray, effort: Effort, size_wh) -> None:
+        self.cursor = np.array(cursor, float)
+        self.effort = effort
+        self.size_wh = size_wh
+        self.cell = cell_px(size_wh)
+        self.grabbed: int | None = None
+        self.log: list[str] = []
+
+    def press(self, key: str, n: int = 1) -> None:
+        kind = "arrows" if key.rpartition("+")[2] in ("left", "right", "up", "down") else key
+        self.effort.press("tab" if kind == "shift+tab" else kind, n)
+        self.log += [key] * n
+
+    def move(self, dest: np.ndarray) -> np.ndarray:
+        """Arrows (jump, cell, pixel) from the cursor to ``dest`` (to the nearest pixel);
+        a grabbed point follows. Returns where the cursor landed."""
+        for axis in (0, 1):
+            d = dest[axis] - self.cursor[axis]
+            plan = _axis_plan(d, self.cell, self.cursor[axis], self.size_wh[axis])
+            steps = (JUMP_CELLS * self.cell, self.cell, 1)
+            for count, key_of, step in zip(plan, range(3), steps, strict=True):
+                if count:
+                    sign = 1 if count > 0 else -1
+                    self.press(_STEP_KEYS[axis, sign][key_of], abs(count))
+                    self.cursor[axis] += count * step
+        return self.cursor.copy()
+
+    def grab(self, i: int, pts: np.ndarray) -> None:
+        """tab (forward) or shift+tab (backward) until point ``i`` is grabbed."""
+        n = len(pts)
+        if self.grabbed is None:
+            forward, backward = i + 1, n - i
+        else:
+            forward, backward = (i - self.grabbed) % n, (self.grabbed - i) % n
+        if forward <= backward:
+            self.press("tab", forward)
+        else:
+            self.press("shift+tab", backward)
+        self.grabbed = i
+        self.cursor = np.array(pts[i], float)
+
+    def extend(self, at: np.ndarray, index: int) -> None:
+        """'e': a new point at ``at``, grabbed, the cursor on it."""
+        self.press("e")
+        self.grabbed = index
+        self.cursor = np.array(at, float)
+
+    def insert(self, i: int, pts: np.ndarray) -> np.ndarray:
+        """'m' with point ``i`` grabbed: a new point midway to the next, grabbed."""
+        self.press("m")
+        self.grabbed = i + 1
+        self.cursor = (np.asarray(pts[i], float) + pts[i + 1]) / 2
+        return self.cursor.copy()
+
+
+def _chord_errors(pts: np.ndarray, line: np.ndarray, per_segment: bool = False) -> np.ndarray:
+    """How far the trail ``line`` strays from each segment of the polyline ``pts`` over the
+    stretch between the segment's ends (their nearest spots on the trail)."""
+    _, arc = _project(pts, line)
+    cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
+    out = np.zeros(len(pts) - 1)
+    for i in range(len(pts) - 1):
+        lo, hi = sorted((arc[i], arc[i + 1]))
+        inside = line[(cum > lo) & (cum < hi)]
+        if len(inside):
+            out[i] = distance_to_polyline(inside, pts[i : i + 2]).max()
+    return out if per_segment else np.array([out.max(initial=0.0)])
+
+
+def _length(line: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(line, axis=0), axis=1).sum())
+
+
+def _short_of_end(pts: np.ndarray, line: np.ndarray) -> float:
+    """How far along the trail ``line`` its far end lies beyond the last point of ``pts``."""
+    return _length(line) - float(_project(np.asarray(pts)[-1:], line)[1][0])
+
+
+def _point_at_arc(line: np.ndarray, at: float) -> np.ndarray:
+    """The point of ``line`` at arc length ``at`` from its start."""
+    cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
+    return np.array([np.interp(at, cum, line[:, 0]), np.interp(at, cum, line[:, 1])])
+
+
+def _point_at_row(line: np.ndarray, y: float) -> np.ndarray | None:
+    """The first point of ``line`` (from its bottom) on row ``y``, if it crosses it."""
+    ys = line[:, 1]
+    for j in range(len(line) - 1):
+        y0, y1 = ys[j], ys[j + 1]
+        if min(y0, y1) <= y <= max(y0, y1) and y0 != y1:
+            t = (y - y0) / (y1 - y0)
+            return line[j] + t * (line[j + 1] - line[j])
+    return None
 
 
 def _project(points: np.ndarray, line: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

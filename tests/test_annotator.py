@@ -1,0 +1,126 @@
+"""The simulated annotator: its keystroke counts are real keys, replayable in the labeler."""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+import pytest
+
+from tuilabel.core.frames import ArrayFrames, open_frames
+from tuilabel.core.labels import FrameLabel, LabelStore, read_labels
+from tuilabel.core.lk import TrackConfig
+from tuilabel.synth import TrailWalk, WalkSpec, write_walk
+from tuilabel.synth.annotator import (
+    JUMP_CELLS,
+    Habits,
+    SimulatedAnnotator,
+    _axis_plan,
+    cell_px,
+    compare_with_truth,
+)
+from tuilabel.tui.session import Session, Settings
+
+
+def _fewest_presses(d: int, cell: int) -> int:
+    """Breadth-first search over the steps +-jump, +-cell, +-1: an independent count."""
+    steps = (JUMP_CELLS * cell, cell, 1)
+    seen, queue = {0: 0}, deque([0])
+    while queue:
+        x = queue.popleft()
+        if x == d:
+            return seen[x]
+        for s in steps:
+            for y in (x + s, x - s):
+                if abs(y) <= abs(d) + JUMP_CELLS * cell and y not in seen:
+                    seen[y] = seen[x] + 1
+                    queue.append(y)
+    raise AssertionError("unreachable")
+
+
+@pytest.mark.parametrize("cell", [8, 4, 1])
+def test_cursor_plans_are_the_fewest_presses(cell):
+    for d in range(-130, 131):
+        plan = _axis_plan(d, cell)
+        assert plan[0] * JUMP_CELLS * cell + plan[1] * cell + plan[2] == d
+        assert sum(map(abs, plan)) == _fewest_presses(d, cell), d
+
+
+def test_cursor_plans_stay_inside_the_frame():
+    # From x=1270 to 1279 in a 1280-wide frame: never jump past the edge and come back.
+    plan = _axis_plan(9, 8, at=1270, size=1280)
+    assert plan == (0, 1, 1)
+    assert 1270 + plan[0] * 40 + plan[1] * 8 <= 1279
+
+
+WALK = WalkSpec(seconds=2.0, size_wh=(640, 360), seed=4, curves=True, glare=True)
+
+
+@pytest.fixture(scope="module")
+def labeled_walk(tmp_path_factory):
+    out = tmp_path_factory.mktemp("walk")
+    files = write_walk(WALK, out, "w")
+    truth = read_labels(files.truth)
+    dense = TrailWalk(WALK).dense_truth()
+    with open_frames(files.video) as src:
+        ann = SimulatedAnnotator(Habits(seed=4), TrackConfig.robust(), dense)
+        labels, effort = ann.label(src, truth)
+    return ann, labels, effort, truth, dense
+
+
+def _replay(session: Session, keys: tuple[str, ...], cell: int) -> None:
+    steps = {"ctrl+": JUMP_CELLS * cell, "": cell, "shift+": 1}
+    dirs = {"left": (-1, 0), "right": (1, 0), "up": (0, -1), "down": (0, 1)}
+    for key in keys:
+        mod, _, name = key.rpartition("+")
+        mod = mod + "+" if mod else ""
+        if name in dirs:
+            dx, dy = dirs[name]
+            session.move(dx * steps[mod], dy * steps[mod])
+        elif key == "e":
+            assert session.extend_point(), session.last_message
+        elif key == "m":
+            assert session.insert_point(), session.last_message
+        elif key == "tab":
+            session.grab(1)
+        elif key == "shift+tab":
+            session.grab(-1)
+        elif key == "enter":
+            session.release()
+        elif key == "c":
+            pass  # the copied path is put on the frame by the test
+        else:
+            raise AssertionError(f"the annotator pressed a key the labeler lacks: {key}")
+
+
+def test_every_keyframe_replays_in_the_labeler_to_the_same_points(labeled_walk, tmp_path):
+    """The keys the annotator counts, pressed in a real labeling session, make exactly the
+    points it labeled: the keystroke figures of the benchmark are keys a person can press."""
+    ann, labels, effort, _, _ = labeled_walk
+    assert len(ann.edits) == effort.keyframes >= 1
+    w, h = WALK.size_wh
+    counted = 0
+    for edit in ann.edits:
+        store = LabelStore(tmp_path / f"r{edit.frame}.a.labels.csv", WALK.size_wh)
+        store.lock()
+        frames = ArrayFrames([np.zeros((h, w, 3), np.uint8)])
+        session = Session(frames, store, "a", "v.mp4", tmp_path / "schema.csv", Settings())
+        if edit.start is not None:
+            store.commit({0: FrameLabel((edit.start,))})
+        session.cursor = edit.cursor.copy()
+        _replay(session, edit.keys, cell_px(WALK.size_wh))
+        got = session.current_path().xy
+        assert got.shape == edit.points.shape
+        np.testing.assert_allclose(got, edit.points, atol=1e-6)
+        np.testing.assert_allclose(labels[edit.frame].paths[0].xy, edit.points, atol=1e-6)
+        counted += len(edit.keys)
+        store.close()
+    # Beyond the edits: one 't' per track, 'g' + frame number + enter per correction.
+    assert effort.keystrokes >= counted + effort.track_presses
+
+
+def test_labels_follow_the_truth(labeled_walk):
+    ann, labels, effort, truth, dense = labeled_walk
+    q = compare_with_truth(labels, truth, WALK.size_wh, dense)
+    assert q["labeled_frames"] == len(truth.frames)
+    assert q["mean_iou"] > 0.85 and q["mean_error_px"] < ann.habits.tolerance_px
