@@ -1,7 +1,10 @@
 """Make the bundled ``sample_data/``: a short generated walk, its truth, two simulated
 annotators' label files and a schema file.
 
-    python -m tuilabel.synth.sample [OUT_DIR]      (default: sample_data)
+    python -m tuilabel.synth.sample [OUT_DIR] [--labels-only]   (default: sample_data)
+
+``--labels-only`` keeps the clip and truth in OUT_DIR and remakes the label files and the
+schema from them (they depend on the tracker's and the annotator's version).
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ from ..core.lk import TrackConfig
 from ..core.schema import SchemaRow, schema_path, write_schema
 from .annotator import Habits, SimulatedAnnotator
 from .walk import TrailWalk, WalkSpec
-from .writer import write_walk
+from .writer import walk_files, write_walk
 
 NAME = "trail"
 SPEC = WalkSpec(seconds=4.0, fps=30.0, size_wh=(1280, 720), seed=7, curves=True, glare=True)
@@ -36,9 +39,9 @@ def label_file(folder: Path, video_stem: str, annotator: str) -> Path:
     return folder / f"{video_stem}.{annotator}.labels.csv"
 
 
-def make_sample(out_dir: str | Path = "sample_data") -> list[Path]:
+def make_sample(out_dir: str | Path = "sample_data", labels_only: bool = False) -> list[Path]:
     out = Path(out_dir)
-    files = write_walk(SPEC, out, NAME, bitrate=BITRATE)
+    files = walk_files(out, NAME) if labels_only else write_walk(SPEC, out, NAME, bitrate=BITRATE)
     truth = read_labels(files.truth)
     walk = TrailWalk(SPEC)
     dense = walk.dense_truth()
@@ -70,5 +73,6 @@ def make_sample(out_dir: str | Path = "sample_data") -> list[Path]:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    for p in make_sample(sys.argv[1] if len(sys.argv) > 1 else "sample_data"):
+    args = [a for a in sys.argv[1:] if a != "--labels-only"]
+    for p in make_sample(args[0] if args else "sample_data", "--labels-only" in sys.argv):
         print(p, p.stat().st_size)
