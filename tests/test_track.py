@@ -487,3 +487,30 @@ def test_backward_blend_keeps_the_line_on_the_bottom_row():
         xy = res.edits[f].paths[0].xy
         assert xy[0, 1] == pytest.approx(359.0), f
         assert distance_to_polyline(xy, dense[f]).max() < 6.0, f
+
+
+def test_backward_pass_drops_an_anchor_extrapolated_too_far():
+    """Backwards, the ground near the bottom was behind the camera at the keyframe: once the
+    anchor's first segment spans more than 30 % of the height it is dropped, not guessed."""
+    from tuilabel.core.track import ANCHOR_MAX_SPAN
+    from tuilabel.synth import TrailWalk, WalkSpec
+    from tuilabel.synth.annotator import resample
+
+    spec = WalkSpec(seconds=2.0, size_wh=(640, 360), seed=5)
+    walk = TrailWalk(spec)
+    src = ArrayFrames([walk.frame(k) for k in range(spec.n_frames)])
+    k = spec.n_frames - 1
+    xy = resample(walk.truth_line(k, n_points=300), 6)
+    xy[0, 1] = 359.0
+    start = FrameLabel((PathLabel.from_xy(xy, range(6), "manual"),))
+    run = propagate(src, k, start, k, TrackConfig.robust(), direction=-1, drop_lost=True)
+    dropped = [d for d in run.dropped if d[3] == "anchor"]
+    assert len(dropped) == 1 and dropped[0][2] == 0
+    at = dropped[0][0]
+    for f, lab in run.frames.items():
+        p = lab.paths[0]
+        if f > at:  # kept while the first segment was short enough, on the bottom row
+            assert p.ids[0] == 0 and p.xy[0, 1] == pytest.approx(359.0)
+            assert p.xy[0, 1] - p.xy[1, 1] <= ANCHOR_MAX_SPAN * 360
+        else:
+            assert 0 not in p.ids

@@ -384,6 +384,18 @@ def propagate(
             if res.same_height and not drop_lost:
                 stop = StopEvent(f, SAME_HEIGHT, p_idx, 1, r_ids[1])
                 break
+            if (
+                drop_lost
+                and anchored[p_idx]
+                and len(r_xy) >= 2
+                and r_xy[0, 1] - r_xy[1, 1] > ANCHOR_MAX_SPAN * geom.size_wh[1]
+            ):
+                # Tracked backwards, the ground near the bottom was behind the camera at the
+                # keyframe: the anchor is only an extrapolation along an ever longer first
+                # segment. Past this span it is dropped (a blend keeps the forward track's).
+                run.dropped.append((f, p_idx, r_ids[0], "anchor"))
+                r_xy, r_ids = r_xy[1:], r_ids[1:]
+                anchored[p_idx] = False
             if len(r_xy) == 0:
                 stop = StopEvent(f, NO_POINTS, p_idx)
                 break
@@ -413,6 +425,7 @@ def propagate(
 
 ANCHOR_TOLERANCE = 2.0  # px above the bottom row where a first point counts as on it
 ANCHOR_MIN_DY = 0.015  # of the height: an anchor slides along points 1-2 when 0-1 are level
+ANCHOR_MAX_SPAN = 0.3  # of the height: a backward pass drops an anchor extrapolated further
 MAX_SKIP = 3  # frames the robust tracker may jump over to re-acquire the ground
 
 
