@@ -214,3 +214,14 @@ async def test_extend_and_insert_keys_build_a_line(video):
         mid = [(a + b) / 2 for a, b in zip(path.points[1], path.points[3], strict=True)]
         assert path.points[2] == pytest.approx(tuple(mid))
         await pilot.press("q")
+
+
+async def test_the_simulated_annotator_counts_the_labelers_cursor_step(video):
+    """bench/effort.py counts cursor keys with cell_px(): the step of a 160x45 terminal."""
+    from tuilabel.synth.annotator import cell_px
+
+    app = make_app(video, "tester")
+    async with app.run_test(size=(160, 45)) as pilot:
+        await pilot.pause()
+        assert app.screen._coarse() == cell_px(app.session.info.size_wh)
+        await pilot.press("q")

@@ -28,9 +28,10 @@ from ..core.labels import MAX_POINTS, FrameLabel, Labels, PathLabel
 from ..core.lk import TrackConfig
 from ..core.track import backward_blend, propagate
 
-#: The labeler's cursor steps: one cell (source px per terminal column when the frame fills
-#: a TERMINAL_COLUMNS-wide terminal: 8 px at 1280 wide), ctrl+arrows five cells.
-TERMINAL_COLUMNS = 160
+#: The labeler's cursor steps: one cell (source px per column of the frame view, which is
+#: FRAME_COLUMNS wide beside the loupe in a 160x45 terminal: 10 px at 1280 wide, as the
+#: labeler rounds it; a test checks it against the app), ctrl+arrows five cells.
+FRAME_COLUMNS = 126
 JUMP_CELLS = 5
 MIN_STEP_PX = 20.0  # the shortest segment a person draws
 START_ROW = 0.8  # the labeler's cursor starts at mid-width, this far down the frame
@@ -96,9 +97,9 @@ def distance_to_polyline(points: np.ndarray, line: np.ndarray) -> np.ndarray:
 
 
 def cell_px(size_wh) -> int:
-    """Source pixels per cursor step (one terminal cell) when the frame fills the width of a
-    TERMINAL_COLUMNS-column terminal, rounded as the labeler rounds it."""
-    return max(1, round(size_wh[0] / TERMINAL_COLUMNS))
+    """Source pixels per cursor step (one cell of the frame view, FRAME_COLUMNS wide),
+    rounded as the labeler rounds it."""
+    return max(1, round(size_wh[0] / FRAME_COLUMNS))
 
 
 def _axis_plan(
