@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -160,23 +161,21 @@ class LabelScreen(Screen):
     def action_fine(self, dx: int, dy: int) -> None:
         self._move_by(dx, dy)
 
-    def action_add_point(self) -> None:
+    def _edit(self, edit: Callable[[], object]) -> None:
+        """A key that edits labels: run ``edit`` unless a worker is busy, then redraw."""
         self._key()
         if self._editable():
-            self.session.add_point()
+            edit()
             self.refresh_all()
+
+    def action_add_point(self) -> None:
+        self._edit(self.session.add_point)
 
     def action_extend_point(self) -> None:
-        self._key()
-        if self._editable():
-            self.session.extend_point()
-            self.refresh_all()
+        self._edit(self.session.extend_point)
 
     def action_insert_point(self) -> None:
-        self._key()
-        if self._editable():
-            self.session.insert_point()
-            self.refresh_all()
+        self._edit(self.session.insert_point)
 
     def action_grab(self, step: int) -> None:
         self._key()
@@ -194,28 +193,16 @@ class LabelScreen(Screen):
         self.refresh_all()
 
     def action_delete_point(self) -> None:
-        self._key()
-        if self._editable():
-            self.session.delete_point()
-            self.refresh_all()
+        self._edit(self.session.delete_point)
 
     def action_copy_previous(self) -> None:
-        self._key()
-        if self._editable():
-            self.session.copy_previous()
-            self.refresh_all()
+        self._edit(self.session.copy_previous)
 
     def action_undo(self) -> None:
-        self._key()
-        if self._editable():
-            self.session.undo()
-            self.refresh_all()
+        self._edit(self.session.undo)
 
     def action_redo(self) -> None:
-        self._key()
-        if self._editable():
-            self.session.redo()
-            self.refresh_all()
+        self._edit(self.session.redo)
 
     def action_width(self, sign: int) -> None:
         self._key()
