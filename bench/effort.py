@@ -14,8 +14,11 @@ once per tracker configuration:
 * ``ours``: ``TrackConfig.robust()`` — each point moved by the local ground motion (many
   features, RANSAC), the first point dropped when the second reaches the bottom.
 
-Drift and errors are measured against the true centre line sampled densely (a label file's
-ten points cut the corners of a winding trail).
+The annotator has the default ``Habits``: up to ten points on a path, 2 px placement noise,
+corrects a frame whose drawn line is more than 10 px off the trail, tracks 30 frames per
+``t``; the cursor step is the labeler's in a 160x45 terminal (10 px at 1280 wide). Drift and
+errors are measured against the true centre line sampled densely (a label file's ten points
+cut the corners of a winding trail).
 
 Prints per configuration: manual keyframes per 100 frames, points moved per 100 frames,
 keystrokes per frame (default keymap, cursor steps counted one by one), the final labels'

@@ -42,7 +42,7 @@ class Habits:
     """How one simulated person works."""
 
     seed: int = 0
-    points: int = 8  # the most points they put on a path
+    points: int = 10  # the most points they put on a path (the thesis: up to ten)
     noise_px: float = 2.0  # placement noise (standard deviation, source px)
     tolerance_px: float = 10.0  # drift that makes them correct a frame
     track_frames: int = 30  # N of the 't' key
