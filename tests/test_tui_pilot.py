@@ -225,3 +225,25 @@ async def test_the_simulated_annotator_counts_the_labelers_cursor_step(video):
         await pilot.pause()
         assert app.screen._coarse() == cell_px(app.session.info.size_wh)
         await pilot.press("q")
+
+
+async def test_status_bar_shows_the_frames_source_and_names_as_written(tmp_path):
+    # A bracketed file name and the [source] tag are plain text, not markup to be eaten.
+    import shutil
+
+    from tui_helpers import SAMPLE
+
+    from tuilabel.tui.widgets import StatusBar
+
+    video = tmp_path / "walk [draft].mp4"
+    shutil.copy(SAMPLE / "trail.mp4", video)
+    app = make_app(video, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        status = app.screen.query_one(StatusBar)
+        assert "[unlabeled]" in str(status.visual)
+        await pilot.press("e")
+        assert "[manual]" in str(status.visual)
+        info = str(app.screen.query_one("#info").visual)
+        assert "walk [draft].mp4" in info
+        await pilot.press("q")

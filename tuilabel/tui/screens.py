@@ -7,10 +7,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from rich.text import Text
 from textual import on, work
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
+from textual.markup import escape
 from textual.screen import ModalScreen, Screen
 from textual.widgets import DataTable, Footer, Input, Label, ProgressBar, SelectionList, Static
 from textual.worker import get_current_worker
@@ -105,7 +107,11 @@ class LabelScreen(Screen):
             text += f" | {s.last_message}"
         self.query_one(StatusBar).update(text)
         path = s.current_path()
-        lines = [f"[b]{s.video_name}[/b]", f"cursor {s.cursor[0]:.1f}, {s.cursor[1]:.1f}", ""]
+        lines = [
+            f"[b]{escape(s.video_name)}[/b]",
+            f"cursor {s.cursor[0]:.1f}, {s.cursor[1]:.1f}",
+            "",
+        ]
         if path:
             for i, (x, y) in enumerate(path.points):
                 mark = ">" if s.grabbed == i else " "
@@ -114,7 +120,7 @@ class LabelScreen(Screen):
             lines.append("no points: space adds one")
         stop = s.stops.get(s.frame)
         if stop:
-            lines += ["", f"[yellow]stopped here:[/] {stop.describe()}"]
+            lines += ["", f"[yellow]stopped here:[/] {escape(stop.describe())}"]
         if s.schema_row.issues:
             lines += ["", "issues: " + ", ".join(ISSUES[i] for i in s.schema_row.issues)]
         self.query_one("#info", Static).update("\n".join(lines))
@@ -528,10 +534,10 @@ class VideoListScreen(Screen):
         table.clear(columns=True)
         table.add_columns("video", "frames", "labeled", "active", "issues")
         for e in self.app.video_entries():
-            table.add_row(
-                e.path.name,
+            table.add_row(  # names and errors as plain text, never markup
+                Text(e.path.name),
                 str(e.frames) if e.frames else "?",
-                f"{e.labeled:.0%}" if not e.error else e.error[:40],
+                f"{e.labeled:.0%}" if not e.error else Text(e.error[:40]),
                 _fmt_time(e.active),
                 ", ".join(e.issues),
                 key=str(e.path),

@@ -173,4 +173,11 @@ class Loupe(Widget):
 
 
 class StatusBar(Static):
+    """One line of plain text: ``[tracked]``, file names and messages are shown as written,
+    never read as markup."""
+
     DEFAULT_CSS = "StatusBar { height: 1; background: $panel; color: $text; }"
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("markup", False)
+        super().__init__(*args, **kwargs)
