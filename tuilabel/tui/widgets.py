@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from rich.segment import Segment
 from rich.style import Style
+from textual.filter import ANSIToTruecolor, LineFilter
 from textual.geometry import Region
 from textual.strip import Strip
 from textual.widget import Widget
@@ -18,8 +19,20 @@ from .session import Session
 MIN_COLS, MIN_ROWS = 40, 12
 
 
+class PixelWidget(Widget):
+    """A widget whose every segment carries a truecolor style of its own (pixels drawn as
+    half blocks): Textual's ANSI-to-truecolor filter, which would walk all of them on every
+    update to change nothing, is left out (the other filters, e.g. NO_COLOR, still apply)."""
+
+    def get_line_filters(self) -> list[LineFilter]:
+        return [f for f in super().get_line_filters() if not isinstance(f, ANSIToTruecolor)]
+
+
+MESSAGE_STYLE = Style(color="#ffd75f")  # truecolor: no ANSI colour for the filter to map
+
+
 def _message_strips(text: str, width: int, height: int) -> list[Strip]:
-    style = Style(color="yellow")
+    style = MESSAGE_STYLE
     lines = [""] * (height // 2) + [text.center(width)[:width]]
     strips = [Strip([Segment(line.ljust(width)[:width], style)], width) for line in lines]
     blank = Strip([Segment(" " * width)], width)
@@ -31,7 +44,7 @@ def _cells(pixel_rows: tuple[int, int]) -> tuple[int, int]:
     return pixel_rows[0] // 2, pixel_rows[1] // 2 + 1
 
 
-class FrameView(Widget):
+class FrameView(PixelWidget):
     """The current frame, scaled to fit, with the labels drawn into its pixels.
 
     The frame with its overlays is rendered once per change of frame or labels; a cursor move
@@ -138,7 +151,7 @@ class FrameView(Widget):
         return self._strips[y] if y < len(self._strips) else Strip.blank(w)
 
 
-class Loupe(Widget):
+class Loupe(PixelWidget):
     """A magnified full-resolution crop around the cursor: placement exact to the pixel."""
 
     DEFAULT_CSS = "Loupe { width: 32; height: 16; }"
