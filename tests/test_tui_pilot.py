@@ -247,3 +247,27 @@ async def test_status_bar_shows_the_frames_source_and_names_as_written(tmp_path)
         info = str(app.screen.query_one("#info").visual)
         assert "walk [draft].mp4" in info
         await pilot.press("q")
+
+
+async def test_review_plays_the_last_track_and_stops_at_its_end(video):
+    app = make_app(video, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        screen = app.screen
+        s = app.session
+        await pilot.press("r")
+        assert "nothing tracked" in s.last_message
+        await pilot.press("e", "e", "e", "enter", "t")
+        await wait_idle(pilot, screen)
+        end = s.frame
+        assert s.last_run == (0, end) and end > 10
+        seen = []
+        goto = s.goto
+        s.goto = lambda f: (seen.append(f), goto(f))
+        await pilot.press("r")  # the pilot may return only when the playback is over
+        assert seen[0] == 0 and len(set(seen)) > 5  # from the run's start, frame after frame
+        waited = 0.0
+        while screen._play_timer is not None and waited < 10:
+            await pilot.pause(0.1)
+            waited += 0.1
+        assert screen._play_timer is None and s.frame == end  # stopped at the run's end
+        await pilot.press("q")

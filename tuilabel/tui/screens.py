@@ -62,6 +62,7 @@ class LabelScreen(Screen):
         self._play_timer = None
         self._play_t0 = 0.0
         self._play_f0 = 0
+        self._play_end: int | None = None  # a review plays up to here
 
     def compose(self) -> ComposeResult:
         self.view = FrameView(self.session, self.style_cache, id="frame")
@@ -266,17 +267,37 @@ class LabelScreen(Screen):
             self._play_timer = None
             self.update_status()
             return
+        self._play_end = None
+        self._start_playing()
+
+    def _start_playing(self) -> None:
         self._play_t0, self._play_f0 = time.monotonic(), self.session.frame
         self._play_timer = self.set_interval(1 / self.session.info.fps, self._play_tick)
         self.update_status()
+
+    def action_review(self) -> None:
+        """Play the frames the last 't' tracked, from its start to its end (p stops)."""
+        self._key()
+        run = self.session.last_run
+        if run is None:
+            self.session.last_message = "nothing tracked yet to review"
+            self.update_status()
+            return
+        if self._play_timer is not None:
+            self._play_timer.stop()
+            self._play_timer = None
+        self.go(run[0])
+        self._play_end = run[1]
+        self._start_playing()
 
     def _play_tick(self) -> None:
         # Frames are taken by the clock: when drawing is slower than the video, frames are
         # dropped rather than queued.
         s = self.session
         f = self._play_f0 + int((time.monotonic() - self._play_t0) * s.info.fps)
-        if f >= s.info.frame_count - 1:
-            f = s.info.frame_count - 1
+        end = s.info.frame_count - 1 if self._play_end is None else self._play_end
+        if f >= end:
+            f = end
             self.action_play()
         if f != s.frame:
             s.goto(f)

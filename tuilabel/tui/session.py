@@ -154,6 +154,7 @@ class Session:
         self.shape = PathShape.for_size((w, h), max_width=self.settings.max_width)
         self.geom = TrackGeometry.for_size((w, h), config=self.config)
         self.last_velocity: tuple[int, dict] | None = None
+        self.last_run: tuple[int, int] | None = None  # (start, last frame) of the last 't'
         if self.labels.frames:
             self.frame = min(self.labels.frames)
 
@@ -409,6 +410,7 @@ class Session:
         if run.frames:
             self.goto(run.last_frame)
             self.last_velocity = (run.last_frame, run.velocity)
+            self.last_run = (run.start, run.last_frame)
 
     def take_blend(self) -> int | None:
         """The keyframe whose backward blend is due (edited, and now being left)."""
