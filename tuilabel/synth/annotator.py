@@ -2,7 +2,8 @@
 
 It lays a line on the truth with the extend key (``e``: each point lands where the line
 probably goes and is nudged onto the trail, with a person's placement noise), tracks forward N
-frames (``t``), reviews the tracked frames, and where the drawn line drifts from the truth by
+frames (``t``), reviews the tracked frames (``r`` plays them back; ``p`` stops the playback a
+reaction time late, ``,`` steps back), and where the drawn line drifts from the truth by
 more than its tolerance (a point off the trail, or a segment cutting a bend), stops short of
 the trail's end, or tracking stopped, it corrects that frame as a new keyframe: it grabs and
 moves the points that drifted (so their identities are kept), inserts points where a segment
@@ -34,6 +35,8 @@ from ..core.track import backward_blend, propagate
 FRAME_COLUMNS = 126
 JUMP_CELLS = 5
 MIN_STEP_PX = 20.0  # the shortest segment a person draws
+SKIP_FRAMES = 10  # the labeler's '>' and '<'
+REACTION_FRAMES = 3  # how late 'p' stops a review after the frame that needs fixing
 START_ROW = 0.8  # the labeler's cursor starts at mid-width, this far down the frame
 
 
@@ -62,7 +65,8 @@ class Effort:
     keystrokes: int = 0
     track_presses: int = 0
     keyframe_frames: list[int] = field(default_factory=list)
-    #: Keystrokes by what they did: "t", "goto", "e", "m", "tab", "arrows", "enter", "c".
+    #: Keystrokes by what they did: "t", "review" ('r', 'p'), "step" (. , > <), "goto",
+    #: "e", "m", "tab", "arrows", "enter", "c".
     by_kind: dict[str, int] = field(default_factory=dict)
 
     def press(self, kind: str, n: int = 1) -> None:
@@ -142,6 +146,20 @@ _STEP_KEYS = {
 }
 
 
+def _go(effort: Effort, at: int, to: int) -> None:
+    """From frame ``at`` to ``to`` by the cheapest of '.'/',' steps with '>'/'<' skips
+    (SKIP_FRAMES) and 'g', the frame number, enter."""
+    k, r = divmod(abs(to - at), SKIP_FRAMES)
+    steps = min(k + r, k + 1 + SKIP_FRAMES - r)  # short of it, or one skip past and back
+    goto = 2 + len(str(to))
+    if steps == 0:
+        return
+    if steps <= goto:
+        effort.press("step", steps)
+    else:
+        effort.press("goto", goto)
+
+
 @dataclass(frozen=True)
 class KeyframeEdit:
     """One keyframe as the annotator made it: the path it started from (tracked, or copied
@@ -200,7 +218,16 @@ class SimulatedAnnotator:
             effort.press("t")
             labels.update(run.frames)
             tracked = sorted(run.frames)
+            at = tracked[-1] if tracked else f  # where the view is after 't'
             bad = next((g for g in tracked if self._needs_fix(labels[g], truth.get(g), g)), None)
+            if tracked:
+                effort.press("review")  # 'r': play the tracked frames back
+            if bad is not None:
+                # 'p' stops the review a reaction time late; ',' steps back to the frame.
+                at = min(bad + REACTION_FRAMES, tracked[-1])
+                effort.press("review")
+                effort.press("step", at - bad)
+                at = bad
             respace = False
             if bad is None and run.stop is not None and run.stop.frame < n:
                 bad = run.stop.frame  # tracking stopped: the person labels that frame
@@ -213,7 +240,7 @@ class SimulatedAnnotator:
             if truth.get(bad) is None:
                 f = bad
                 continue
-            effort.press("goto", 2 + len(str(bad)))  # g, the frame number, enter
+            _go(effort, at, bad)
             previous = labels.get(bad)
             copied = previous is None
             if copied:
