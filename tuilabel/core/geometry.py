@@ -212,13 +212,34 @@ def extend_line(points_xy: np.ndarray, shape: PathShape) -> np.ndarray | None:
     return nxt
 
 
+@dataclass(frozen=True)
+class Projection:
+    """Points projected onto a polyline: for each point, the nearest spot on the line."""
+
+    closest: np.ndarray  # (N, 2)
+    distance: np.ndarray  # (N,)
+    segment: np.ndarray  # (N,) index i of the segment (line points i, i+1)
+    arc: np.ndarray  # (N,) arc length along the line from its first point
+
+
+def project_to_polyline(points_xy: np.ndarray, line_xy: np.ndarray) -> Projection:
+    """The nearest spot on the polyline ``line_xy`` (M >= 2 points) to each of ``points_xy``."""
+    p = np.asarray(points_xy, float).reshape(-1, 2)
+    line = np.asarray(line_xy, float).reshape(-1, 2)
+    if len(line) < 2:
+        raise ValueError("a line needs two points to have a segment")
+    a, ab = line[:-1], np.diff(line, axis=0)
+    seg_len = np.linalg.norm(ab, axis=1)
+    t = (p[:, None, :] - a[None]) * ab[None]
+    t = np.clip(t.sum(-1) / np.maximum((ab**2).sum(1), 1e-12)[None], 0, 1)
+    near = a[None] + t[..., None] * ab[None]
+    d = np.linalg.norm(p[:, None, :] - near, axis=-1)
+    j = d.argmin(axis=1)
+    idx = np.arange(len(p))
+    arc0 = np.concatenate([[0.0], np.cumsum(seg_len)])[:-1]
+    return Projection(near[idx, j], d[idx, j], j, arc0[j] + t[idx, j] * seg_len[j])
+
+
 def nearest_segment(points_xy: np.ndarray, at: np.ndarray) -> int:
     """Index i of the segment (points i, i+1) of a line nearest the point ``at``."""
-    p = np.asarray(points_xy, float).reshape(-1, 2)
-    if len(p) < 2:
-        raise ValueError("a line needs two points to have a segment")
-    a, b = p[:-1], p[1:]
-    ab = b - a
-    t = np.clip(((at - a) * ab).sum(1) / np.maximum((ab**2).sum(1), 1e-12), 0, 1)
-    closest = a + t[:, None] * ab
-    return int(np.argmin(np.linalg.norm(closest - at, axis=1)))
+    return int(project_to_polyline(np.asarray(at)[None], points_xy).segment[0])

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.frames import FrameSource
-from ..core.geometry import PathShape, extend_line, path_polygon
+from ..core.geometry import PathShape, extend_line, path_polygon, project_to_polyline
 from ..core.labels import MAX_POINTS, FrameLabel, Labels, PathLabel
 from ..core.lk import TrackConfig
 from ..core.track import backward_blend, propagate
@@ -81,23 +81,25 @@ class Effort:
         return 100.0 * n / max(1, self.frames)
 
 
+def _arc(line: np.ndarray) -> np.ndarray:
+    """Arc length from the first point of ``line`` to each of its points."""
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
+
+
+def _point_at_arc(line: np.ndarray, at: float | np.ndarray) -> np.ndarray:
+    """The point(s) of ``line`` at arc length(s) ``at`` from its start."""
+    cum = _arc(line)
+    return np.stack([np.interp(at, cum, line[:, 0]), np.interp(at, cum, line[:, 1])], axis=-1)
+
+
 def resample(line: np.ndarray, n: int) -> np.ndarray:
     """``n`` points evenly spaced along the polyline ``line`` (by arc length)."""
-    seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
-    arc = np.concatenate([[0.0], np.cumsum(seg)])
-    at = np.linspace(0, arc[-1], n)
-    return np.column_stack([np.interp(at, arc, line[:, 0]), np.interp(at, arc, line[:, 1])])
+    return _point_at_arc(line, np.linspace(0, _arc(line)[-1], n))
 
 
 def distance_to_polyline(points: np.ndarray, line: np.ndarray) -> np.ndarray:
     """Distance of each point (N, 2) to the polyline ``line`` (M, 2)."""
-    a, b = line[:-1], line[1:]
-    ab = b - a
-    denom = np.maximum((ab**2).sum(1), 1e-12)
-    ap = points[:, None, :] - a[None]
-    t = np.clip((ap * ab[None]).sum(-1) / denom[None], 0, 1)
-    closest = a[None] + t[..., None] * ab[None]
-    return np.linalg.norm(points[:, None, :] - closest, axis=-1).min(axis=1)
+    return project_to_polyline(points, line).distance
 
 
 def cell_px(size_wh) -> int:
@@ -316,8 +318,7 @@ class SimulatedAnnotator:
     def _target(self, at: np.ndarray, line: np.ndarray) -> np.ndarray:
         """Where a person puts a point that is at ``at``: on the trail, by the cheaper of a
         move across (same row) or to the nearest spot on it, with placement noise."""
-        near, _ = _project(at[None], line)
-        options = [near[0]]
+        options = [project_to_polyline(at[None], line).closest[0]]
         row = _point_at_row(line, at[1])
         if row is not None:
             options.append(row)
@@ -333,8 +334,7 @@ class SimulatedAnnotator:
         tol = self.habits.tolerance_px / 2
         pts = old.xy.copy()
         ids = list(old.ids)
-        near, _ = _project(pts, line)
-        off = np.linalg.norm(pts - near, axis=1)
+        off = project_to_polyline(pts, line).distance
         spread = resample(line, len(pts)) if respace else None
         for i in range(len(pts)):
             bottom = i == 0 and pts[0, 1] < line[0, 1] - tol
@@ -377,7 +377,7 @@ class SimulatedAnnotator:
         w, h = size
         shape = PathShape.for_size(size)
         reach = self.habits.coverage_px / 2
-        total = _length(line)
+        total = float(_arc(line)[-1])
         pts = np.asarray(pts, float).reshape(-1, 2)
         ids = list(ids)
         nxt = max(labels.next_point_id(0), max(ids, default=-1) + 1)
@@ -398,7 +398,7 @@ class SimulatedAnnotator:
                 # On along the trail by the step 'e' took: the person's idea of the next
                 # point, which the guess only approximates on a bend.
                 # Stretched where ten points would not reach the trail's end at this pace.
-                at = float(_project(pts[-1:], line)[1][0])
+                at = float(project_to_polyline(pts[-1:], line).arc[0])
                 left = self.cap - len(pts)
                 at += max(MIN_STEP_PX, float(np.linalg.norm(guess - pts[-1])), (total - at) / left)
                 beyond = total - at <= reach
@@ -475,8 +475,8 @@ class _Keys:
 def _chord_errors(pts: np.ndarray, line: np.ndarray, per_segment: bool = False) -> np.ndarray:
     """How far the trail ``line`` strays from each segment of the polyline ``pts`` over the
     stretch between the segment's ends (their nearest spots on the trail)."""
-    _, arc = _project(pts, line)
-    cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
+    arc = project_to_polyline(pts, line).arc
+    cum = _arc(line)
     out = np.zeros(len(pts) - 1)
     for i in range(len(pts) - 1):
         lo, hi = sorted((arc[i], arc[i + 1]))
@@ -486,19 +486,9 @@ def _chord_errors(pts: np.ndarray, line: np.ndarray, per_segment: bool = False) 
     return out if per_segment else np.array([out.max(initial=0.0)])
 
 
-def _length(line: np.ndarray) -> float:
-    return float(np.linalg.norm(np.diff(line, axis=0), axis=1).sum())
-
-
 def _short_of_end(pts: np.ndarray, line: np.ndarray) -> float:
     """How far along the trail ``line`` its far end lies beyond the last point of ``pts``."""
-    return _length(line) - float(_project(np.asarray(pts)[-1:], line)[1][0])
-
-
-def _point_at_arc(line: np.ndarray, at: float) -> np.ndarray:
-    """The point of ``line`` at arc length ``at`` from its start."""
-    cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
-    return np.array([np.interp(at, cum, line[:, 0]), np.interp(at, cum, line[:, 1])])
+    return float(_arc(line)[-1] - project_to_polyline(np.asarray(pts)[-1:], line).arc[0])
 
 
 def _point_at_row(line: np.ndarray, y: float) -> np.ndarray | None:
@@ -510,21 +500,6 @@ def _point_at_row(line: np.ndarray, y: float) -> np.ndarray | None:
             t = (y - y0) / (y1 - y0)
             return line[j] + t * (line[j + 1] - line[j])
     return None
-
-
-def _project(points: np.ndarray, line: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Each point's nearest point on ``line`` and its arc-length position there."""
-    a, b = line[:-1], line[1:]
-    ab = b - a
-    seg_len = np.linalg.norm(ab, axis=1)
-    arc0 = np.concatenate([[0.0], np.cumsum(seg_len)])[:-1]
-    ap = points[:, None, :] - a[None]
-    t = np.clip((ap * ab[None]).sum(-1) / np.maximum((ab**2).sum(1), 1e-12)[None], 0, 1)
-    closest = a[None] + t[..., None] * ab[None]
-    d = np.linalg.norm(points[:, None, :] - closest, axis=-1)
-    j = d.argmin(axis=1)
-    idx = np.arange(len(points))
-    return closest[idx, j], arc0[j] + t[idx, j] * seg_len[j]
 
 
 def compare_with_truth(
