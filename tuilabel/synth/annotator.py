@@ -63,7 +63,6 @@ class Effort:
     points_moved: int = 0
     points_placed: int = 0
     keystrokes: int = 0
-    track_presses: int = 0
     keyframe_frames: list[int] = field(default_factory=list)
     #: Keystrokes by what they did: "t", "review" ('r', 'p'), "step" (. , > <), "goto",
     #: "e", "m", "tab", "arrows", "enter", "c".
@@ -72,6 +71,10 @@ class Effort:
     def press(self, kind: str, n: int = 1) -> None:
         self.keystrokes += n
         self.by_kind[kind] = self.by_kind.get(kind, 0) + n
+
+    @property
+    def track_presses(self) -> int:
+        return self.by_kind.get("t", 0)
 
     @property
     def keystrokes_per_frame(self) -> float:
@@ -195,12 +198,11 @@ class SimulatedAnnotator:
         self.dense = dense_truth or {}
         self.cursor: np.ndarray | None = None  # the labeler's cursor, kept across frames
         self.cap = min(MAX_POINTS, habits.points)
-        self.size_wh = (0, 0)  # the video's, once labeling starts
         #: Every keyframe edit with the keys it took (a test replays them in the labeler).
         self.edits: list[KeyframeEdit] = []
 
     def label(self, source: FrameSource, truth: Labels) -> tuple[Labels, Effort]:
-        size = self.size_wh = source.info.size_wh
+        size = source.info.size_wh
         n = source.info.frame_count
         labels = Labels()
         effort = Effort(frames=n)
@@ -216,7 +218,6 @@ class SimulatedAnnotator:
             run = propagate(
                 source, f, labels[f], self.habits.track_frames, self.config, stop_at=later
             )
-            effort.track_presses += 1
             effort.press("t")
             labels.update(run.frames)
             tracked = sorted(run.frames)
@@ -315,14 +316,14 @@ class SimulatedAnnotator:
         labels.set(f, FrameLabel((PathLabel.from_xy(pts, ids, "manual"),)))
         self.edits.append(KeyframeEdit(f, old, start_cursor, tuple(keys.log), pts.copy()))
 
-    def _target(self, at: np.ndarray, line: np.ndarray) -> np.ndarray:
+    def _target(self, at: np.ndarray, line: np.ndarray, cell: int) -> np.ndarray:
         """Where a person puts a point that is at ``at``: on the trail, by the cheaper of a
-        move across (same row) or to the nearest spot on it, with placement noise."""
+        move across (same row) or to the nearest spot on it (cursor steps of ``cell`` px),
+        with placement noise."""
         options = [project_to_polyline(at[None], line).closest[0]]
         row = _point_at_row(line, at[1])
         if row is not None:
             options.append(row)
-        cell = cell_px(self.size_wh)
         best = min(options, key=lambda q: _cursor_keys(*(q - at), cell))
         return best + self.rng.normal(0, self.habits.noise_px, 2)
 
@@ -345,7 +346,7 @@ class SimulatedAnnotator:
             elif spread is not None:  # spread out evenly along the trail again
                 dest = spread[i] + self.rng.normal(0, self.habits.noise_px, 2)
             else:
-                dest = self._target(pts[i], line)
+                dest = self._target(pts[i], line, keys.cell)
             keys.grab(i, pts)
             pts[i] = keys.move(_clip(dest, keys.size_wh))
             effort.points_moved += 1
@@ -363,7 +364,7 @@ class SimulatedAnnotator:
                 break
             keys.grab(i, pts)
             mid = keys.insert(i, pts)
-            dest = keys.move(_clip(self._target(mid, line), keys.size_wh))
+            dest = keys.move(_clip(self._target(mid, line, keys.cell), keys.size_wh))
             pts = np.concatenate([pts[: i + 1], dest[None], pts[i + 1 :]])
             ids.insert(i + 1, nxt)
             nxt += 1
@@ -374,7 +375,7 @@ class SimulatedAnnotator:
         """Add points at the far end with the extend key until the path reaches the trail's
         end: each lands where the line probably goes on and is nudged onto the trail; the
         first point of an empty frame starts on the bottom row below the cursor."""
-        w, h = size
+        h = size[1]
         shape = PathShape.for_size(size)
         reach = self.habits.coverage_px / 2
         total = float(_arc(line)[-1])
