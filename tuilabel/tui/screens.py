@@ -262,13 +262,19 @@ class LabelScreen(Screen):
 
     def action_play(self) -> None:
         self._key()
-        if self._play_timer is not None:
-            self._play_timer.stop()
-            self._play_timer = None
+        if self._stop_playing():
             self.update_status()
             return
         self._play_end = None
         self._start_playing()
+
+    def _stop_playing(self) -> bool:
+        """Stop a playback; False if none was running."""
+        if self._play_timer is None:
+            return False
+        self._play_timer.stop()
+        self._play_timer = None
+        return True
 
     def _start_playing(self) -> None:
         self._play_t0, self._play_f0 = time.monotonic(), self.session.frame
@@ -283,9 +289,7 @@ class LabelScreen(Screen):
             self.session.last_message = "nothing tracked yet to review"
             self.update_status()
             return
-        if self._play_timer is not None:
-            self._play_timer.stop()
-            self._play_timer = None
+        self._stop_playing()
         self.go(run[0])
         self._play_end = run[1]
         self._start_playing()

@@ -213,6 +213,10 @@ class Session:
         self._apply({self.frame: FrameLabel(tuple(paths)) if paths else None}, what, merge_key)
         self.pending_blend = self.frame if paths else None
 
+    def _new_point_id(self, ids) -> int:
+        """An id no frame of this path has used (a reused one would mix points in blends)."""
+        return max(self.labels.next_point_id(self.path_idx), max(ids, default=-1) + 1)
+
     def add_point(self) -> bool:
         path = self.current_path()
         pts = list(path.points) if path else []
@@ -221,7 +225,7 @@ class Session:
             self.last_message = f"a path has at most {MAX_POINTS} points"
             return False
         pts.append((float(self.cursor[0]), float(self.cursor[1])))
-        pid = max(self.labels.next_point_id(self.path_idx), max(ids, default=-1) + 1)
+        pid = self._new_point_id(ids)
         ids.append(pid)
         self._edit_path(
             PathLabel(tuple(pts), tuple(ids), "manual", path.width if path else None), "add point"
@@ -268,7 +272,7 @@ class Session:
         else:
             i = nearest_segment(xy, self.cursor)
         mid = (xy[i] + xy[i + 1]) / 2
-        pid = max(self.labels.next_point_id(self.path_idx), max(path.ids) + 1)
+        pid = self._new_point_id(path.ids)
         pts = path.points[: i + 1] + ((float(mid[0]), float(mid[1])),) + path.points[i + 1 :]
         ids = path.ids[: i + 1] + (pid,) + path.ids[i + 1 :]
         self._edit_path(PathLabel(pts, ids, "manual", path.width), "insert point")
