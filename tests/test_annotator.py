@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from tuilabel.core.frames import ArrayFrames, open_frames
-from tuilabel.core.labels import FrameLabel, LabelStore, read_labels
+from tuilabel.core.labels import FrameLabel, read_labels
 from tuilabel.core.lk import TrackConfig
+from tuilabel.core.store import LabelStore
 from tuilabel.synth import TrailWalk, WalkSpec, write_walk
 from tuilabel.synth.annotator import (
     JUMP_CELLS,

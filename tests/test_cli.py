@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from tuilabel.cli import main
-from tuilabel.core.labels import FrameLabel, Labels, journal_path, read_labels, write_labels
+from tuilabel.core.labels import FrameLabel, Labels, read_labels, write_labels
+from tuilabel.core.store import journal_path
 
 
 @pytest.fixture
@@ -69,9 +70,10 @@ def test_stop_event_is_printed(tmp_path, capsys):
     [
         (["--from", "5"], "frame 5 of"),
         (["--to", "3"], "frame 3 of"),
-        (["--frames", "0"], "--frames must be >= 1"),
+        (["--frames", "0"], "--frames: value '0': expected a whole number in [1, 1000000]"),
         (["--from", "999"], "outside the video's frames 0..39"),
         (["--win-size", "4"], "win_size must be an odd number"),
+        (["--fb-threshold", "nan"], "argument --fb-threshold: value 'nan' is not finite"),
     ],
 )
 def test_bad_arguments_give_one_line_and_exit_2(labeled, capsys, args, message):

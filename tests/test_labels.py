@@ -6,18 +6,17 @@ import os
 
 import pytest
 
-from tuilabel.core.errors import LabelFileError
+from tuilabel.core.errors import LabelFileError, OutputError
 from tuilabel.core.labels import (
     FrameLabel,
     Labels,
-    LabelStore,
     PathLabel,
     copy_previous,
     format_labels,
-    journal_path,
     read_labels,
     write_labels,
 )
+from tuilabel.core.store import LabelStore, journal_path
 
 HEADER = "frame,path,point,x,y,source\n"
 
@@ -154,8 +153,10 @@ def test_atomic_write_keeps_old_file_when_writing_fails(tmp_path, monkeypatch):
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(os, "fsync", boom)
-    with pytest.raises(OSError):
+    with pytest.raises(OutputError) as e:
         write_labels(f, Labels({9: FrameLabel.single([(1, 2), (3, 4)])}))
+    # The message names the user's file, never our temp file.
+    assert str(e.value) == f"{f}: cannot write (No space left on device); the old file is unchanged"
     assert f.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["a.csv"]  # no temp file left behind
 
@@ -166,12 +167,14 @@ def test_journal_recovers_committed_edits_after_a_crash(tmp_path):
     store = LabelStore(f, (1280, 720))
     store.commit({2: FrameLabel.single([(10, 700), (20, 500)])})
     store.commit({0: None})  # clearing a frame is an edit too
-    # Crash: the process dies without save(); the CSV is the old one.
+    # Crash: the process dies without save() (its lock dies with it); the CSV is the old one.
+    store.close_journal()
     assert 2 not in read_labels(f)
     again = LabelStore(f, (1280, 720))
     assert again.recovered == 2
     assert 2 in again.labels and 0 not in again.labels
     again.save()
+    again.close()
     assert not journal_path(f).exists()
     assert sorted(read_labels(f).frames) == [1, 2, 5]
 
@@ -237,7 +240,7 @@ def test_second_session_on_the_same_file_is_refused(tmp_path):
     first.commit({1: FrameLabel.single([(1, 2), (3, 4)])})
     second = LabelStore(f)  # reading is fine (and sees the journaled edit) ...
     assert 1 in second.labels
-    with pytest.raises(LabelLockedError, match="already open in another labeler session"):
+    with pytest.raises(LabelLockedError, match=r"a.csv: is open in this process, pid \d+"):
         second.lock()  # ... taking it over is not
     first.save()  # keeps the lock, empties the journal
     assert journal_path(f).exists() and journal_path(f).stat().st_size == 0

@@ -39,8 +39,8 @@ def test_issue_toggle_keeps_table_order():
 @pytest.mark.parametrize(
     ("line", "message"),
     [
-        ("a,v.mp4,x,1,1,2,,", ":2: not a number"),
-        ("a,v.mp4,10,1,1,-2,,", ":2: active_seconds '-2' must be >= 0"),
+        ("a,v.mp4,x,1,1,2,,", ":2: frames 'x': expected a whole number"),
+        ("a,v.mp4,10,1,1,-2,,", ":2: active_seconds '-2': expected a number in [0, 320000000]"),
         ("a,v.mp4,10,1,1,2,sunburn,", ":2: unknown issue(s) sunburn"),
         (",v.mp4,10,1,1,2,,", ":2: annotator and video must not be empty"),
     ],

@@ -104,13 +104,12 @@ def test_synth_command_writes_video_truth_and_camera(tmp_path, capsys):
 
 @pytest.mark.parametrize("size", ["12x", "101x100", "8x8"])
 def test_synth_rejects_bad_sizes(tmp_path, capsys, size):
-    with pytest.raises(SystemExit) as e:
-        main(["synth", "-o", str(tmp_path), "--size", size])
-    assert e.value.code == 2
+    assert main(["synth", "-o", str(tmp_path), "--size", size]) == 2
     assert f"size {size!r}" in capsys.readouterr().err
 
 
 def test_synth_rejects_bad_duration(tmp_path, capsys):
     assert main(["synth", "-o", str(tmp_path), "--seconds", "0"]) == 2
-    assert "--seconds must be in" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "argument --seconds: value '0': expected a number in (0, 3600]" in err
     assert not list(tmp_path.iterdir())

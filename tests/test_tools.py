@@ -123,7 +123,7 @@ def test_bad_tables_and_widths(tmp_path, capsys):
     f = tmp_path / "t.csv"
     f.write_text("width,iou\n100,0.3\n125,abc\n150,0.5\n")
     assert main(["knee", str(f)]) == 2
-    assert "t.csv:3: expected two numbers" in capsys.readouterr().err
+    assert "t.csv:3: IoU 'abc': expected a number in [0, 1]" in capsys.readouterr().err
     assert list(parse_widths("100:200:50")) == [100, 150, 200]
     assert list(parse_widths("300,400")) == [300, 400]
     with pytest.raises(Exception, match="LO:HI:STEP"):

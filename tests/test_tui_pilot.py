@@ -6,8 +6,9 @@ import pytest
 from tui_helpers import sample_copy, wait_idle
 
 from tuilabel.core.errors import LabelFileError, LabelLockedError
-from tuilabel.core.labels import journal_path, read_labels
+from tuilabel.core.labels import read_labels
 from tuilabel.core.schema import read_schema
+from tuilabel.core.store import journal_path
 from tuilabel.tui.app import make_app
 from tuilabel.tui.screens import LabelScreen
 
@@ -95,7 +96,7 @@ async def test_a_crash_loses_no_committed_edit(video, tmp_path):
 async def test_second_session_on_the_same_file_is_refused(video):
     app = make_app(video, "tester")
     try:
-        with pytest.raises(LabelLockedError, match="already open in another labeler session"):
+        with pytest.raises(LabelLockedError, match=r"is open in this process, pid \d+; close it"):
             make_app(video, "tester")
         other = make_app(video, "someone_else")  # another annotator's file: fine
         other.session.store.close()

@@ -7,8 +7,9 @@ import pytest
 from conftest import noise_frames
 
 from tuilabel.core.frames import ArrayFrames
-from tuilabel.core.labels import FrameLabel, LabelStore, read_labels
+from tuilabel.core.labels import FrameLabel, read_labels
 from tuilabel.core.schema import read_schema
+from tuilabel.core.store import LabelStore
 from tuilabel.core.track import propagate
 from tuilabel.tui.session import (
     ActiveTimer,

@@ -21,7 +21,11 @@ class FrameDecodeError(FrameSourceError):
     def __init__(self, path: object, frame_idx: int, detail: str) -> None:
         self.path = path
         self.frame_idx = frame_idx
+        self.detail = detail
         super().__init__(f"{path}: frame {frame_idx} failed to decode ({detail})")
+
+    def __reduce__(self):  # a worker process's error must reach the parent whole
+        return type(self), (self.path, self.frame_idx, self.detail)
 
 
 class LabelFileError(TuilabelError):
@@ -34,3 +38,11 @@ class TrackingError(TuilabelError):
 
 class LabelLockedError(LabelFileError):
     """The label file is open in another labeler session."""
+
+
+class LabelFileChangedError(LabelFileError):
+    """The label file changed on disk underneath a session that holds edits for it."""
+
+
+class OutputError(TuilabelError):
+    """An output cannot be written (full disk, no permission, it is one of the inputs)."""

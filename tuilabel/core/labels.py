@@ -19,10 +19,8 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 import os
-import sys
 import tempfile
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field, replace
@@ -30,7 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import LabelFileError, LabelLockedError
+from .errors import LabelFileError, OutputError
+from .values import show
 
 MAX_POINTS = 10
 SOURCES = ("manual", "tracked", "blended", "copied", "truth")
@@ -187,34 +186,157 @@ def copy_previous(labels: Labels, idx: int) -> FrameLabel | None:
 
 # --------------------------------------------------------------------------- reading
 
+#: The largest frame index a label may name (a frame count fits a 32-bit int).
+MAX_FRAME = 2**31 - 2
+#: The largest field the CSV reader takes (Python's csv default); longer is an error.
+MAX_FIELD_CHARS = 131_072
+
 
 def _fmt(v: float) -> str:
     s = f"{v:.3f}".rstrip("0").rstrip(".")
     return "0" if s in ("-0", "") else s
 
 
-def _parse_rows(
+class RowError(Exception):
+    """One bad row or journal entry; the message says what is wrong with it."""
+
+
+def _whole(raw: object, name: str, hi: int) -> int:
+    if isinstance(raw, bool) or not isinstance(raw, int | str):
+        raise RowError(f"{name} {show(raw)} is not a whole number")
+    if isinstance(raw, str):
+        digits = raw.strip()
+        if not digits.lstrip("+-").isdigit() or not digits.isascii():
+            raise RowError(f"{name} {show(raw)} is not a whole number")
+        if len(digits) > 12:
+            raise RowError(f"{name} {show(raw)} is too large (at most {hi})")
+        raw = int(digits)
+    if raw < 0:
+        raise RowError(f"{name} {raw} is negative")
+    if raw > hi:
+        raise RowError(f"{name} {raw} is too large (at most {hi})")
+    return raw
+
+
+def _real(raw: object, name: str) -> float:
+    if isinstance(raw, bool) or not isinstance(raw, int | float | str):
+        raise RowError(f"{name} {show(raw)} is not a number")
+    try:
+        v = float(raw)
+    except (ValueError, OverflowError):
+        raise RowError(f"{name} {show(raw)} is not a number") from None
+    if not math.isfinite(v):
+        raise RowError(f"{name} {show(raw)} is not a finite number")
+    return v
+
+
+def check_point(
+    frame: object,
+    path: object,
+    point: object,
+    x: object,
+    y: object,
+    source: object = "manual",
+    pid: object = None,
+    width: object = None,
+    size_wh: tuple[int, int] | None = None,
+) -> tuple[int, int, int, float, float, str, int | None, float | None]:
+    """One point of a label, checked as the reader checks a CSV row; returns it parsed.
+
+    Text (a CSV cell) or numbers (a journal entry) are taken alike. Raises :class:`RowError`.
+    """
+    f = _whole(frame, "frame", MAX_FRAME)
+    p = _whole(path, "path", 999)
+    i = _whole(point, "point", 10**6)
+    fx, fy = _real(x, "x"), _real(y, "y")
+    if not isinstance(source, str):
+        raise RowError(f"source {show(source)} is not one of {', '.join(SOURCES)}")
+    src = source.strip().lower() or "manual"
+    if src not in SOURCES:
+        raise RowError(f"source {show(src)} is not one of {', '.join(SOURCES)}")
+    ident = None if pid is None or pid == "" else _whole(pid, "pid", 2**31 - 1)
+    wd = None
+    if width is not None and width != "":
+        try:
+            wd = _real(width, "width")
+        except RowError:
+            raise RowError(f"width {show(width)} is not a number") from None
+        if wd < 0:
+            raise RowError(f"width {show(width)} must be a number >= 0")
+    if i >= MAX_POINTS:
+        raise RowError(f"point {i}: a path has at most {MAX_POINTS} points (0..{MAX_POINTS - 1})")
+    if size_wh is not None:
+        w, h = size_wh
+        mx, my = OUTSIDE_MARGIN_FRAC * w, OUTSIDE_MARGIN_FRAC * h
+        if not (-mx <= fx <= w - 1 + mx and -my <= fy <= h - 1 + my):
+            raise RowError(f"point ({_fmt(fx)}, {_fmt(fy)}) lies outside the {w}x{h} frame")
+    return f, p, i, fx, fy, src, ident, wd
+
+
+def inside_frame(xy: np.ndarray, size_wh: tuple[int, int]) -> np.ndarray:
+    """Which of the (N, 2) points the reader accepts for a ``size_wh`` frame."""
+    w, h = size_wh
+    mx, my = OUTSIDE_MARGIN_FRAC * w, OUTSIDE_MARGIN_FRAC * h
+    xy = np.asarray(xy, float).reshape(-1, 2)
+    return (
+        np.isfinite(xy).all(axis=1)
+        & (xy[:, 0] >= -mx)
+        & (xy[:, 0] <= w - 1 + mx)
+        & (xy[:, 1] >= -my)
+        & (xy[:, 1] <= h - 1 + my)
+    )
+
+
+def assemble_path(
+    pts: list[tuple[int, float, float, str, int | None, float | None]],
+) -> PathLabel:
+    """One path from its checked points (point index, x, y, source, pid, width); raises
+    :class:`RowError` when ids repeat."""
+    pts = sorted(pts, key=lambda r: r[0])
+    ids = [pid if pid is not None else i for i, _, _, _, pid, _ in pts]
+    if len(set(ids)) != len(ids):
+        raise RowError(f"point ids repeat ({ids})")
+    sources = {s for *_, s, _, _ in pts}
+    source = next((s for s in ("manual", "copied") if s in sources), pts[0][3])
+    widths = [w for *_, w in pts if w is not None]
+    return PathLabel(
+        tuple((x, y) for _, x, y, *_ in pts), tuple(ids), source, widths[0] if widths else None
+    )
+
+
+def csv_error_text(e: csv.Error) -> str:
+    """What Python's csv module says, in words for the person whose file it is."""
+    if "field larger than field limit" in str(e):
+        return f"a field is longer than {csv.field_size_limit()} characters; not a label CSV"
+    return f"not CSV ({e})"
+
+
+def parse_labels(
     text: str,
     name: str,
     size_wh: tuple[int, int] | None,
 ) -> Labels:
-    reader = csv.reader(io.StringIO(text))
+    # Universal newlines: a lone CR (an old Mac, a broken editor) ends a line like LF does.
+    reader = csv.reader(io.StringIO(text, newline=None))
+    line_no = 1
     try:
         header = next(reader)
     except StopIteration:
         return Labels()
+    except csv.Error as e:
+        raise LabelFileError(f"{name}:1: {csv_error_text(e)}") from None
     header = [h.strip().lower() for h in header]
     missing = [c for c in REQUIRED_COLUMNS if c not in header]
     if missing:
+        got = show(",".join(header)) if any(header) else "an empty line"
         raise LabelFileError(
             f"{name}:1: header lacks column(s) {', '.join(missing)}; expected "
-            f"{','.join(COLUMNS)} (got {','.join(header) or 'an empty line'})"
+            f"{','.join(COLUMNS)} (got {got})"
         )
     col = {c: header.index(c) for c in header if c}
     errors: list[str] = []
     n_errors = 0
     seen: dict[tuple[int, int, int], int] = {}
-    # (frame, path) -> list of (point, x, y, source, pid, width)
     rows: dict[tuple[int, int], list[tuple[int, float, float, str, int | None, float | None]]]
     rows = {}
 
@@ -224,7 +346,14 @@ def _parse_rows(
         if len(errors) < MAX_REPORTED_ERRORS:
             errors.append(f"line {line}: {msg}")
 
-    for line_no, row in enumerate(reader, start=2):
+    while True:
+        try:
+            row = next(reader)
+        except StopIteration:
+            break
+        except csv.Error as e:
+            raise LabelFileError(f"{name}:{reader.line_num}: {csv_error_text(e)}") from None
+        line_no = reader.line_num
         if not row or all(not c.strip() for c in row):
             continue
         if len(row) < len(header):
@@ -232,65 +361,29 @@ def _parse_rows(
             continue
 
         def cell(c: str, _row=row) -> str:
-            return _row[col[c]].strip()
+            return _row[col[c]].strip() if c in col else ""
 
         try:
-            vals = {}
-            for c in ("frame", "path", "point"):
-                raw = cell(c)
-                try:
-                    vals[c] = int(raw)
-                except ValueError:
-                    raise _RowError(f"{c} {raw!r} is not a whole number") from None
-                if vals[c] < 0:
-                    raise _RowError(f"{c} {vals[c]} is negative")
-            xy = []
-            for c in ("x", "y"):
-                raw = cell(c)
-                try:
-                    v = float(raw)
-                except ValueError:
-                    raise _RowError(f"{c} {raw!r} is not a number") from None
-                if not math.isfinite(v):
-                    raise _RowError(f"{c} {raw!r} is not a finite number")
-                xy.append(v)
-            source = cell("source").lower() if "source" in col and cell("source") else "manual"
-            if source not in SOURCES:
-                raise _RowError(f"source {source!r} is not one of {', '.join(SOURCES)}")
-            pid = None
-            if "pid" in col and cell("pid"):
-                try:
-                    pid = int(cell("pid"))
-                except ValueError:
-                    raise _RowError(f"pid {cell('pid')!r} is not a whole number") from None
-            width = None
-            if "width" in col and cell("width"):
-                try:
-                    width = float(cell("width"))
-                except ValueError:
-                    raise _RowError(f"width {cell('width')!r} is not a number") from None
-                if not math.isfinite(width) or width < 0:
-                    raise _RowError(f"width {cell('width')!r} must be a number >= 0")
-        except _RowError as e:
+            f, p, i, x, y, source, pid, width = check_point(
+                cell("frame"),
+                cell("path"),
+                cell("point"),
+                cell("x"),
+                cell("y"),
+                cell("source"),
+                cell("pid"),
+                cell("width"),
+                size_wh,
+            )
+        except RowError as e:
             bad(line_no, str(e))
             continue
-        f, p, i = vals["frame"], vals["path"], vals["point"]
-        if i >= MAX_POINTS:
-            bad(line_no, f"point {i}: a path has at most {MAX_POINTS} points (0..{MAX_POINTS - 1})")
-            continue
-        if size_wh is not None:
-            w, h = size_wh
-            mx, my = OUTSIDE_MARGIN_FRAC * w, OUTSIDE_MARGIN_FRAC * h
-            x, y = xy
-            if not (-mx <= x <= w - 1 + mx and -my <= y <= h - 1 + my):
-                bad(line_no, f"point ({_fmt(x)}, {_fmt(y)}) lies outside the {w}x{h} frame")
-                continue
         key = (f, p, i)
         if key in seen:
             bad(line_no, f"duplicate of line {seen[key]} (frame {f}, path {p}, point {i})")
             continue
         seen[key] = line_no
-        rows.setdefault((f, p), []).append((i, xy[0], xy[1], source, pid, width))
+        rows.setdefault((f, p), []).append((i, x, y, source, pid, width))
 
     if n_errors:
         more = f"; and {n_errors - len(errors)} more" if n_errors > len(errors) else ""
@@ -298,25 +391,35 @@ def _parse_rows(
 
     by_frame: dict[int, dict[int, PathLabel]] = {}
     for (f, p), pts in rows.items():
-        pts.sort()
-        ids = [pid if pid is not None else i for i, _, _, _, pid, _ in pts]
-        if len(set(ids)) != len(ids):
-            raise LabelFileError(f"{name}: frame {f}, path {p}: point ids repeat ({ids})")
-        sources = {s for *_, s, _, _ in pts}
-        source = next((s for s in ("manual", "copied") if s in sources), pts[0][3])
-        widths = [w for *_, w in pts if w is not None]
-        path = PathLabel(
-            tuple((x, y) for _, x, y, *_ in pts), tuple(ids), source, widths[0] if widths else None
-        )
-        by_frame.setdefault(f, {})[p] = path
+        try:
+            by_frame.setdefault(f, {})[p] = assemble_path(pts)
+        except RowError as e:
+            raise LabelFileError(f"{name}: frame {f}, path {p}: {e}") from None
     labels = Labels()
     for f, paths in by_frame.items():
         labels.frames[f] = FrameLabel(tuple(paths[p] for p in sorted(paths)))
     return labels
 
 
-class _RowError(Exception):
-    pass
+def read_text_file(p: Path, what: str) -> str:
+    """The UTF-8 text of ``p`` (a BOM dropped), or one-line errors naming ``p``."""
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise LabelFileError(f"{p}: no such {what}") from None
+    except IsADirectoryError:
+        raise LabelFileError(f"{p}: is a folder, expected a {what}") from None
+    except PermissionError:
+        raise LabelFileError(f"{p}: permission denied") from None
+    except OSError as e:
+        raise LabelFileError(f"{p}: cannot read ({e.strerror or e})") from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise LabelFileError(f"{p}: not a text CSV file (byte {e.start} is not UTF-8)") from None
+    if "\x00" in text:
+        raise LabelFileError(f"{p}: not a text CSV file (contains NUL bytes)")
+    return text
 
 
 def read_labels(path: str | os.PathLike[str], size_wh: tuple[int, int] | None = None) -> Labels:
@@ -326,21 +429,7 @@ def read_labels(path: str | os.PathLike[str], size_wh: tuple[int, int] | None = 
     Raises LabelFileError naming the file and the first bad lines.
     """
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise LabelFileError(f"{p}: no such label file") from None
-    except IsADirectoryError:
-        raise LabelFileError(f"{p}: is a folder, expected a label CSV file") from None
-    except PermissionError:
-        raise LabelFileError(f"{p}: permission denied") from None
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as e:
-        raise LabelFileError(f"{p}: not a text CSV file (byte {e.start} is not UTF-8)") from None
-    if "\x00" in text:
-        raise LabelFileError(f"{p}: not a text CSV file (contains NUL bytes)")
-    return _parse_rows(text, str(p), size_wh)
+    return parse_labels(read_text_file(p, "label file"), str(p), size_wh)
 
 
 def format_labels(labels: Labels) -> str:
@@ -363,6 +452,16 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     """
     p = Path(path)
     folder = p.parent if str(p.parent) else Path(".")
+    try:
+        _atomic_write(p, folder, text)
+    except OSError as e:  # name the file the user gave, not our temp file
+        raise OutputError(
+            f"{p}: cannot write ({e.strerror or e}); the old file is unchanged"
+        ) from e
+    fsync_dir(folder)
+
+
+def _atomic_write(p: Path, folder: Path, text: str) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=folder)
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
@@ -375,7 +474,6 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    _fsync_dir(folder)
 
 
 def _umask() -> int:
@@ -384,7 +482,7 @@ def _umask() -> int:
     return mask
 
 
-def _fsync_dir(folder: Path) -> None:
+def fsync_dir(folder: Path) -> None:
     try:
         dfd = os.open(folder, os.O_RDONLY)
     except OSError:
@@ -400,148 +498,3 @@ def _fsync_dir(folder: Path) -> None:
 def write_labels(path: str | os.PathLike[str], labels: Labels) -> None:
     """Write ``labels`` atomically to ``path``."""
     atomic_write_text(path, format_labels(labels))
-
-
-# --------------------------------------------------------------------------- journal
-
-
-def _frame_to_json(label: FrameLabel | None) -> object:
-    if label is None:
-        return None
-    return [
-        {
-            "xy": [list(pt) for pt in p.points],
-            "ids": list(p.ids),
-            "source": p.source,
-            "width": p.width,
-        }
-        for p in label.paths
-    ]
-
-
-def _frame_from_json(obj: object) -> FrameLabel | None:
-    if obj is None:
-        return None
-    assert isinstance(obj, list)
-    return FrameLabel(
-        tuple(
-            PathLabel(
-                tuple((float(x), float(y)) for x, y in p["xy"]),
-                tuple(int(i) for i in p["ids"]),
-                p.get("source", "manual"),
-                p.get("width"),
-            )
-            for p in obj
-        )
-    )
-
-
-def journal_path(label_path: str | os.PathLike[str]) -> Path:
-    p = Path(label_path)
-    return p.with_name(p.name + ".journal")
-
-
-class LabelStore:
-    """A label file with an edit journal: every committed edit is on disk before it returns.
-
-    ``commit(edits)`` appends one JSON line to ``<file>.journal`` and fsyncs it; ``save()``
-    writes the whole file atomically and then drops the journal. Opening a store whose journal
-    survived a crash replays it (``recovered`` counts the edits), and a torn last line (a crash
-    mid-append) is ignored.
-    """
-
-    def __init__(self, path: str | os.PathLike[str], size_wh: tuple[int, int] | None = None):
-        self.path = Path(path)
-        self.journal = journal_path(self.path)
-        self.labels = read_labels(self.path, size_wh) if self.path.exists() else Labels()
-        self.recovered = 0
-        if self.journal.exists():
-            self.recovered = self._replay()
-        self._jfh: io.TextIOWrapper | None = None
-        self.locked = False
-
-    def _replay(self) -> int:
-        n = 0
-        with open(self.journal, encoding="utf-8") as fh:
-            for line_no, line in enumerate(fh, start=1):
-                if not line.endswith("\n"):
-                    break  # torn final append: the edit never returned, so it was not committed
-                try:
-                    entry = json.loads(line)
-                    edits = {int(k): _frame_from_json(v) for k, v in entry["frames"].items()}
-                except (ValueError, KeyError, TypeError, AssertionError) as e:
-                    raise LabelFileError(
-                        f"{self.journal}:{line_no}: unreadable journal entry ({e}); the label "
-                        "file was left untouched, move the journal away to open it without"
-                    ) from None
-                self.labels.update(edits)
-                n += 1
-        return n
-
-    def lock(self) -> None:
-        """Hold an exclusive lock on the journal for this process's lifetime (until close).
-
-        A second labeler on the same label file is refused. The lock is the OS's (flock): it
-        writes no file of its own and dies with the process, so a crash leaves no stale lock.
-        """
-        if self._jfh is not None and self.locked:
-            return
-        if self._jfh is None:
-            self._jfh = open(self.journal, "a", encoding="utf-8")
-        if sys.platform == "win32":  # pragma: no cover - no flock there
-            self.locked = True
-            return
-        import fcntl
-
-        try:
-            fcntl.flock(self._jfh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            self._jfh.close()
-            self._jfh = None
-            raise LabelLockedError(
-                f"{self.path}: already open in another labeler session (it holds the lock on "
-                f"{self.journal.name}); close that session first"
-            ) from None
-        self.locked = True
-
-    def commit(self, edits: Mapping[int, FrameLabel | None]) -> None:
-        """Apply ``edits`` (frame -> label, None to clear) and make them durable."""
-        if not edits:
-            return
-        payload = {"frames": {str(k): _frame_to_json(v) for k, v in edits.items()}}
-        line = json.dumps(payload, separators=(",", ":")) + "\n"
-        if self._jfh is None:
-            self._jfh = open(self.journal, "a", encoding="utf-8")
-        self._jfh.write(line)
-        self._jfh.flush()
-        os.fsync(self._jfh.fileno())
-        self.labels.update(edits)
-
-    def save(self) -> None:
-        """Write the label file atomically, then drop the journal it now contains.
-
-        While locked, the journal is emptied rather than removed, so the lock stays held.
-        """
-        write_labels(self.path, self.labels)
-        if self.locked and self._jfh is not None:
-            self._jfh.flush()
-            self._jfh.truncate(0)
-            os.fsync(self._jfh.fileno())
-            return
-        self.close_journal()
-        self.journal.unlink(missing_ok=True)
-        _fsync_dir(self.path.parent if str(self.path.parent) else Path("."))
-
-    def close(self) -> None:
-        """Release the lock; an empty journal is removed first."""
-        if self._jfh is not None and self.locked:
-            self._jfh.flush()
-            if os.fstat(self._jfh.fileno()).st_size == 0:
-                self.journal.unlink(missing_ok=True)
-        self.close_journal()
-
-    def close_journal(self) -> None:
-        if self._jfh is not None:
-            self._jfh.close()
-            self._jfh = None
-        self.locked = False

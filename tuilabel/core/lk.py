@@ -65,12 +65,14 @@ class TrackConfig:
         return cls(method="ground", bottom_rule="drop", anchor_bottom=True)
 
     def __post_init__(self) -> None:
-        if self.win_size < 3 or self.win_size % 2 == 0:
-            raise ValueError(f"win_size must be an odd number >= 3, got {self.win_size}")
+        if not 3 <= self.win_size <= 201 or self.win_size % 2 == 0:
+            raise ValueError(f"win_size must be an odd number in 3..201, got {self.win_size}")
         if not 0 <= self.max_level <= 8:
             raise ValueError(f"max_level must be 0..8, got {self.max_level}")
-        if self.fb_threshold <= 0:
-            raise ValueError(f"fb_threshold must be > 0 px, got {self.fb_threshold}")
+        if not (0 < self.fb_threshold <= 1e4):  # NaN fails too: it would turn the check off
+            raise ValueError(
+                f"fb_threshold must be a number in (0, 10000] px, got {self.fb_threshold}"
+            )
         if self.method not in ("points", "ground"):
             raise ValueError(f"method must be 'points' or 'ground', got {self.method!r}")
         if self.bottom_rule not in ("stop", "drop"):

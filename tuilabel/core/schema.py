@@ -12,13 +12,14 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 import os
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 from .errors import LabelFileError
-from .labels import atomic_write_text
+from .labels import MAX_FRAME, atomic_write_text, csv_error_text, read_text_file
+from .locking import lock_file
+from .values import BadValue, number, show
 
 COLUMNS = (
     "annotator",
@@ -45,6 +46,9 @@ ISSUES = {
     "two_paths": "Two paths",
 }
 SCHEMA_NAME = "schema.csv"
+MAX_FRAMES = MAX_FRAME + 1
+#: Active time of one video is at most this (ten years: a larger number is a broken file).
+MAX_SECONDS = 3.2e8
 
 
 class SchemaError(LabelFileError):
@@ -87,22 +91,38 @@ def read_schema(path: str | os.PathLike[str]) -> list[SchemaRow]:
     if not p.exists():
         return []
     try:
-        text = p.read_text(encoding="utf-8-sig")
-    except (UnicodeDecodeError, IsADirectoryError, PermissionError) as e:
-        raise SchemaError(f"{p}: cannot read the schema file ({e.__class__.__name__})") from None
-    reader = csv.reader(io.StringIO(text))
-    header = [h.strip().lower() for h in next(reader, [])]
+        text = read_text_file(p, "schema file")
+    except LabelFileError as e:
+        raise SchemaError(str(e)) from None
+    return parse_schema(text, p)
+
+
+def parse_schema(text: str, p: Path) -> list[SchemaRow]:
+    """The rows of a schema file's ``text`` (``p`` names it in errors)."""
+    reader = csv.reader(io.StringIO(text, newline=None))
+    try:
+        header = [h.strip().lower() for h in next(reader, [])]
+    except csv.Error as e:
+        raise SchemaError(f"{p}:1: {csv_error_text(e)}") from None
     if not header:
         return []
     missing = [c for c in COLUMNS[:2] if c not in header]
     if missing:
         raise SchemaError(
             f"{p}:1: header lacks column(s) {', '.join(missing)}; expected {','.join(COLUMNS)}"
+            f" (got {show(','.join(header))})"
         )
     col = {c: i for i, c in enumerate(header)}
     rows: list[SchemaRow] = []
     seen: dict[tuple[str, str], int] = {}
-    for line, raw in enumerate(reader, start=2):
+    while True:
+        try:
+            raw = next(reader)
+        except StopIteration:
+            break
+        except csv.Error as e:
+            raise SchemaError(f"{p}:{reader.line_num}: {csv_error_text(e)}") from None
+        line = reader.line_num
         if not raw or all(not c.strip() for c in raw):
             continue
 
@@ -111,14 +131,13 @@ def read_schema(path: str | os.PathLike[str]) -> list[SchemaRow]:
             return _raw[i].strip() if i is not None and i < len(_raw) else default
 
         try:
-            ints = {}
-            for name in ("frames", "labeled_frames", "keyframes"):
-                ints[name] = int(get(name, "0") or 0)
-                if ints[name] < 0:
-                    raise ValueError(f"{name} {ints[name]} is negative")
-            secs = float(get("active_seconds", "0") or 0)
-            if not math.isfinite(secs) or secs < 0:
-                raise ValueError(f"active_seconds {get('active_seconds')!r} must be >= 0")
+            ints = {
+                name: int(number(get(name, "0") or "0", name, lo=0, hi=MAX_FRAMES, integer=True))
+                for name in ("frames", "labeled_frames", "keyframes")
+            }
+            secs = float(
+                number(get("active_seconds", "0") or "0", "active_seconds", lo=0, hi=MAX_SECONDS)
+            )
             issues = tuple(i.strip() for i in get("issues").split(";") if i.strip())
             row = SchemaRow(
                 get("annotator"),
@@ -130,11 +149,8 @@ def read_schema(path: str | os.PathLike[str]) -> list[SchemaRow]:
                 issues,
                 get("notes"),
             )
-        except ValueError as e:
-            msg = str(e)
-            if msg.startswith("invalid literal"):
-                msg = f"not a number ({msg.split(':', 1)[-1].strip()})"
-            raise SchemaError(f"{p}:{line}: {msg}") from None
+        except (ValueError, BadValue) as e:
+            raise SchemaError(f"{p}:{line}: {e}") from None
         if not row.annotator or not row.video:
             raise SchemaError(f"{p}:{line}: annotator and video must not be empty")
         if row.key in seen:
@@ -171,15 +187,22 @@ def write_schema(path: str | os.PathLike[str], rows: list[SchemaRow]) -> None:
 
 
 def update_schema(path: str | os.PathLike[str], row: SchemaRow) -> list[SchemaRow]:
-    """Replace the row of (annotator, video) in place, or append it; write atomically."""
-    rows = read_schema(path)
-    for i, r in enumerate(rows):
-        if r.key == row.key:
-            rows[i] = row
-            break
-    else:
-        rows.append(row)
-    write_schema(path, rows)
+    """Replace the row of (annotator, video) in place, or append it; write atomically.
+
+    Several labelers (one per annotator) share a folder's schema file: the read, change and
+    write happen under its lock, so no one's row is lost to another's write."""
+    fd = lock_file(Path(path), blocking=True)
+    try:
+        rows = read_schema(path)
+        for i, r in enumerate(rows):
+            if r.key == row.key:
+                rows[i] = row
+                break
+        else:
+            rows.append(row)
+        write_schema(path, rows)
+    finally:
+        os.close(fd)
     return rows
 
 

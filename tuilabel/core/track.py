@@ -569,6 +569,7 @@ class BlendResult:
     k: int
     forward: TrackRun | None = None
     backward: TrackRun | None = None
+    how: str = ""  # what was blended and how, for the printed summary
 
 
 def backward_blend(
@@ -578,10 +579,12 @@ def backward_blend(
     config: TrackConfig | None = None,
     geom: TrackGeometry | None = None,
     *,
+    start: int | None = None,
     progress: ProgressFn | None = None,
     cancel: CancelFn | None = None,
 ) -> BlendResult:
-    """Blend between keyframe ``k`` and the keyframe j before it.
+    """Blend between keyframe ``k`` and the keyframe j before it (or ``start``, a labeled
+    frame before k: a tracked frame the person wants the blend to begin at).
 
     Runs the forward pass from j and the backward pass from k over the frames between, and
     blends them (eq. 2.7–2.8). Returns no edits when k has no earlier keyframe or they are
@@ -589,7 +592,9 @@ def backward_blend(
     """
     if k not in labels or not labels[k].is_keyframe:
         raise TrackingError(f"frame {k} is not a manual keyframe")
-    j = labels.previous_keyframe(k)
+    j = labels.previous_keyframe(k) if start is None else start
+    if j is not None and j not in labels:
+        raise TrackingError(f"frame {j} has no points to blend from")
     if j is None or k - j < 2:
         return BlendResult({}, j, k)
     n = k - j - 1

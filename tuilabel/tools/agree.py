@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +14,9 @@ import numpy as np
 from ..core.agreement import frame_areas
 from ..core.errors import TuilabelError
 from ..core.geometry import REF_SIZE_WH, PathShape
-from ..core.labels import Labels, read_labels
+from ..core.labels import Labels, csv_error_text, read_text_file
+from ..core.store import load_labels
+from ..core.values import BadValue, number, show
 from .pairs import Pair, find_video, video_size
 from .plots import new_axes, save_figure
 
@@ -28,6 +31,7 @@ class VideoAgreement:
     area_b: np.ndarray
     inter: np.ndarray
     iou: np.ndarray  # (F, W), NaN where skipped
+    notes: list[str] = field(default_factory=list)  # for the user: journals read, healed
 
 
 def _frames(la: Labels, lb: Labels) -> list[int]:
@@ -38,9 +42,14 @@ def _frames(la: Labels, lb: Labels) -> list[int]:
 def load_pair(pair: Pair, size: tuple[int, int] | None, horizon: float | None):
     video = find_video(pair.key, [pair.a.parent, pair.b.parent])
     size_wh = video_size(video, size or REF_SIZE_WH)  # the video's own size when found
-    la, lb = read_labels(pair.a, size_wh), read_labels(pair.b, size_wh)
+    (la, na), (lb, nb) = load_labels(pair.a, size_wh), load_labels(pair.b, size_wh)
+    if horizon is not None and not 0 <= horizon < size_wh[1]:
+        raise TuilabelError(
+            f"--horizon {horizon:g}: expected a row of the {size_wh[0]}x{size_wh[1]} frame "
+            f"(0..{size_wh[1] - 1})"
+        )
     hz = horizon if horizon is not None else PathShape.for_size(size_wh).horizon
-    return la, lb, size_wh, hz
+    return la, lb, size_wh, hz, na + nb
 
 
 def agree_pair(
@@ -50,7 +59,7 @@ def agree_pair(
     horizon: float | None = None,
     empty: str = "zero",
 ) -> VideoAgreement:
-    la, lb, size_wh, hz = load_pair(pair, size, horizon)
+    la, lb, size_wh, hz, notes = load_pair(pair, size, horizon)
     # A width of None: the thesis's 300 px at 1280 wide, scaled to this video.
     default = PathShape.for_size(size_wh).max_width
     widths = [default if w is None else w for w in widths]
@@ -72,6 +81,7 @@ def agree_pair(
         areas.area_b,
         areas.inter,
         areas.iou(empty),
+        notes,
     )
 
 
@@ -125,50 +135,83 @@ def per_frame_csv(results: list[VideoAgreement], width_idx: int = 0) -> str:
 # --------------------------------------------------------------------------- widths & knee
 
 
+#: At most this many widths in one sweep (each is a pass over every frame).
+MAX_WIDTHS = 1000
+#: The largest width we take, in source pixels.
+MAX_WIDTH = 100_000.0
+
+
 def parse_widths(text: str) -> np.ndarray:
-    """``100:600:25`` (inclusive) or ``100,200,300``."""
+    """``100:600:25`` (inclusive) or ``100,200,300``: finite positive widths, at most
+    :data:`MAX_WIDTHS` of them."""
+    where = f"--widths {show(text)}"
     try:
         if ":" in text:
-            lo, hi, step = (float(v) for v in text.split(":"))
-            if step <= 0 or hi < lo:
-                raise ValueError
-            return np.arange(lo, hi + step / 2, step)
-        vals = np.array([float(v) for v in text.split(",")])
-    except ValueError:
+            lo, hi, step = (
+                number(v, "width", lo=0, hi=MAX_WIDTH, lo_open=True) for v in text.split(":")
+            )
+            if hi < lo:
+                raise TuilabelError(f"{where}: HI {hi:g} is below LO {lo:g}")
+            count = math.floor((hi - lo) / step + 0.5) + 1
+            if count > MAX_WIDTHS:
+                raise TuilabelError(
+                    f"{where}: {count} widths; at most {MAX_WIDTHS} (use a larger STEP)"
+                )
+            return lo + step * np.arange(count)
+        vals = [number(v, "width", lo=0, hi=MAX_WIDTH, lo_open=True) for v in text.split(",")]
+    except BadValue as e:
         raise TuilabelError(
-            f"--widths {text!r}: expected LO:HI:STEP (e.g. 100:600:25) or a "
-            "comma-separated list of positive widths"
+            f"{where}: {e}; expected LO:HI:STEP (e.g. 100:600:25) or a comma-separated list "
+            "of positive widths"
         ) from None
-    if (vals <= 0).any():
-        raise TuilabelError(f"--widths {text!r}: widths must be > 0")
-    return vals
+    if len(vals) > MAX_WIDTHS:
+        raise TuilabelError(f"{where}: {len(vals)} widths; at most {MAX_WIDTHS}")
+    return np.array(vals, float)
 
 
 def read_table(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """A two-column (width, iou) CSV, header optional."""
-    try:
-        rows = list(csv.reader(Path(path).read_text(encoding="utf-8-sig").splitlines()))
-    except FileNotFoundError:
-        raise TuilabelError(f"{path}: no such table") from None
+    """A two-column (width, iou) CSV, header optional: finite positive widths, IoU in 0..1."""
+    text = read_text_file(Path(path), "table")
+    reader = csv.reader(io.StringIO(text, newline=None))
     xs, ys = [], []
-    for line, row in enumerate(rows, start=1):
+    while True:
+        try:
+            row = next(reader)
+        except StopIteration:
+            break
+        except csv.Error as e:
+            raise TuilabelError(f"{path}:{reader.line_num}: {csv_error_text(e)}") from None
+        line = reader.line_num
         row = [c.strip() for c in row if c.strip()]
         if not row:
             continue
-        try:
-            x, y = float(row[0]), float(row[1])
-        except (ValueError, IndexError):
-            if line == 1:
-                continue  # a header
+        if len(row) < 2:
             raise TuilabelError(
-                f"{path}:{line}: expected two numbers (width, iou), got {','.join(row)!r}"
-            ) from None
+                f"{path}:{line}: expected two numbers (width, iou), got {show(','.join(row))}"
+            )
+        try:
+            x = number(row[0], "width", lo=0, hi=MAX_WIDTH, lo_open=True)
+            y = number(row[1], "IoU", lo=0, hi=1)
+        except BadValue as e:
+            if line == 1 and not _numeric(row[0]):
+                continue  # a header
+            raise TuilabelError(f"{path}:{line}: {e}") from None
         xs.append(x)
         ys.append(y)
+        if len(xs) > MAX_WIDTHS:
+            raise TuilabelError(f"{path}: more than {MAX_WIDTHS} rows")
     if len(xs) < 3:
         raise TuilabelError(f"{path}: a knee needs at least 3 rows, found {len(xs)}")
     order = np.argsort(xs)
     return np.array(xs)[order], np.array(ys)[order]
+
+
+def _numeric(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def find_knee(widths: np.ndarray, ious: np.ndarray) -> tuple[float, float] | None:

@@ -46,6 +46,7 @@ class LabelerApp(App):
         self.track_config = config or TrackConfig.robust()
         self.style_cache = StyleCache()
         self.session: Session | None = None
+        self.exit_error: str | None = None  # a one-line error to print after leaving
         self.project = self.path.is_dir() and not _is_image_folder(self.path)
         self.videos: list[Path] = []
         if self.project:
@@ -96,8 +97,8 @@ class LabelerApp(App):
 
     def open_video(self, video: Path) -> None:
         """Project mode: open one of the folder's videos (errors are shown, not fatal)."""
-        self.close_session()
         try:
+            self.close_session()
             self._open(video)
         except TuilabelError as e:
             self.notify(str(e), severity="error", timeout=10)
@@ -106,15 +107,20 @@ class LabelerApp(App):
 
     def _show_session(self) -> None:
         assert self.session is not None
-        if self.session.store.recovered:
+        store = self.session.store
+        if store.recovered:
             self.notify(
-                f"recovered {self.session.store.recovered} edit(s) from the journal "
-                "of a session that did not close",
+                f"recovered {store.recovered} edit(s) from the journal of a session that "
+                "did not close",
                 timeout=8,
             )
+        for note in store.notices:
+            self.notify(note, severity="warning", timeout=15)
         self.push_screen(LabelScreen(self.session, self.style_cache, self.project))
 
     def close_session(self) -> None:
+        """Save and close the open video. A save that fails (the label file changed on disk,
+        a full disk) raises after the lock is released with the journal kept: nothing lost."""
         if self.session is None:
             return
         try:
@@ -125,7 +131,10 @@ class LabelerApp(App):
             self.session = None
 
     def show_list(self) -> None:
-        self.close_session()
+        try:
+            self.close_session()
+        except TuilabelError as e:
+            self.notify(str(e), severity="error", timeout=20)
         while len(self.screen_stack) > 2:
             self.pop_screen()
         if not isinstance(self.screen, VideoListScreen):
@@ -172,13 +181,21 @@ class LabelerApp(App):
 
     def _autosave_schema(self) -> None:
         if self.session is not None:
-            self.session.save_schema()
+            try:
+                self.session.save_schema()
+            except TuilabelError as e:
+                self.notify(str(e), severity="error", timeout=10)
 
     def action_save_and_quit(self) -> None:
+        """Save and leave; a save that fails leaves with its one-line error and status 2
+        (the journal keeps every edit)."""
         try:
             self.close_session()
-        finally:
-            self.exit()
+        except TuilabelError as e:
+            self.exit_error = str(e)
+            self.exit(return_code=2)
+            return
+        self.exit()
 
 
 def _is_image_folder(path: Path) -> bool:

@@ -22,9 +22,10 @@ import numpy as np
 from ..core.errors import TuilabelError
 from ..core.frames import FrameSource, VideoInfo
 from ..core.geometry import PathShape, extend_line, nearest_segment
-from ..core.labels import MAX_POINTS, FrameLabel, Labels, LabelStore, PathLabel, copy_previous
+from ..core.labels import MAX_POINTS, FrameLabel, Labels, PathLabel, copy_previous
 from ..core.lk import TrackConfig
 from ..core.schema import SchemaRow, find_row, read_schema, schema_path, update_schema
+from ..core.store import LabelStore
 from ..core.track import BlendResult, StopEvent, TrackGeometry, TrackRun
 
 ANNOTATOR_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
@@ -467,8 +468,7 @@ def open_session(
 ) -> Session:
     """A session on ``video`` (already opened as ``source``), locking its label file."""
     label_path = labels or default_label_path(video, annotator)
-    store = LabelStore(label_path, source.info.size_wh)
-    store.lock()
+    store = LabelStore(label_path, source.info.size_wh, lock=True)
     folder = dataset or Path(video).parent
     return Session(
         SharedFrames(source),

@@ -1,0 +1,248 @@
+"""The batch tools: agree, sweep, knee, overlay, export, stats."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..core.errors import TuilabelError
+from .common import (
+    HORIZON,
+    WIDTH,
+    Progress,
+    _same,
+    arg_number,
+    check_outputs,
+    note,
+    size_wh,
+    write_output,
+)
+
+
+def _pair_inputs(pairs, args) -> list[Path]:
+    return [Path(args.a), Path(args.b)] + [p for pair in pairs for p in (pair.a, pair.b)]
+
+
+def _notes(results) -> None:
+    for r in results:
+        for text in r.notes:
+            note(text)
+
+
+def add_parsers(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "agree",
+        help="inter-rater agreement: IoU of two annotators' paths",
+        description="IoU per frame of A's and B's path polygons (frames labeled "
+        "by either; a frame whose union is empty counts 0 unless --empty skip). "
+        "A and B: two label files of one video, or two folders paired by video.",
+    )
+    p.add_argument("a", metavar="A")
+    p.add_argument("b", metavar="B")
+    p.add_argument("--width", type=WIDTH, help="max width, source px (300 at 1280 wide)")
+    p.add_argument("--horizon", type=HORIZON, help="horizon row (150 at 720 high)")
+    p.add_argument("--per-frame", type=Path, metavar="OUT.csv")
+    p.add_argument("--empty", choices=("zero", "skip"), default="zero")
+    p.add_argument(
+        "--size",
+        type=size_wh,
+        metavar="WxH",
+        help="frame size when the video is not found (1280x720)",
+    )
+    p.set_defaults(func=cmd_agree)
+
+    p = sub.add_parser(
+        "sweep",
+        help="IoU over the whole set for a range of max widths; knee",
+        description="IoU over all frames for each max width (thesis Table "
+        "3.8), its knee (kneed: concave, increasing), a PNG plot and the same "
+        "curve in the terminal.",
+    )
+    p.add_argument("a", metavar="A")
+    p.add_argument("b", metavar="B")
+    p.add_argument("--widths", default="100:600:25", help="LO:HI:STEP or a list (100:600:25)")
+    p.add_argument("--horizon", type=HORIZON)
+    p.add_argument("--size", type=size_wh, metavar="WxH")
+    p.add_argument("--empty", choices=("zero", "skip"), default="zero")
+    p.add_argument("-o", "--out", type=Path, metavar="sweep.csv")
+    p.add_argument("--plot", type=Path, metavar="sweep.png")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("knee", help="the knee of a two-column (width, iou) table")
+    p.add_argument("table", type=Path, metavar="TABLE.csv")
+    p.set_defaults(func=cmd_knee)
+
+    p = sub.add_parser("overlay", help="review video: A's path red, B's blue, overlap mixed")
+    p.add_argument("video", type=Path, metavar="VIDEO")
+    p.add_argument("a", type=Path, metavar="A")
+    p.add_argument("b", type=Path, metavar="B", nargs="?")
+    p.add_argument("-o", "--out", type=Path, metavar="OUT.mp4")
+    p.add_argument("--frames", type=Path, metavar="DIR", help="write PNG frames instead")
+    p.add_argument("--width", type=WIDTH)
+    p.set_defaults(func=cmd_overlay)
+
+    p = sub.add_parser(
+        "export",
+        help="dataset export: frame images and binary path masks",
+        description="For every labeled frame: the image and a 1-bit mask PNG "
+        "(255 inside the path polygon), DATASET/images/VIDEO/FRAME and "
+        "DATASET/masks/VIDEO/FRAME.png, plus manifest.csv. Resumable.",
+    )
+    p.add_argument("videos", type=Path, metavar="VIDEOS", help="a video or a folder of videos")
+    p.add_argument("labels", type=Path, metavar="LABELS", help="a label file or a folder")
+    p.add_argument("-o", "--out", type=Path, required=True, metavar="DATASET")
+    p.add_argument("--width", type=WIDTH)
+    p.add_argument("--image-format", choices=("jpg", "png"), default="jpg")
+    p.add_argument(
+        "--workers",
+        type=arg_number(1, 256, integer=True),
+        help="processes (default: one per core)",
+    )
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster (tuilabel[dask])")
+    p.add_argument("--annotator", help="whose label files, when LABELS holds several")
+    p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser("stats", help="labeling time and issue statistics from schema files")
+    p.add_argument("schemas", type=Path, nargs="+", metavar="SCHEMA")
+    p.add_argument("-o", "--out", type=Path, metavar="REPORT_DIR")
+    p.set_defaults(func=cmd_stats)
+
+
+def cmd_agree(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from ..tools.agree import agree_all, per_frame_csv, total_iou
+    from ..tools.pairs import pair_label_files
+
+    pairs, unpaired = pair_label_files(Path(args.a), Path(args.b))
+    check_outputs([args.per_frame], _pair_inputs(pairs, args))
+    for u in unpaired:
+        print(f"unpaired: {u}")
+    results = agree_all(pairs, [args.width], args.size, args.horizon, args.empty)
+    _notes(results)
+    for r in results:
+        with np.errstate(invalid="ignore"):
+            mean = np.nanmean(r.iou[:, 0]) if len(r.iou) else float("nan")
+        print(
+            f"{r.key}: mean IoU {mean:.4f} over {int(np.sum(~np.isnan(r.iou[:, 0])))} "
+            f"frames ({r.size_wh[0]}x{r.size_wh[1]}, horizon {r.horizon:g})"
+        )
+    overall = total_iou(results)
+    print(
+        f"all: mean IoU {overall[0]:.4f} over "
+        f"{sum(int(np.sum(~np.isnan(r.iou[:, 0]))) for r in results)} frames, "
+        f"{len(results)} video(s)"
+    )
+    if args.per_frame:
+        write_output(args.per_frame, per_frame_csv(results), _pair_inputs(pairs, args))
+        print(f"wrote {args.per_frame}")
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from ..tools.agree import (
+        agree_all,
+        ascii_curve,
+        find_knee,
+        parse_widths,
+        plot_png,
+        table_csv,
+        total_iou,
+    )
+    from ..tools.pairs import pair_label_files
+
+    widths = parse_widths(args.widths)
+    pairs, unpaired = pair_label_files(Path(args.a), Path(args.b))
+    check_outputs([args.out, args.plot], _pair_inputs(pairs, args))
+    if args.out is not None and args.plot is not None and _same(args.out, args.plot):
+        raise TuilabelError(f"-o and --plot name the same file {args.out}")
+    for u in unpaired:
+        print(f"unpaired: {u}")
+    results = agree_all(
+        pairs, widths, args.size, args.horizon, args.empty, progress=Progress("videos", 20)
+    )
+    _notes(results)
+    ious = total_iou(results)
+    print("max width  IoU")
+    for w, i in zip(widths, ious, strict=True):
+        print(f"{w:9g}  {i:.4f}")
+    knee = find_knee(widths, ious) if len(widths) >= 3 else None
+    print(f"knee: width {knee[0]:g}, IoU {knee[1]:.4f}" if knee else "knee: none found")
+    print(ascii_curve(widths, ious, knee))
+    if args.out:
+        write_output(args.out, table_csv(widths, ious), _pair_inputs(pairs, args))
+        print(f"wrote {args.out}")
+    if args.plot:
+        plot_png(args.plot, widths, ious, knee)
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def cmd_knee(args: argparse.Namespace) -> int:
+    from ..tools.agree import ascii_curve, find_knee, read_table
+
+    xs, ys = read_table(args.table)
+    knee = find_knee(xs, ys)
+    if knee is None:
+        print("knee: none found")
+        return 0
+    print(f"knee: width {knee[0]:g}, IoU {knee[1]:.4f}")
+    print(ascii_curve(xs, ys, knee))
+    return 0
+
+
+def cmd_overlay(args: argparse.Namespace) -> int:
+    from ..tools.overlay import render_overlay
+
+    if (args.out is None) == (args.frames is None):
+        raise TuilabelError("give -o OUT.mp4 or --frames DIR (one of them)")
+    check_outputs([args.out, args.frames], [args.video, args.a, args.b])
+    n = render_overlay(
+        args.video, args.a, args.b, args.out, args.frames, args.width, progress=Progress("overlay")
+    )
+    print(f"wrote {args.out or args.frames} ({n} frames)")
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from ..tools.export import plan, run_export
+
+    check_outputs([args.out], [args.videos, args.labels])
+    jobs = plan(args.videos, args.labels, args.out, args.width, args.image_format, args.annotator)
+    manifest = run_export(jobs, args.workers, args.scheduler, progress=Progress("videos", 2))
+    n = sum(1 for _ in open(manifest)) - 1
+    print(f"exported {n} frames of {len(jobs)} video(s) to {args.out} ({manifest.name})")
+    return 0
+
+
+def cmd_stats(args: argparse.Namespace) -> int:
+    from ..tools import stats as st
+
+    data = st.by_annotator(st.load_rows(args.schemas))
+    tables = {
+        "time": st.time_table(data),
+        "skewness": st.skew_table(data),
+        "issues": st.issue_table(data),
+        "issue_time": st.issue_time_table(data),
+    }
+    titles = {
+        "time": "Label time per video (min) and seconds per frame (Table 3.2)",
+        "skewness": "Skewness of label times (Table 3.3)",
+        "issues": "Issue frequency, % of videos (Tables 3.5-3.6)",
+        "issue_time": "Mean label time (min) by issue (Table 3.7)",
+    }
+    for key, df in tables.items():
+        print(f"{titles[key]}\n{st.fmt_table(df, 3 if key == 'skewness' else 2)}\n")
+    for s in data:
+        print(f"Label times of {s.annotator}:\n{st.ascii_histogram(s.minutes)}\n")
+    if args.out:
+        outs = [args.out / f"{key}.csv" for key in tables]
+        outs += [args.out / f"hist_{s.annotator}.png" for s in data]
+        check_outputs([args.out, *outs], args.schemas)
+        args.out.mkdir(parents=True, exist_ok=True)
+        for key, df in tables.items():
+            write_output(args.out / f"{key}.csv", df.to_csv(index=False, na_rep="NA"))
+        for s in data:
+            st.histogram_png(args.out / f"hist_{s.annotator}.png", s)
+        print(f"wrote {len(tables)} tables and {len(data)} histogram(s) to {args.out}")
+    return 0

@@ -1,0 +1,79 @@
+"""``tuilabel label``: the labeler."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from ..core.errors import TuilabelError
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "label",
+        help="the labeler: a keyboard-only terminal app (works over SSH and in tmux)",
+        description=(
+            "Label the walking path of a video, an image folder, or a folder of videos "
+            "(project mode). The label file defaults to VIDEO_STEM.ANNOTATOR.labels.csv beside "
+            "the video; the schema file is schema.csv in the video's folder. Press ? for keys."
+        ),
+    )
+    p.add_argument("path", metavar="PATH", help="video, image folder, or folder of videos")
+    p.add_argument("--annotator", help="your name (default: your login name)")
+    p.add_argument("--labels", metavar="FILE", help="label file (default: beside the video)")
+    p.add_argument(
+        "--render",
+        choices=("auto", "halfblock", "sixel", "kitty"),
+        default="auto",
+        help="how frames are drawn (default auto: half-block cells, everywhere)",
+    )
+    p.add_argument(
+        "--config",
+        metavar="FILE",
+        type=Path,
+        help="TOML config: [keys] remaps bindings, [settings] (default "
+        "~/.config/tuilabel/config.toml)",
+    )
+    p.add_argument(
+        "--truecolor",
+        action="store_true",
+        help="force 24-bit colour (SSH does not forward COLORTERM)",
+    )
+    p.add_argument(
+        "--tracker",
+        choices=("robust", "points", "thesis"),
+        default="robust",
+        help="robust: points moved by the local ground motion (default); points: "
+        "each by its own LK window; thesis: the thesis's tracker exactly",
+    )
+    p.set_defaults(func=cmd_label)
+
+
+def cmd_label(args: argparse.Namespace) -> int:
+    from ..core.lk import TrackConfig
+    from ..tui.keymap import load_config
+    from ..tui.session import check_annotator, default_annotator
+
+    if args.render in ("sixel", "kitty"):
+        raise TuilabelError(
+            f"--render {args.render}: graphics protocols are not built into this version; "
+            "--render halfblock works in every terminal, tmux and SSH"
+        )
+    if not Path(args.path).exists():
+        raise TuilabelError(f"{args.path}: no such video, image folder or folder of videos")
+    config = load_config(args.config)
+    if args.truecolor or config.settings.get("truecolor"):
+        os.environ["COLORTERM"] = "truecolor"
+    annotator = check_annotator(args.annotator or default_annotator())
+    from ..tui.app import make_app
+
+    tracker = {"robust": TrackConfig.robust, "points": TrackConfig, "thesis": TrackConfig.thesis}
+    app = make_app(args.path, annotator, args.labels, config, tracker[args.tracker]())
+    app.run()
+    if app.exit_error:
+        print(f"tuilabel: error: {app.exit_error}", file=sys.stderr)
+    # Textual sets 1 after an internal error (it has printed the traceback); the journal
+    # keeps every committed edit, and the next start replays it.
+    return app.return_code or 0

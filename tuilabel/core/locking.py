@@ -1,0 +1,101 @@
+"""The one OS lock every writer of a label file takes, and who holds it.
+
+The lock is ``flock`` on a file we keep anyway (a label file's journal, the schema file): it
+writes nothing of its own and dies with its process, so a crash leaves no stale lock. A lock
+file that is unlinked and made anew while someone waits for it would give two holders; so,
+once locked, the holder checks that the file it locked is still the one at the path, and
+tries again if not.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+from .errors import LabelLockedError
+
+_RETRIES = 20
+
+
+def _flock(fd: int, blocking: bool) -> bool:
+    if sys.platform == "win32":  # pragma: no cover - no flock there
+        return True
+    import fcntl
+
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
+    except BlockingIOError:
+        return False
+    return True
+
+
+def lock_file(path: Path, blocking: bool = False, what: str | None = None) -> int:
+    """An fd of ``path`` (created if missing, opened for appending) holding its exclusive
+    lock. Non-blocking: :class:`LabelLockedError` naming the holder when it is taken;
+    ``what`` is the file the message names (default ``path``)."""
+    for _ in range(_RETRIES):
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_CLOEXEC, 0o666)
+        try:
+            if not _flock(fd, blocking):
+                holder = lock_holder(fd)
+                raise LabelLockedError(f"{what or path}: is open in {holder}; close it first")
+            try:
+                same = os.path.samestat(os.fstat(fd), os.stat(path))
+            except FileNotFoundError:
+                same = False
+        except BaseException:
+            os.close(fd)
+            raise
+        if same:
+            return fd
+        os.close(fd)  # the file was replaced while we waited: lock the new one
+    raise LabelLockedError(f"{what or path}: its lock file keeps being replaced; try again")
+
+
+def describe_pid(pid: int) -> str:
+    """``a labeler, pid N`` / ``tuilabel track, pid N`` / ``process N``, from /proc."""
+    try:
+        argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+    except OSError:
+        return f"another process, pid {pid}"
+    words = [Path(a.decode("utf-8", "replace")).name for a in argv if a]
+    if any(w.startswith("tuilabel") or w == "tuilabel.cli" for w in words):
+        sub = next((w for w in words if w in _SUBCOMMANDS), None)
+        if sub == "label":
+            return f"a labeler, pid {pid}"
+        if sub:
+            return f"tuilabel {sub}, pid {pid}"
+    if pid == os.getpid():
+        return f"this process, pid {pid}"
+    return f"another process, pid {pid}"
+
+
+_SUBCOMMANDS = ("label", "track", "export", "agree", "sweep", "overlay", "import")
+
+
+def lock_holder(fd: int) -> str:
+    """Who holds the flock on ``fd``'s file, as :func:`describe_pid` says it (Linux's
+    /proc/locks; elsewhere ``another process``)."""
+    st = os.fstat(fd)
+    dev = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino}"
+    candidates: list[int] = []
+    try:
+        with open("/proc/locks", encoding="ascii", errors="replace") as fh:
+            for line in fh:
+                parts = line.split()
+                if len(parts) < 6 or parts[1] != "FLOCK" or parts[2] != "ADVISORY":
+                    continue
+                if parts[5] == dev:
+                    return describe_pid(int(parts[4]))
+                if parts[5].rsplit(":", 1)[-1] == str(st.st_ino):
+                    candidates.append(int(parts[4]))
+    except (OSError, ValueError):
+        pass
+    if len(candidates) == 1:  # the device numbering of some file systems differs
+        return describe_pid(candidates[0])
+    return "another process"
+
+
+def unlock(fd: int) -> None:
+    os.close(fd)
