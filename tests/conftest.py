@@ -15,10 +15,14 @@ SHARED_DATA = Path(
 
 
 def shared(*parts: str) -> Path:
-    """A path under ../shared/data; the test is skipped (with the reason) when it is absent."""
+    """A path under ../shared/data; the test is skipped (with the reason) when it is absent,
+    except under CI (``CI=true``), where missing real data is a failure: CI always has it."""
     p = SHARED_DATA.joinpath(*parts)
     if not p.exists():
-        pytest.skip(f"real test data not found: {p} (set TUILABEL_SHARED_DATA)")
+        why = f"real test data not found: {p} (set TUILABEL_SHARED_DATA)"
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail(why + "; under CI=true this is a failure, not a skip")
+        pytest.skip(why)
     return p
 
 

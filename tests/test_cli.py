@@ -45,8 +45,11 @@ def test_track_to_keyframe_blends(labeled, capsys):
     assert "blended frames 1..19: 19 blended" in out
     after = read_labels(f)
     assert after[10].paths[0].source == "blended" and after[20].is_keyframe
-    shift = after[10].paths[0].xy[1:] - lab[0].paths[0].xy[1:]
-    assert shift[:, 0] == pytest.approx(0.8 * 10 + 3 * 10 / 20, abs=0.6)
+    # The correction (3 px right) weighs (f - j) / (k - j): 0.2 at frame 4, 0.8 at frame 16
+    # (swapped weights would give 2.4 and 0.6 px).
+    for f_, w in ((4, 0.2), (10, 0.5), (16, 0.8)):
+        shift = after[f_].paths[0].xy[1:] - lab[0].paths[0].xy[1:]
+        assert shift[:, 0] == pytest.approx(0.8 * f_ + 3 * w, abs=0.6), f_
 
 
 def test_stop_event_is_printed(tmp_path, capsys):

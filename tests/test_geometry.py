@@ -62,7 +62,8 @@ def test_polygon_area_hand_worked(points, area, note):
 
 def test_polyline_area_is_sum_of_trapezoids_when_monotonic():
     pts = np.array([(640, 720), (600, 600), (660, 450), (640, 300)], float)
-    w = width_at(pts[:, 1], 300, 150, 720)
+    # w(y) = 300 (y - 150) / 570, worked by hand: 300, 236.84, 157.89, 78.95.
+    w = [300.0, 300 * 450 / 570, 300 * 300 / 570, 300 * 150 / 570]
     # Each segment's quad is a trapezoid (heights along y); monotonic in y: no overlaps
     # except along shared edges (zero area).
     expected = sum((w[i] + w[i + 1]) / 2 * (pts[i, 1] - pts[i + 1, 1]) for i in range(3))

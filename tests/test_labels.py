@@ -100,6 +100,47 @@ def test_points_just_outside_the_frame_are_accepted(tmp_path):
     assert len(read_labels(f, (1280, 720))[0].paths[0]) == 2
 
 
+@pytest.mark.parametrize(
+    ("x", "y", "ok"),
+    [
+        (-25.6, 300, True),  # 2 % of 1280 outside the left edge: accepted
+        (-25.7, 300, False),
+        (1279 + 25.6, 300, True),
+        (1279 + 25.7, 300, False),
+        (640, -14.4, True),  # 2 % of 720 above the top
+        (640, -14.5, False),
+        (640, 719 + 14.4, True),
+        (640, 719 + 14.5, False),
+    ],
+)
+def test_outside_the_frame_margin_is_two_percent(tmp_path, x, y, ok):
+    f = tmp_path / "m.csv"
+    f.write_text(HEADER + f"0,0,0,{x},{y},tracked\n")
+    if ok:
+        assert read_labels(f, (1280, 720))[0].paths[0].points == ((x, y),)
+    else:
+        with pytest.raises(LabelFileError, match="lies outside the 1280x720 frame"):
+            read_labels(f, (1280, 720))
+
+
+def test_commit_is_on_disk_before_it_returns(tmp_path, monkeypatch):
+    f = tmp_path / "a.csv"
+    store = LabelStore(f, lock=True)
+    synced = []
+    real = os.fsync
+
+    def spy(fd):
+        synced.append(os.fstat(fd).st_size)  # the journal's size when it was synced
+        real(fd)
+
+    monkeypatch.setattr(os, "fsync", spy)
+    store.commit({3: FrameLabel.single([(10, 700), (20, 500)])})
+    monkeypatch.setattr(os, "fsync", real)
+    size = journal_path(f).stat().st_size
+    assert size > 0 and synced == [size]  # fsynced once, after the whole line was written
+    store.close_journal()
+
+
 def test_first_bad_rows_reported_and_rest_counted(tmp_path):
     f = tmp_path / "bad.csv"
     f.write_text(HEADER + "".join(f"{i},0,0,x,1,manual\n" for i in range(9)))

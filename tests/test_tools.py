@@ -247,11 +247,28 @@ def test_statistics_against_numpy_and_scipy(tmp_path):
         assert st.pearson2(x) == pytest.approx(3 * (x.mean() - np.median(x)) / x.std(ddof=1))
 
 
-def test_pearson2_reproduces_thesis_table_3_3_from_table_3_2():
-    # Table 3.2: labeler 1 mean 6.14, median 5.56, sd 2.62 -> Table 3.3 gives 0.658
-    # (rounded inputs: 0.664); labeler 2: 4.69, 5.00, 1.73 -> -0.535 (-0.538).
-    assert 3 * (6.14 - 5.56) / 2.62 == pytest.approx(0.658, abs=0.01)
-    assert 3 * (4.69 - 5.00) / 1.73 == pytest.approx(-0.535, abs=0.01)
+def _three_minutes(mean: float, median: float, sd: float) -> np.ndarray:
+    """Three label times (median - u, median, median + v) with the given mean, median and
+    sample sd, solved by hand: v - u = 3 (mean - median); the sd gives a quadratic in u."""
+    c = mean - median
+    d = 3 * c
+    # ((u + c)^2 + c^2 + (u + d - c)^2) / 2 = sd^2
+    a2, a1, a0 = 2.0, 2 * c + 2 * (d - c), c * c + c * c + (d - c) ** 2 - 2 * sd * sd
+    u = (-a1 + math.sqrt(a1 * a1 - 4 * a2 * a0)) / (2 * a2)
+    return np.array([median - u, median, median + u + d])
+
+
+@pytest.mark.parametrize(
+    ("mean", "median", "sd", "table_3_3", "rounded"),
+    # Table 3.2: labeler 1 mean 6.14, median 5.56, sd 2.62 -> Table 3.3 gives 0.658 (from
+    # the rounded inputs: 0.664); labeler 2: 4.69, 5.00, 1.73 -> -0.535 (-0.538).
+    [(6.14, 5.56, 2.62, 0.658, 0.6641), (4.69, 5.00, 1.73, -0.535, -0.5376)],
+)
+def test_pearson2_reproduces_thesis_table_3_3_from_table_3_2(mean, median, sd, table_3_3, rounded):
+    x = _three_minutes(mean, median, sd)
+    assert (x.mean(), np.median(x), x.std(ddof=1)) == pytest.approx((mean, median, sd))
+    assert st.pearson2(x) == pytest.approx(rounded, abs=1e-3)
+    assert st.pearson2(x) == pytest.approx(table_3_3, abs=0.01)
 
 
 def test_issue_tables(tmp_path):

@@ -172,6 +172,12 @@ def walk(photo):
     return ArrayFrames(known_motion_frames(photo, 30))
 
 
+@pytest.fixture(scope="module")
+def texture():
+    """A textured 30-frame clip made here: for tests that need frames, not the photo."""
+    return ArrayFrames(noise_frames(30, size_wh=(640, 480)))
+
+
 def _line(n=6, x=320.0, y0=440.0, y1=250.0):
     ys = np.linspace(y0, y1, n)
     return FrameLabel.single(np.column_stack([np.full(n, x) + np.linspace(0, 30, n), ys]))
@@ -189,7 +195,7 @@ def test_propagation_follows_known_motion(photo, walk):
         assert np.median(err) < 0.3 and err.max() < 1.0, (k, err)
 
 
-def test_progress_and_cancel(walk):
+def test_progress_and_cancel(texture):
     seen = []
     calls = {"n": 0}
 
@@ -198,16 +204,16 @@ def test_progress_and_cancel(walk):
         return calls["n"] > 4
 
     run = propagate(
-        walk, 0, _line(), 20, CFG, progress=lambda d, t: seen.append((d, t)), cancel=cancel
+        texture, 0, _line(), 20, CFG, progress=lambda d, t: seen.append((d, t)), cancel=cancel
     )
     assert run.stop.reason == CANCELLED and sorted(run.frames) == [1, 2, 3, 4]
     assert seen[0] == (0, 20) and seen[-1] == (4, 20)
 
 
-def test_stops_before_a_keyframe_and_at_the_end(walk):
-    run = propagate(walk, 0, _line(), 20, CFG, stop_at={7})
+def test_stops_before_a_keyframe_and_at_the_end(texture):
+    run = propagate(texture, 0, _line(), 20, CFG, stop_at={7})
     assert run.stop.reason == KEYFRAME and run.stop.frame == 7 and run.last_frame == 6
-    run = propagate(walk, 25, _line(), 20, CFG)
+    run = propagate(texture, 25, _line(), 20, CFG)
     assert run.stop.reason == END and run.last_frame == 29
 
 
@@ -261,26 +267,26 @@ def test_points_rising_past_the_horizon_are_dropped():
     assert run.stop is None or run.stop.reason == NO_POINTS
 
 
-def test_decode_error_stops_cleanly(walk):
+def test_decode_error_stops_cleanly(texture):
     class Broken(ArrayFrames):
         def _decode(self, idx):
             if idx == 4:
                 raise FrameDecodeError(self.path, idx, "corrupt")
             return super()._decode(idx)
 
-    src = Broken([walk.read(i) for i in range(10)])
+    src = Broken([texture.read(i) for i in range(10)])
     run = propagate(src, 0, _line(), 9, CFG)
     assert run.stop.reason == DECODE and run.stop.frame == 4 and run.last_frame == 3
 
 
-def test_no_points_is_an_error(walk):
+def test_no_points_is_an_error(texture):
     with pytest.raises(TrackingError, match="no points"):
-        propagate(walk, 0, FrameLabel(()), 5)
+        propagate(texture, 0, FrameLabel(()), 5)
 
 
-def test_two_paths_track_together(walk):
+def test_two_paths_track_together(texture):
     two = FrameLabel((_line().paths[0], PathLabel.from_xy([(500, 440), (480, 300)], [5, 6])))
-    run = propagate(walk, 0, two, 5, CFG)
+    run = propagate(texture, 0, two, 5, CFG)
     assert run.stop is None
     assert [len(p) for p in run.frames[5].paths] == [6, 2]
     assert run.frames[5].paths[1].ids == (5, 6)
@@ -356,12 +362,12 @@ def test_backward_blend_point_added_and_deleted(photo, walk):
     assert np.linalg.norm(fwd_only - known_positions(start.paths[0].xy, 5, size)[1]) < 0.6
 
 
-def test_backward_blend_needs_a_keyframe_and_skips_neighbours(walk):
+def test_backward_blend_needs_a_keyframe_and_skips_neighbours(texture):
     labels = Labels({0: _line(), 1: _line()})
-    assert backward_blend(walk, labels, 1, CFG).edits == {}
+    assert backward_blend(texture, labels, 1, CFG).edits == {}
     labels.set(3, _line().with_source("tracked"))
     with pytest.raises(TrackingError, match="not a manual keyframe"):
-        backward_blend(walk, labels, 3, CFG)
+        backward_blend(texture, labels, 3, CFG)
 
 
 # --------------------------------------------------------------------------- robust tracker

@@ -47,6 +47,7 @@ async def test_full_session(video, tmp_path):
         await pilot.pause()
         assert s.frame == 12
         before = s.labels[12].paths[0].points[2]
+        tracked = {f: s.labels[f].paths[0].points[2][0] for f in (3, 9)}
         await pilot.press("tab", "tab", "tab", "l", "l", "enter")
         after = s.labels[12].paths[0].points[2]
         assert after[0] > before[0] + 5 and s.labels[12].is_keyframe
@@ -54,6 +55,12 @@ async def test_full_session(video, tmp_path):
         await pilot.press("full_stop")
         await wait_idle(pilot, screen)
         assert s.labels[6].paths[0].source == "blended"
+        # The correction reaches back by (f - j) / (k - j): a quarter at frame 3, three
+        # quarters at frame 9 (swapped weights would give the reverse).
+        delta = after[0] - before[0]
+        for f, w in ((3, 0.25), (9, 0.75)):
+            moved = s.labels[f].paths[0].points[2][0] - tracked[f]
+            assert moved == pytest.approx(w * delta, abs=0.15 * delta), (f, moved, delta)
         # Undo the blend, then the drag.
         await pilot.press("u")
         assert s.labels[6].paths[0].source == "tracked"
@@ -265,7 +272,9 @@ async def test_review_plays_the_last_track_and_stops_at_its_end(video):
         goto = s.goto
         s.goto = lambda f: (seen.append(f), goto(f))
         await pilot.press("r")  # the pilot may return only when the playback is over
-        assert seen[0] == 0 and len(set(seen)) > 5  # from the run's start, frame after frame
+        # From the run's start, forwards only (a loaded machine drops frames: the count of
+        # frames shown depends on the clock, their order does not).
+        assert seen[0] == 0 and seen == sorted(seen) and set(seen) <= set(range(end + 1))
         waited = 0.0
         while screen._play_timer is not None and waited < 10:
             await pilot.pause(0.1)

@@ -19,6 +19,7 @@ import io
 import os
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,7 +30,8 @@ from PIL import Image
 from ..core.errors import TuilabelError
 from ..core.frames import VIDEO_SUFFIXES, open_frames
 from ..core.geometry import PathShape, rasterize
-from ..core.labels import atomic_write_text, read_labels
+from ..core.labels import atomic_write_text
+from ..core.store import load_labels
 from .pairs import annotator_of, label_files, video_key
 
 MANIFEST_COLUMNS = ("video", "frame", "image", "mask", "mask_area")
@@ -113,7 +115,7 @@ def export_video(job: Job) -> list[tuple]:
     rows = []
     with open_frames(job.video) as src:
         size = src.info.size_wh
-        labels = read_labels(job.labels, size)
+        labels, _ = load_labels(job.labels, size)  # with a labeler's journaled edits
         shape = PathShape.for_size(size, max_width=job.width)
         for f in sorted(labels.frames):
             if f >= src.info.frame_count:
@@ -179,9 +181,15 @@ def run_export(
                 progress(i, len(jobs))
     else:
         with ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
-            futs = [pool.submit(export_video, j) for j in jobs]
+            futs = {pool.submit(export_video, j): j for j in jobs}
             for i, fut in enumerate(as_completed(futs), start=1):
-                results.append(fut.result())
+                try:
+                    results.append(fut.result())
+                except BrokenProcessPool:  # a worker died (killed, out of memory)
+                    raise TuilabelError(
+                        f"{futs[fut].video}: the export worker stopped unexpectedly; "
+                        "try again with --workers 1 to see why"
+                    ) from None
                 if progress is not None:
                     progress(i, len(jobs))
     rows = sorted(r for part in results for r in part)

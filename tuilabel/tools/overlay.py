@@ -11,7 +11,8 @@ import numpy as np
 from ..core.errors import TuilabelError
 from ..core.frames import open_frames
 from ..core.geometry import PathShape, rasterize
-from ..core.labels import Labels, read_labels
+from ..core.labels import Labels
+from ..core.store import load_labels
 from ..synth.writer import FOURCC
 
 RED = np.array([40, 40, 230], np.float32)  # BGR
@@ -58,8 +59,8 @@ def render_overlay(
     """Write the overlay video (``out``) or PNG frames (``frames_dir``); returns frames."""
     with open_frames(video) as src:
         size = src.info.size_wh
-        la = read_labels(a, size)
-        lb = read_labels(b, size) if b is not None else None
+        la = load_labels(a, size)[0]
+        lb = load_labels(b, size)[0] if b is not None else None
         shape = PathShape.for_size(size, max_width=width)
         n = src.info.frame_count
         writer = None

@@ -180,11 +180,21 @@ class LabelerApp(App):
         return out
 
     def _autosave_schema(self) -> None:
-        if self.session is not None:
-            try:
-                self.session.save_schema()
-            except TuilabelError as e:
-                self.notify(str(e), severity="error", timeout=10)
+        if self.session is None:
+            return
+        try:
+            self.session.save_schema()
+        except TuilabelError as e:
+            self.notify(str(e), severity="error", timeout=10)
+        store = self.session.store
+        if store.changed_on_disk():
+            self.notify(
+                f"{store.path.name} changed on disk (not by this labeler). Your edits are safe "
+                f"in {store.journal.name}; quitting will not overwrite the file, and the next "
+                "start applies them over it.",
+                severity="warning",
+                timeout=20,
+            )
 
     def action_save_and_quit(self) -> None:
         """Save and leave; a save that fails leaves with its one-line error and status 2

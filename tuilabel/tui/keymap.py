@@ -19,6 +19,7 @@ from pathlib import Path
 from textual.binding import Binding
 
 from ..core.errors import TuilabelError
+from ..core.values import BadValue, number, show
 
 
 @dataclass(frozen=True)
@@ -165,8 +166,14 @@ def load_config(path: Path | None) -> Config:
         data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise TuilabelError(f"{path}: no such config file") from None
-    except tomllib.TOMLDecodeError as e:
-        raise TuilabelError(f"{path}: not valid TOML ({e})") from None
+    except IsADirectoryError:
+        raise TuilabelError(f"{path}: is a folder, expected a TOML config file") from None
+    except UnicodeDecodeError as e:
+        raise TuilabelError(f"{path}: not UTF-8 text (byte {e.start})") from None
+    except OSError as e:
+        raise TuilabelError(f"{path}: cannot read ({e.strerror or e})") from None
+    except (tomllib.TOMLDecodeError, RecursionError) as e:
+        raise TuilabelError(f"{path}: not valid TOML ({show(str(e), 120)})") from None
     keys = data.get("keys", {})
     ids = {k.id for k in KEYS}
     bad = [k for k in keys if k not in ids]
@@ -179,10 +186,39 @@ def load_config(path: Path | None) -> Config:
         if not isinstance(v, str) or not v.strip():
             raise TuilabelError(f"{path}: [keys] {k} must be a string of key names")
     settings = data.get("settings", {})
+    if not isinstance(settings, dict) or not isinstance(keys, dict):
+        raise TuilabelError(f"{path}: [keys] and [settings] must be tables")
     known = {f.name: f.type for f in fields(Settings)}
     bad = [k for k in settings if k not in known]
     if bad:
         raise TuilabelError(
             f"{path}: [settings] has unknown key(s) {', '.join(bad)}; known: {', '.join(known)}"
         )
-    return Config(dict(keys), dict(settings))
+    return Config(dict(keys), {k: _setting(path, k, v) for k, v in settings.items()})
+
+
+#: Each setting's range: (low, high, whole number); booleans are checked as booleans.
+SETTING_RANGES: dict[str, tuple[float, float, bool]] = {
+    "track_frames": (1, 100_000, True),
+    "skip_frames": (1, 1_000_000, True),
+    "idle_seconds": (1, 86_400, False),
+    "max_width": (10, 100_000, False),
+    "width_step": (1, 10_000, False),
+}
+
+
+def _setting(path: Path, key: str, value: object) -> object:
+    """A ``[settings]`` value checked by the shared number parser (finite, in range)."""
+    if key in SETTING_RANGES:
+        lo, hi, whole = SETTING_RANGES[key]
+        if isinstance(value, str):  # TOML says what type it is: "30" is text, not a number
+            raise TuilabelError(
+                f"{path}: [settings] {key} = {show(value)}: expected a number, not text"
+            )
+        try:
+            return number(value, f"[settings] {key}", lo=lo, hi=hi, integer=whole)
+        except BadValue as e:
+            raise TuilabelError(f"{path}: {e}") from None
+    if not isinstance(value, bool):
+        raise TuilabelError(f"{path}: [settings] {key} = {show(value)}: expected true or false")
+    return value

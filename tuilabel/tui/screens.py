@@ -535,6 +535,15 @@ class VideoEntry:
         return self.frames > 0 and self.labeled >= 1.0
 
 
+def middle_cut(name: str, width: int) -> str:
+    """``name`` whole when it fits in ``width`` cells, else its start and end around ``…``."""
+    if len(name) <= width:
+        return name
+    keep = max(1, width - 1)
+    head = (keep + 1) // 2
+    return name[:head] + "…" + name[len(name) - (keep - head) :]
+
+
 class VideoListScreen(Screen):
     """Project mode: the folder's videos for this annotator."""
 
@@ -557,10 +566,16 @@ class VideoListScreen(Screen):
     def action_reload(self) -> None:
         table = self.query_one(DataTable)
         table.clear(columns=True)
-        table.add_columns("video", "frames", "labeled", "active", "issues")
-        for e in self.app.video_entries():
+        entries = self.app.video_entries()
+        # Whole names; cut in the middle only when the longest does not fit beside the
+        # other columns (their ends tell walks apart: path-walk-a, path-walk-b).
+        room = max(12, self.size.width - 60)
+        width = min(room, max([len("video")] + [len(e.path.name) for e in entries]))
+        table.add_column("video", width=width)
+        table.add_columns("frames", "labeled", "active", "issues")
+        for e in entries:
             table.add_row(  # names and errors as plain text, never markup
-                Text(e.path.name),
+                Text(middle_cut(e.path.name, width)),
                 str(e.frames) if e.frames else "?",
                 f"{e.labeled:.0%}" if not e.error else Text(e.error[:40]),
                 _fmt_time(e.active),
