@@ -53,6 +53,18 @@ def lock_file(path: Path, blocking: bool = False, what: str | None = None) -> in
     raise LabelLockedError(f"{what or path}: its lock file keeps being replaced; try again")
 
 
+def lock_folder(folder: Path) -> int:
+    """An fd of ``folder`` holding its exclusive lock, waiting for it: for files replaced by
+    rename on every write (the schema), whose own inode changes under a waiter."""
+    fd = os.open(folder, os.O_RDONLY | os.O_CLOEXEC)
+    try:
+        _flock(fd, blocking=True)
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
+
+
 def describe_pid(pid: int) -> str:
     """``a labeler, pid N`` / ``tuilabel track, pid N`` / ``process N``, from /proc."""
     try:

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from .errors import LabelFileError
 from .labels import MAX_FRAME, atomic_write_text, csv_error_text, read_text_file
-from .locking import lock_file
+from .locking import lock_folder
 from .values import BadValue, number, show
 
 COLUMNS = (
@@ -191,7 +191,8 @@ def update_schema(path: str | os.PathLike[str], row: SchemaRow) -> list[SchemaRo
 
     Several labelers (one per annotator) share a folder's schema file: the read, change and
     write happen under its lock, so no one's row is lost to another's write."""
-    fd = lock_file(Path(path), blocking=True)
+    folder = Path(path).parent if str(Path(path).parent) else Path(".")
+    fd = lock_folder(folder)
     try:
         rows = read_schema(path)
         for i, r in enumerate(rows):

@@ -1,0 +1,183 @@
+"""Nothing lost: the writer's lock, a journal that heals, files changed underneath a session."""
+
+from __future__ import annotations
+
+import json
+import threading
+
+import pytest
+
+from tuilabel.cli import main
+from tuilabel.core.errors import LabelFileChangedError, LabelLockedError
+from tuilabel.core.labels import FrameLabel, Labels, read_labels, write_labels
+from tuilabel.core.schema import SchemaRow, read_schema, update_schema
+from tuilabel.core.store import LabelStore, journal_path, load_labels, rejected_path
+
+SIZE = (320, 240)
+
+
+def _line(x: float = 160.0) -> FrameLabel:
+    return FrameLabel.single([(x, 230), (x + 5, 150), (x + 8, 100)])
+
+
+def _entry(frame: int, xy, **path) -> str:
+    p = {"xy": xy, "ids": list(range(len(xy))), "source": "manual", "width": None} | path
+    return json.dumps({"frames": {str(frame): [p]}})
+
+
+@pytest.fixture
+def labeled(tmp_path, noise_video):
+    f = tmp_path / "drift.qa.labels.csv"
+    write_labels(f, Labels({0: _line()}))
+    return noise_video, f
+
+
+# --------------------------------------------------------------------------- the lock
+
+
+def test_track_beside_an_open_labeler_is_refused_and_loses_nothing(labeled, capsys):
+    video, f = labeled
+    labeler = LabelStore(f, SIZE, lock=True)  # what the labeler holds while it is open
+    labeler.commit({0: _line(170)})
+    before, journal = f.read_bytes(), journal_path(f).read_bytes()
+    assert main(["track", str(video), "--labels", str(f), "--frames", "5"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"tuilabel: error: {f}: is open in this process, pid ")
+    assert "\n" not in err
+    assert f.read_bytes() == before and journal_path(f).read_bytes() == journal
+    labeler.save()  # the labeler's q: its edit is saved, nothing of track's is mixed in
+    labeler.close()
+    assert read_labels(f)[0] == _line(170) and sorted(read_labels(f).frames) == [0]
+    assert not journal_path(f).exists()
+    # Free again: track runs, and leaves no journal behind.
+    assert main(["track", str(video), "--labels", str(f), "--frames", "5"]) == 0
+    assert sorted(read_labels(f).frames) == list(range(6)) and not journal_path(f).exists()
+
+
+def test_a_writer_that_lost_the_race_for_a_removed_journal_locks_the_new_one(tmp_path):
+    f = tmp_path / "a.csv"
+    a = LabelStore(f, lock=True)
+    a.close()  # removes the empty journal while locked
+    b = LabelStore(f, lock=True)
+    with pytest.raises(LabelLockedError):
+        LabelStore(f, lock=True)
+    b.close()
+
+
+def test_outputs_that_are_an_open_label_file_are_refused(labeled, tmp_path, capsys):
+    video, f = labeled
+    other = tmp_path / "other.labels.csv"
+    write_labels(other, Labels({0: _line(150)}))
+    labeler = LabelStore(f, SIZE, lock=True)
+    before = f.read_bytes()
+    assert main(["agree", str(other), str(tmp_path / "drift.csv"), "--per-frame", str(f)]) == 2
+    assert main(["agree", str(other), str(other), "--per-frame", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert f"{f}: is open in this process" in err and f.read_bytes() == before
+    labeler.close()
+
+
+# --------------------------------------------------------------------------- the journal
+
+
+def test_a_torn_tail_is_cut_before_the_next_append(tmp_path):
+    f = tmp_path / "a.csv"
+    s = LabelStore(f, lock=True)
+    s.commit({4: _line()})
+    s.close_journal()  # crash
+    with open(journal_path(f), "a") as fh:
+        fh.write('{"frames": {"5": [{"xy": [[1, 2')  # a crash mid-append
+    s = LabelStore(f, lock=True)  # the next session
+    assert any("torn last line" in n for n in s.notices)
+    s.commit({6: _line(100)})
+    s.close_journal()  # crash again
+    again = LabelStore(f, lock=True)  # opens: no refusal, nothing lost
+    assert sorted(again.labels.frames) == [4, 6] and not any("bad" in n for n in again.notices)
+    again.close()
+
+
+def test_a_bad_line_in_the_middle_is_moved_aside_and_later_edits_kept(tmp_path):
+    f = tmp_path / "a.csv"
+    lines = [
+        _entry(1, [[10, 200], [20, 100]]),
+        "this is not json",
+        _entry(2, [[11, 200], [21, 100]]),
+    ]
+    journal_path(f).write_text("\n".join(lines) + "\n")
+    s = LabelStore(f, SIZE, lock=True)
+    assert sorted(s.labels.frames) == [1, 2]
+    assert any("skipped 1 bad line(s) (line 2: not JSON" in n for n in s.notices)
+    assert rejected_path(f).read_text() == "this is not json\n"
+    assert sorted(read_labels(f).frames) == [1, 2]  # folded into the file at once
+    s.close()
+    assert not journal_path(f).exists()
+
+
+@pytest.mark.parametrize(
+    ("line", "why"),
+    [
+        (_entry(1, [[float("nan"), 200]]), "x nan is not a finite number"),
+        (_entry(1, [[1e309, 200]]), "is not a finite number"),
+        (_entry(-3, [[10, 200]]), "frame -3 is negative"),
+        (_entry(1, [[5000, 200]]), "point (5000, 200) lies outside the 320x240 frame"),
+        (_entry(1, [[10, 200]], width="abc"), "width 'abc' is not a number"),
+        (_entry(1, [[10, 200]], source="guess"), "source 'guess' is not one of"),
+        (_entry(1, [[10, 200], [11, 100]], ids=[3, 3]), "point ids repeat"),
+        (_entry(10**20, [[10, 200]]), "too large"),
+        (json.dumps({"frames": []}), 'expected {"frames": {...}}'),
+        (json.dumps([1, 2]), 'expected {"frames": {...}}'),
+        (json.dumps({"frames": {"1": [{"xy": [[1, 2, 3]], "ids": [0]}]}}), "expected [x, y]"),
+        (json.dumps({"frames": {"1": [{"xy": [[1, 2]], "ids": [0, 1]}]}}), "of one length"),
+        (json.dumps({"frames": {"1": "x"}}), "expected a list of paths"),
+        ("[" * 100_000 + "]" * 100_000, "nested too deeply"),
+        (b"\xff\xfe{}".decode("latin-1"), "not"),
+    ],
+)
+def test_every_replayed_entry_passes_the_readers_checks(tmp_path, labeled, capsys, line, why):
+    video, f = labeled
+    good = _entry(3, [[100, 230], [105, 150]])
+    raw = line.encode("latin-1") if line.startswith("\xff") else line.encode()
+    journal_path(f).write_bytes(raw + b"\n" + good.encode() + b"\n")
+    labels, notes = load_labels(f, SIZE)  # readers: replayed without writing
+    assert sorted(labels.frames) == [0, 3] and any(why in n for n in notes), notes
+    # The next track folds the good entry in and the bad one aside; the file stays readable.
+    assert main(["track", str(video), "--labels", str(f), "--frames", "2"]) == 0
+    assert why in capsys.readouterr().err
+    assert 3 in read_labels(f, SIZE) and rejected_path(f).read_bytes() == raw + b"\n"
+
+
+# --------------------------------------------------------------------------- changed on disk
+
+
+def test_a_file_changed_underneath_is_not_overwritten_and_the_edits_survive(tmp_path):
+    f = tmp_path / "a.csv"
+    write_labels(f, Labels({0: _line()}))
+    s = LabelStore(f, SIZE, lock=True)
+    s.commit({5: _line(100)})
+    write_labels(f, Labels({0: _line(), 9: _line(50)}))  # another program rewrites it
+    changed = f.read_bytes()
+    with pytest.raises(LabelFileChangedError, match="changed on disk while open here"):
+        s.save()
+    s.close()
+    assert f.read_bytes() == changed and journal_path(f).exists()
+    again = LabelStore(f, SIZE, lock=True)  # the next start says so and keeps both
+    assert any("changed on disk after its journal was written" in n for n in again.notices)
+    assert sorted(again.labels.frames) == [0, 5, 9]
+    again.close()
+
+
+def test_schema_writers_for_two_annotators_keep_both_rows(tmp_path):
+    path = tmp_path / "schema.csv"
+
+    def work(name: str) -> None:
+        for i in range(25):
+            update_schema(path, SchemaRow(name, "v.mp4", 100, i, 1, float(i)))
+
+    threads = [threading.Thread(target=work, args=(n,)) for n in ("alice", "bob")]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    rows = {r.annotator: r for r in read_schema(path)}
+    assert set(rows) == {"alice", "bob"}
+    assert rows["alice"].labeled_frames == rows["bob"].labeled_frames == 24
