@@ -278,7 +278,7 @@ class LabelStore:
             if scan.entries or scan.bad or scan.torn_at is not None or scan.base is not None:
                 self.save()  # the journal's edits into the file; the journal starts empty
         except BaseException:
-            self.close_journal()
+            self.close()  # an empty journal (made just now to lock) goes; a full one stays
             raise
 
     def commit(self, edits: Mapping[int, FrameLabel | None]) -> None:

@@ -147,6 +147,8 @@ def parse_widths(text: str) -> np.ndarray:
     where = f"--widths {show(text)}"
     try:
         if ":" in text:
+            if text.count(":") != 2:
+                raise BadValue(f"{text.count(':') + 1} parts")
             lo, hi, step = (
                 number(v, "width", lo=0, hi=MAX_WIDTH, lo_open=True) for v in text.split(":")
             )

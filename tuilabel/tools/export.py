@@ -110,19 +110,20 @@ def export_video(job: Job) -> list[tuple]:
     out = Path(job.out)
     key = Path(job.video).stem
     img_dir, mask_dir = out / "images" / key, out / "masks" / key
-    img_dir.mkdir(parents=True, exist_ok=True)
-    mask_dir.mkdir(parents=True, exist_ok=True)
     rows = []
     with open_frames(job.video) as src:
         size = src.info.size_wh
         labels, _ = load_labels(job.labels, size)  # with a labeler's journaled edits
+        past = [f for f in labels.frames if f >= src.info.frame_count]
+        if past:  # checked before anything is made: a refused export leaves no folders
+            raise TuilabelError(
+                f"{job.labels}: frame {min(past)} is past the end of {job.video} "
+                f"({src.info.frame_count} frames)"
+            )
         shape = PathShape.for_size(size, max_width=job.width)
+        img_dir.mkdir(parents=True, exist_ok=True)
+        mask_dir.mkdir(parents=True, exist_ok=True)
         for f in sorted(labels.frames):
-            if f >= src.info.frame_count:
-                raise TuilabelError(
-                    f"{job.labels}: frame {f} is past the end of {job.video} "
-                    f"({src.info.frame_count} frames)"
-                )
             img_path = img_dir / f"{f:06d}.{job.image_format}"
             mask_path = mask_dir / f"{f:06d}.png"
             mask = rasterize([p.xy for p in labels[f].paths], shape) > 0
@@ -160,7 +161,6 @@ def run_export(
 ) -> Path:
     """Run the jobs and write the manifest; returns its path."""
     out = Path(jobs[0].out)
-    out.mkdir(parents=True, exist_ok=True)
     results: list[list[tuple]] = []
     if scheduler:
         try:
@@ -198,5 +198,6 @@ def run_export(
     w.writerow(MANIFEST_COLUMNS)
     w.writerows(rows)
     manifest = out / "manifest.csv"
+    out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(manifest, buf.getvalue())
     return manifest
