@@ -133,3 +133,84 @@ def test_bad_video_gives_one_line(tmp_path):
     out = subprocess.run(_cmd(bad), capture_output=True, text=True, timeout=30)
     assert out.returncode == 2
     assert out.stderr.strip().count("\n") == 0 and "cannot open as a video" in out.stderr
+
+
+def _run(*args: str, cwd) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "tuilabel", *args], capture_output=True, text=True, cwd=cwd,
+        timeout=60,
+    )  # fmt: skip
+
+
+def test_track_and_a_second_labeler_beside_an_open_labeler_are_refused(tmp_path):
+    video = sample_copy(tmp_path)
+    labels = tmp_path / "trail.e2e.labels.csv"
+    t = Tmux(f"tuilabel-lock-{os.getpid()}", _cmd(video), tmp_path)
+    try:
+        t.wait_for("frame 0/119")
+        t.keys("e", "e", "e", "Enter")
+        t.wait_for("2:")
+        out = _run("track", str(video), "--labels", str(labels), "--frames", "5", cwd=tmp_path)
+        assert out.returncode == 2 and out.stderr.count("\n") == 1
+        assert f"{labels}: is open in a labeler, pid {t.pid()}" in out.stderr
+        second = _run("label", str(video), "--annotator", "e2e", cwd=tmp_path)
+        assert second.returncode == 2 and "is open in a labeler, pid" in second.stderr
+        t.keys("q")
+        _wait_gone(t)
+    finally:
+        t.kill()
+    saved = read_labels(labels)
+    assert sorted(saved.frames) == [0] and len(saved[0].paths[0]) == 3  # the labeler's, whole
+    # An edit, then kill -9: the next start has it, and holds the lock again.
+    t = Tmux(f"tuilabel-kill-{os.getpid()}", _cmd(video), tmp_path)
+    try:
+        t.wait_for("frame 0/119")
+        t.keys("g", "5", "0", "Enter")
+        t.wait_for("frame 50/119")
+        t.keys("e", "e", "Enter")
+        t.wait_for("1:   ")  # the second point in the side panel: it is journaled
+        os.kill(t.pid(), signal.SIGKILL)
+        _wait_gone(t)
+    finally:
+        t.kill()
+    t = Tmux(f"tuilabel-again-{os.getpid()}", _cmd(video), tmp_path)
+    try:
+        t.wait_for("frame 0/119")
+        second = _run("label", str(video), "--annotator", "e2e", cwd=tmp_path)
+        assert second.returncode == 2 and "is open in a labeler, pid" in second.stderr
+        t.keys("q")
+        _wait_gone(t)
+    finally:
+        t.kill()
+    saved = read_labels(labels)
+    assert sorted(saved.frames) == [0, 50] and len(saved[50].paths[0]) == 2
+
+
+def test_a_torn_journal_heals_across_two_crashes(tmp_path):
+    video = sample_copy(tmp_path)
+    labels = tmp_path / "trail.e2e.labels.csv"
+    journal = tmp_path / "trail.e2e.labels.csv.journal"
+    xy = [[640, 719], [640, 600]]
+    entry = {"frames": {"0": [{"xy": xy, "ids": [0, 1], "source": "manual", "width": None}]}}
+    import json
+
+    journal.write_text(json.dumps(entry) + "\n" + '{"frames": {"7": [{"xy": [[1, 2')
+    for round_ in range(2):
+        t = Tmux(f"tuilabel-torn{round_}-{os.getpid()}", _cmd(video), tmp_path)
+        try:
+            t.wait_for("frame 0/119")
+            t.keys(".", ".", ".", "e", "e", "Enter")
+            t.wait_for(f"{2 * round_ + 1}:   ")  # the round's second point: journaled
+            os.kill(t.pid(), signal.SIGKILL)
+            _wait_gone(t)
+        finally:
+            t.kill()
+        assert journal.exists()
+    out = _run("track", str(video), "--labels", str(labels), "--from", "3", "--frames", "2",
+               cwd=tmp_path)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    saved = read_labels(labels)
+    assert saved[0].paths[0].points == ((640.0, 719.0), (640.0, 600.0))
+    # Two points a round, none lost; the torn edit (frame 7) was never committed.
+    assert len(saved[3].paths[0]) == 4 and 7 not in saved
+    assert {4, 5} <= set(saved.frames) and not journal.exists()

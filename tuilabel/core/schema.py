@@ -67,6 +67,9 @@ class SchemaRow:
     notes: str = ""
 
     def __post_init__(self) -> None:
+        # Text fields as the reader gives them back (it strips cells): what we write, we read.
+        for name in ("annotator", "video", "notes"):
+            object.__setattr__(self, name, getattr(self, name).strip())
         unknown = [i for i in self.issues if i not in ISSUES]
         if unknown:
             raise ValueError(f"unknown issue(s) {', '.join(unknown)}; expected {', '.join(ISSUES)}")
@@ -183,6 +186,9 @@ def format_schema(rows: list[SchemaRow]) -> str:
 
 
 def write_schema(path: str | os.PathLike[str], rows: list[SchemaRow]) -> None:
+    keys = [r.key for r in rows]
+    if len(set(keys)) != len(keys):  # the reader refuses duplicates: never write them
+        raise ValueError(f"schema rows repeat an (annotator, video): {keys}")
     atomic_write_text(path, format_schema(rows))
 
 

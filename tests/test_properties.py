@@ -1,0 +1,220 @@
+"""Properties of the readers: whatever the bytes, only our own one-line errors; whatever we
+write, we read back. ``TUILABEL_FUZZ_EXAMPLES`` raises the example count (bench/fuzz.py)."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from tuilabel.core.errors import TuilabelError
+from tuilabel.core.labels import (
+    MAX_POINTS,
+    FrameLabel,
+    Labels,
+    PathLabel,
+    read_labels,
+    write_labels,
+)
+from tuilabel.core.schema import ISSUES, SchemaRow, read_schema, write_schema
+from tuilabel.core.store import LabelStore, journal_path, scan_journal
+
+EXAMPLES = int(os.environ.get("TUILABEL_FUZZ_EXAMPLES", "60"))
+FUZZ = settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+SIZE = (640, 360)
+
+# --------------------------------------------------------------------------- strategies
+
+coord_x = st.floats(-12, 651, allow_nan=False).map(lambda v: round(v, 3))
+coord_y = st.floats(-7, 366, allow_nan=False).map(lambda v: round(v, 3))
+
+
+@st.composite
+def path_labels(draw) -> PathLabel:
+    n = draw(st.integers(1, MAX_POINTS))
+    pts = [(draw(coord_x), draw(coord_y)) for _ in range(n)]
+    ids = draw(st.lists(st.integers(0, 10**6), min_size=n, max_size=n, unique=True))
+    source = draw(st.sampled_from(("manual", "tracked", "blended", "copied")))
+    width = draw(st.none() | st.floats(0, 5000).map(lambda v: round(v, 3)))
+    return PathLabel(tuple(pts), tuple(ids), source, width)
+
+
+frame_labels = st.lists(path_labels(), min_size=1, max_size=3).map(lambda ps: FrameLabel(tuple(ps)))
+labels_strategy = st.dictionaries(st.integers(0, 10**6), frame_labels, max_size=6).map(Labels)
+# Text made of what label files are made of, so the fuzz reaches past the header.
+csv_alphabet = st.sampled_from(list("0123456789,.-+e\n\r\"' xyzframepathointsourcedmanul\x00\xff"))
+label_text = st.one_of(
+    st.text(csv_alphabet, max_size=300).map(lambda t: "frame,path,point,x,y,source,pid\n" + t),
+    st.text(max_size=200),
+)
+
+
+def _same_labels(a: Labels, b: Labels) -> bool:
+    if sorted(a.frames) != sorted(b.frames):
+        return False
+    for f in a.frames:
+        for pa, pb in zip(a[f].paths, b[f].paths, strict=True):
+            if pa.ids != pb.ids or pa.width != pb.width:
+                return False
+            if not np.allclose(pa.xy, pb.xy, atol=1e-9):
+                return False
+            # A frame's source is its strongest; each path keeps its own.
+            if pa.source != pb.source:
+                return False
+    return True
+
+
+def _tmp() -> Path:
+    return Path(tempfile.mkdtemp(prefix="tuilabel-prop-"))
+
+
+# --------------------------------------------------------------------------- label files
+
+
+@FUZZ
+@given(st.one_of(label_text.map(lambda t: t.encode("utf-8", "surrogatepass")), st.binary()))
+def test_label_reader_raises_only_our_errors(data):
+    f = _tmp() / "x.labels.csv"
+    f.write_bytes(data)
+    try:
+        labels = read_labels(f, SIZE)
+    except TuilabelError as e:
+        assert "\n" not in str(e) and str(f) in str(e)
+        return
+    write_labels(f, labels)  # whatever we accepted, we write and read back the same
+    assert _same_labels(read_labels(f, SIZE), labels)
+
+
+@FUZZ
+@given(labels_strategy)
+def test_what_we_write_we_read_back(labels):
+    f = _tmp() / "x.labels.csv"
+    write_labels(f, labels)
+    assert _same_labels(read_labels(f, SIZE), labels)
+
+
+# --------------------------------------------------------------------------- the journal
+
+
+@FUZZ
+@given(st.lists(st.dictionaries(st.integers(0, 50), st.none() | frame_labels, max_size=3),
+                min_size=1, max_size=6), st.data())  # fmt: skip
+def test_a_crash_anywhere_in_the_journal_keeps_a_prefix_of_the_edits(edits, data):
+    f = _tmp() / "x.labels.csv"
+    store = LabelStore(f, SIZE, lock=True)
+    states = [store.labels.copy()]
+    for e in edits:
+        store.commit(e)
+        states.append(store.labels.copy())
+    store.close_journal()  # a crash
+    raw = journal_path(f).read_bytes()
+    cut = data.draw(st.integers(0, len(raw)))
+    journal_path(f).write_bytes(raw[:cut])  # ... at any byte of the last write
+    again = LabelStore(f, SIZE, lock=True)
+    assert any(_same_labels(again.labels, s) for s in states)
+    again.close()
+    if f.exists():
+        assert _same_labels(read_labels(f, SIZE), again.labels)  # folded: one we read
+
+
+@FUZZ
+@given(st.binary(max_size=400), st.text(max_size=200))
+def test_any_journal_opens_and_leaves_a_readable_file(junk, text):
+    f = _tmp() / "x.labels.csv"
+    write_labels(f, Labels({1: FrameLabel.single([(10, 300), (20, 200)])}))
+    journal_path(f).write_bytes(junk + b"\n" + text.encode("utf-8", "surrogatepass") + b"\n")
+    scan_journal(journal_path(f).read_bytes(), SIZE)  # never raises
+    store = LabelStore(f, SIZE, lock=True)
+    store.close()
+    assert 1 in read_labels(f, SIZE)  # journal lines never destroy what the file held
+
+
+# --------------------------------------------------------------------------- schema
+
+
+schema_rows = st.builds(
+    SchemaRow,
+    annotator=st.from_regex(r"[A-Za-z0-9][A-Za-z0-9._-]{0,10}", fullmatch=True),
+    video=st.from_regex(r"[A-Za-z0-9][A-Za-z0-9 ._,-]{0,15}", fullmatch=True),
+    frames=st.integers(0, 10**6),
+    labeled_frames=st.integers(0, 10**6),
+    keyframes=st.integers(0, 10**5),
+    active_seconds=st.integers(0, 10**7).map(lambda v: v / 10),
+    issues=st.lists(st.sampled_from(list(ISSUES)), unique=True).map(
+        lambda xs: tuple(k for k in ISSUES if k in xs)
+    ),
+    notes=st.text(st.characters(blacklist_categories=("Cs", "Cc")), max_size=30).map(str.strip),
+)
+
+
+@FUZZ
+@given(st.lists(schema_rows, max_size=5, unique_by=lambda r: r.key))
+def test_schema_round_trip(rows):
+    f = _tmp() / "schema.csv"
+    write_schema(f, rows)
+    assert read_schema(f) == rows
+
+
+@FUZZ
+@given(st.one_of(st.binary(max_size=300), label_text.map(lambda t: t.encode("utf-8", "replace"))))
+def test_schema_reader_raises_only_our_errors(data):
+    f = _tmp() / "schema.csv"
+    f.write_bytes(b"annotator,video,frames,labeled_frames,keyframes,active_seconds\n" + data)
+    try:
+        rows = read_schema(f)
+    except TuilabelError as e:
+        assert "\n" not in str(e)
+        return
+    write_schema(f, rows)
+    assert read_schema(f) == rows
+
+
+# --------------------------------------------------------------------------- config
+
+
+toml_values = st.one_of(
+    st.integers(-(10**20), 10**20),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.booleans(),
+    st.text(max_size=10),
+)
+
+
+@FUZZ
+@given(st.dictionaries(st.sampled_from(["track_frames", "skip_frames", "idle_seconds", "blend",
+                                        "max_width", "width_step", "truecolor", "other"]),
+                       toml_values, max_size=4))  # fmt: skip
+def test_config_settings_are_checked_or_refused_in_one_line(settings_):
+    from tuilabel.tui.keymap import load_config
+    from tuilabel.tui.session import Settings
+
+    def toml(v) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, float):
+            return "nan" if v != v else ("inf" if v > 0 else "-inf") if abs(v) == float("inf") \
+                else repr(v)  # fmt: skip
+        if isinstance(v, str):
+            return '"' + v.encode("unicode_escape").decode().replace('"', '\\"') + '"'
+        return str(v)
+
+    f = _tmp() / "c.toml"
+    f.write_text("[settings]\n" + "".join(f"{k} = {toml(v)}\n" for k, v in settings_.items()))
+    try:
+        cfg = load_config(f)
+    except TuilabelError as e:
+        assert "\n" not in str(e)
+        return
+    s = Settings()
+    for k, v in cfg.settings.items():
+        setattr(s, k, v)
+    assert s.track_frames >= 1 and s.skip_frames >= 1 and s.idle_seconds > 0
+    assert s.max_width is None or 10 <= s.max_width <= 100_000
