@@ -115,3 +115,44 @@ def test_track_robust_and_thesis_flags(labeled, capsys):
     assert len(read_labels(f)) == 9
     assert main(["track", str(video), "--labels", str(f), "--thesis", "--robust"]) == 2
     assert "exclude each other" in capsys.readouterr().err
+
+
+def test_blend_from_a_tracked_frame_after_an_earlier_keyframe(labeled, capsys):
+    # Keyframe 0, tracked 1-30, then frame 30 corrected; blending from 15 (a tracked frame
+    # after keyframe 0: no keyframe between 15 and 30) blends 16..29 only.
+    video, f = labeled
+    assert main(["track", str(video), "--labels", str(f), "--frames", "30"]) == 0
+    lab = read_labels(f)
+    tracked = {k: lab[k].paths[0].xy.copy() for k in (10, 16, 29)}
+    lab.set(30, FrameLabel.single(lab[30].paths[0].xy + [3, 0]))
+    write_labels(f, lab)
+    capsys.readouterr()
+    assert main(["track", str(video), "--labels", str(f), "--from", "15", "--to", "30"]) == 0
+    assert "blended frames 16..29: 14 blended" in capsys.readouterr().out
+    after = read_labels(f)
+    assert after[10].paths[0].source == "tracked"  # before F: untouched
+    assert np.array_equal(after[10].paths[0].xy, tracked[10])
+    for k, w in ((16, 1 / 15), (29, 14 / 15)):  # weights (f - 15) / (30 - 15)
+        assert after[k].paths[0].source == "blended"
+        shift = after[k].paths[0].xy[:, 0] - tracked[k][:, 0]
+        assert shift == pytest.approx(np.full(3, 3 * w), abs=0.5), k
+    # A keyframe strictly between F and K is refused, and named.
+    lab = read_labels(f)
+    lab.set(20, lab[20].with_source("manual"))
+    write_labels(f, lab)
+    assert main(["track", str(video), "--labels", str(f), "--from", "15", "--to", "30"]) == 2
+    assert "frame 20 between 15 and 30 is a keyframe" in capsys.readouterr().err
+
+
+def test_track_uses_the_labelers_tracker_unless_told(labeled, capsys):
+    from tuilabel.cli import build_parser
+    from tuilabel.cli.track import track_config
+    from tuilabel.core.lk import TrackConfig
+
+    video, f = labeled
+    parse = build_parser().parse_args
+    base = ["track", str(video), "--labels", str(f)]
+    assert track_config(parse(base)) == TrackConfig.robust()
+    assert track_config(parse([*base, "--tracker", "points"])) == TrackConfig()
+    assert track_config(parse([*base, "--thesis"])) == TrackConfig.thesis()
+    assert track_config(parse([*base, "--tracker", "thesis", "--thesis"])) == TrackConfig.thesis()
