@@ -11,7 +11,7 @@ import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-from ..core.errors import LabelLockedError, OutputError, TuilabelError
+from ..core.errors import LabelLockedError, OutputError
 from ..core.labels import atomic_write_text
 from ..core.locking import lock_holder
 from ..core.store import journal_path
@@ -195,8 +195,3 @@ def write_output(path: Path, text: str, inputs: Iterable[Path | None] = ()) -> N
     """Write one output file atomically after :func:`check_outputs`."""
     check_outputs([path], inputs)
     atomic_write_text(path, text)
-
-
-def need_existing(path: Path | None, what: str) -> None:
-    if path is not None and not Path(path).exists():
-        raise TuilabelError(f"{path}: no such {what}")

@@ -188,8 +188,6 @@ def copy_previous(labels: Labels, idx: int) -> FrameLabel | None:
 
 #: The largest frame index a label may name (a frame count fits a 32-bit int).
 MAX_FRAME = 2**31 - 2
-#: The largest field the CSV reader takes (Python's csv default); longer is an error.
-MAX_FIELD_CHARS = 131_072
 
 
 def _fmt(v: float) -> str:
@@ -273,20 +271,6 @@ def check_point(
     return f, p, i, fx, fy, src, ident, wd
 
 
-def inside_frame(xy: np.ndarray, size_wh: tuple[int, int]) -> np.ndarray:
-    """Which of the (N, 2) points the reader accepts for a ``size_wh`` frame."""
-    w, h = size_wh
-    mx, my = OUTSIDE_MARGIN_FRAC * w, OUTSIDE_MARGIN_FRAC * h
-    xy = np.asarray(xy, float).reshape(-1, 2)
-    return (
-        np.isfinite(xy).all(axis=1)
-        & (xy[:, 0] >= -mx)
-        & (xy[:, 0] <= w - 1 + mx)
-        & (xy[:, 1] >= -my)
-        & (xy[:, 1] <= h - 1 + my)
-    )
-
-
 def assemble_path(
     pts: list[tuple[int, float, float, str, int | None, float | None]],
 ) -> PathLabel:
@@ -311,20 +295,32 @@ def csv_error_text(e: csv.Error) -> str:
     return f"not CSV ({e})"
 
 
+def csv_rows(
+    text: str, name: str, error: type[Exception] = LabelFileError
+) -> Iterator[tuple[int, list[str]]]:
+    """``(line number, cells)`` of CSV ``text``, lone CRs ending lines too; the csv module's
+    errors (a huge field, a broken quote) as one-line ``error`` naming ``name`` and the line."""
+    reader = csv.reader(io.StringIO(text, newline=None))
+    while True:
+        try:
+            row = next(reader)
+        except StopIteration:
+            return
+        except csv.Error as e:
+            raise error(f"{name}:{reader.line_num}: {csv_error_text(e)}") from None
+        yield reader.line_num, row
+
+
 def parse_labels(
     text: str,
     name: str,
     size_wh: tuple[int, int] | None,
 ) -> Labels:
     # Universal newlines: a lone CR (an old Mac, a broken editor) ends a line like LF does.
-    reader = csv.reader(io.StringIO(text, newline=None))
-    line_no = 1
-    try:
-        header = next(reader)
-    except StopIteration:
+    reader = csv_rows(text, name)
+    _, header = next(reader, (1, None))
+    if header is None:
         return Labels()
-    except csv.Error as e:
-        raise LabelFileError(f"{name}:1: {csv_error_text(e)}") from None
     header = [h.strip().lower() for h in header]
     missing = [c for c in REQUIRED_COLUMNS if c not in header]
     if missing:
@@ -346,14 +342,7 @@ def parse_labels(
         if len(errors) < MAX_REPORTED_ERRORS:
             errors.append(f"line {line}: {msg}")
 
-    while True:
-        try:
-            row = next(reader)
-        except StopIteration:
-            break
-        except csv.Error as e:
-            raise LabelFileError(f"{name}:{reader.line_num}: {csv_error_text(e)}") from None
-        line_no = reader.line_num
+    for line_no, row in reader:
         if not row or all(not c.strip() for c in row):
             continue
         if len(row) < len(header):

@@ -30,14 +30,14 @@ def _flock(fd: int, blocking: bool) -> bool:
     return True
 
 
-def lock_file(path: Path, blocking: bool = False, what: str | None = None) -> int:
+def lock_file(path: Path, what: str | os.PathLike[str] | None = None) -> int:
     """An fd of ``path`` (created if missing, opened for appending) holding its exclusive
-    lock. Non-blocking: :class:`LabelLockedError` naming the holder when it is taken;
-    ``what`` is the file the message names (default ``path``)."""
+    lock, or :class:`LabelLockedError` naming the holder when another has it; ``what`` is
+    the file the message names (default ``path``)."""
     for _ in range(_RETRIES):
         fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_CLOEXEC, 0o666)
         try:
-            if not _flock(fd, blocking):
+            if not _flock(fd, blocking=False):
                 holder = lock_holder(fd)
                 raise LabelLockedError(f"{what or path}: is open in {holder}; close it first")
             try:

@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from .errors import LabelFileError
-from .labels import MAX_FRAME, atomic_write_text, csv_error_text, read_text_file
+from .labels import MAX_FRAME, atomic_write_text, csv_rows, read_text_file
 from .locking import lock_folder
 from .values import BadValue, number, show
 
@@ -102,11 +102,8 @@ def read_schema(path: str | os.PathLike[str]) -> list[SchemaRow]:
 
 def parse_schema(text: str, p: Path) -> list[SchemaRow]:
     """The rows of a schema file's ``text`` (``p`` names it in errors)."""
-    reader = csv.reader(io.StringIO(text, newline=None))
-    try:
-        header = [h.strip().lower() for h in next(reader, [])]
-    except csv.Error as e:
-        raise SchemaError(f"{p}:1: {csv_error_text(e)}") from None
+    reader = csv_rows(text, str(p), SchemaError)
+    header = [h.strip().lower() for h in next(reader, (1, []))[1]]
     if not header:
         return []
     missing = [c for c in COLUMNS[:2] if c not in header]
@@ -118,14 +115,7 @@ def parse_schema(text: str, p: Path) -> list[SchemaRow]:
     col = {c: i for i, c in enumerate(header)}
     rows: list[SchemaRow] = []
     seen: dict[tuple[str, str], int] = {}
-    while True:
-        try:
-            raw = next(reader)
-        except StopIteration:
-            break
-        except csv.Error as e:
-            raise SchemaError(f"{p}:{reader.line_num}: {csv_error_text(e)}") from None
-        line = reader.line_num
+    for line, raw in reader:
         if not raw or all(not c.strip() for c in raw):
             continue
 

@@ -14,7 +14,7 @@ import numpy as np
 from ..core.agreement import frame_areas
 from ..core.errors import TuilabelError
 from ..core.geometry import REF_SIZE_WH, PathShape
-from ..core.labels import Labels, csv_error_text, read_text_file
+from ..core.labels import Labels, csv_rows, read_text_file
 from ..core.store import load_labels
 from ..core.values import BadValue, number, show
 from .pairs import Pair, find_video, video_size
@@ -174,16 +174,8 @@ def parse_widths(text: str) -> np.ndarray:
 def read_table(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """A two-column (width, iou) CSV, header optional: finite positive widths, IoU in 0..1."""
     text = read_text_file(Path(path), "table")
-    reader = csv.reader(io.StringIO(text, newline=None))
     xs, ys = [], []
-    while True:
-        try:
-            row = next(reader)
-        except StopIteration:
-            break
-        except csv.Error as e:
-            raise TuilabelError(f"{path}:{reader.line_num}: {csv_error_text(e)}") from None
-        line = reader.line_num
+    for line, row in csv_rows(text, str(path), TuilabelError):
         row = [c.strip() for c in row if c.strip()]
         if not row:
             continue
