@@ -254,7 +254,10 @@ def _cases() -> list[Case]:
         (b"\xff\xfe", "not UTF-8"),
     ]:
         cases.append(Case(("label", v, "--config", "{d}/c.toml"), msg, (("c.toml", toml),)))
+    big = sh + b"a,v,10,1,1,2,," + b"n" * 140_000 + b"\n"
     cases += [
+        Case(("label", v), "schema.csv:2: a field is longer than", (("schema.csv", big),)),
+        Case(("label", v), "schema.csv:1: header lacks", (("schema.csv", b"x\n"),)),
         Case(("label", v, "--config", "{d}/none.toml"), "no such config file"),
         Case(("label", v, "--config", "{d}"), "is a folder"),
         Case(("label", "{d}/none.mp4"), "no such video"),
@@ -292,6 +295,7 @@ def test_bad_input_gives_one_line_and_changes_nothing(case, base, tmp_path, caps
         os.link(base / name, d / name)  # hard links: the case may not change the originals
     (d / "table.csv").write_bytes((base / "table.csv").read_bytes())
     for name, content in case.files:
+        (d / name).unlink(missing_ok=True)  # never write through a hard link to the originals
         (d / name).write_bytes(content)
     before = _digests(d, base)
     argv = [a.replace("{d}", str(d)).replace("{D}", d.name) for a in case.argv]
@@ -352,3 +356,23 @@ def test_a_label_file_with_lone_cr_line_ends_reads(base, tmp_path, capsys):
     a = base / "trail.alice.labels.csv"
     assert main(["agree", str(f), str(a)]) == 0
     assert "mean IoU" in capsys.readouterr().out
+
+
+def test_every_error_crosses_a_process_boundary_whole():
+    """Export workers send their errors to the parent by pickling: each must arrive whole
+    (a FrameDecodeError that could not be rebuilt broke the pool: BrokenProcessPool)."""
+    import pickle
+
+    from tuilabel.core import errors
+
+    made = [
+        errors.FrameDecodeError("walk.mp4", 7, "truncated"),
+        errors.TuilabelError("x"),
+        errors.LabelFileError("a.csv:3: bad"),
+        errors.LabelLockedError("a.csv: is open"),
+        errors.OutputError("o.csv: cannot write"),
+        errors.LabelFileChangedError("a.csv: changed"),
+    ]
+    for e in made:
+        back = pickle.loads(pickle.dumps(e))
+        assert type(back) is type(e) and str(back) == str(e)
