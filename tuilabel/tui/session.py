@@ -470,12 +470,16 @@ def open_session(
     label_path = labels or default_label_path(video, annotator)
     store = LabelStore(label_path, source.info.size_wh, lock=True)
     folder = dataset or Path(video).parent
-    return Session(
-        SharedFrames(source),
-        store,
-        annotator,
-        Path(video).name,
-        schema_path(folder),
-        settings,
-        config or TrackConfig.robust(),
-    )
+    try:
+        return Session(
+            SharedFrames(source),
+            store,
+            annotator,
+            Path(video).name,
+            schema_path(folder),
+            settings,
+            config or TrackConfig.robust(),
+        )
+    except BaseException:  # a bad schema file: release the lock, leave no empty journal
+        store.close()
+        raise
