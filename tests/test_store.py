@@ -8,7 +8,7 @@ import threading
 import pytest
 
 from tuilabel.cli import main
-from tuilabel.core.errors import LabelFileChangedError, LabelLockedError
+from tuilabel.core.errors import LabelFileChangedError, LabelFileError, LabelLockedError
 from tuilabel.core.labels import FrameLabel, Labels, read_labels, write_labels
 from tuilabel.core.schema import SchemaRow, read_schema, update_schema
 from tuilabel.core.store import LabelStore, journal_path, load_labels, rejected_path
@@ -181,3 +181,15 @@ def test_schema_writers_for_two_annotators_keep_both_rows(tmp_path):
     rows = {r.annotator: r for r in read_schema(path)}
     assert set(rows) == {"alice", "bob"}
     assert rows["alice"].labeled_frames == rows["bob"].labeled_frames == 24
+
+
+def test_a_save_that_the_reader_would_refuse_is_not_written(tmp_path):
+    f = tmp_path / "a.csv"
+    write_labels(f, Labels({0: _line()}))
+    before = f.read_bytes()
+    s = LabelStore(f, SIZE, lock=True)
+    s.labels.set(4, FrameLabel.single([(-246, 230), (160, 150)]))  # a tracker's stray point
+    with pytest.raises(LabelFileError, match=r"frame 4 path 0 point 0: \(-246, 230\) lies outside"):
+        s.save()
+    s.close()
+    assert f.read_bytes() == before

@@ -271,6 +271,38 @@ def check_point(
     return f, p, i, fx, fy, src, ident, wd
 
 
+def unreadable_rows(labels: Labels, size_wh: tuple[int, int] | None) -> list[str]:
+    """What in ``labels`` the reader would refuse for a ``size_wh`` frame (points outside the
+    frame's margin, non-finite coordinates, frames out of range), at most a few, worded as
+    the reader words them; empty when the file we would write reads back."""
+    out: list[str] = []
+    if size_wh is None:
+        return out
+    w, h = size_wh
+    mx, my = OUTSIDE_MARGIN_FRAC * w, OUTSIDE_MARGIN_FRAC * h
+    for f in sorted(labels.frames):
+        for p_idx, path in enumerate(labels.frames[f].paths):
+            xy = path.xy
+            ok = (
+                np.isfinite(xy).all(axis=1)
+                & (xy[:, 0] >= -mx)
+                & (xy[:, 0] <= w - 1 + mx)
+                & (xy[:, 1] >= -my)
+                & (xy[:, 1] <= h - 1 + my)
+            )
+            for i in np.flatnonzero(~ok):
+                x, y = xy[i]
+                out.append(
+                    f"frame {f} path {p_idx} point {i}: ({_fmt(x)}, {_fmt(y)}) lies outside "
+                    f"the {w}x{h} frame"
+                )
+                if len(out) >= MAX_REPORTED_ERRORS:
+                    return out
+        if not 0 <= f <= MAX_FRAME:
+            out.append(f"frame {f} is out of range")
+    return out
+
+
 def assemble_path(
     pts: list[tuple[int, float, float, str, int | None, float | None]],
 ) -> PathLabel:

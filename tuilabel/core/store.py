@@ -39,6 +39,7 @@ from .labels import (
     fsync_dir,
     parse_labels,
     read_text_file,
+    unreadable_rows,
 )
 from .locking import lock_file
 
@@ -317,6 +318,13 @@ class LabelStore:
                 f"{self.path}: changed on disk while open here (not by tuilabel); not "
                 f"overwritten: this session's edits are kept in {self.journal.name} and are "
                 "applied over the new file when it is opened again"
+            )
+        bad = unreadable_rows(self.labels, self.size_wh)
+        if bad:  # what we write, we read back: never a file our own reader refuses
+            raise LabelFileError(
+                f"{self.path}: not written, it would hold rows the reader refuses ("
+                + "; ".join(bad)
+                + "); the file on disk is unchanged"
             )
         text = format_labels(self.labels)
         atomic_write_text(self.path, text)
