@@ -214,6 +214,8 @@ def test_journal_recovers_committed_edits_after_a_crash(tmp_path):
     again = LabelStore(f, (1280, 720))
     assert again.recovered == 2
     assert 2 in again.labels and 0 not in again.labels
+    again.lock()  # a writer: under the lock the journal is folded into the file
+    assert again.recovered == 2 and 2 in again.labels and 0 not in again.labels
     again.save()
     again.close()
     assert not journal_path(f).exists()

@@ -199,7 +199,8 @@ class RowError(Exception):
     """One bad row or journal entry; the message says what is wrong with it."""
 
 
-def _whole(raw: object, name: str, hi: int) -> int:
+def whole_number(raw: object, name: str, hi: int) -> int:
+    """A non-negative whole number up to ``hi`` from a CSV cell or a JSON value."""
     if isinstance(raw, bool) or not isinstance(raw, int | str):
         raise RowError(f"{name} {show(raw)} is not a whole number")
     if isinstance(raw, str):
@@ -243,16 +244,16 @@ def check_point(
 
     Text (a CSV cell) or numbers (a journal entry) are taken alike. Raises :class:`RowError`.
     """
-    f = _whole(frame, "frame", MAX_FRAME)
-    p = _whole(path, "path", 999)
-    i = _whole(point, "point", 10**6)
+    f = whole_number(frame, "frame", MAX_FRAME)
+    p = whole_number(path, "path", 999)
+    i = whole_number(point, "point", 10**6)
     fx, fy = _real(x, "x"), _real(y, "y")
     if not isinstance(source, str):
         raise RowError(f"source {show(source)} is not one of {', '.join(SOURCES)}")
     src = source.strip().lower() or "manual"
     if src not in SOURCES:
         raise RowError(f"source {show(src)} is not one of {', '.join(SOURCES)}")
-    ident = None if pid is None or pid == "" else _whole(pid, "pid", 2**31 - 1)
+    ident = None if pid is None or pid == "" else whole_number(pid, "pid", 2**31 - 1)
     wd = None
     if width is not None and width != "":
         try:
@@ -264,38 +265,39 @@ def check_point(
     if i >= MAX_POINTS:
         raise RowError(f"point {i}: a path has at most {MAX_POINTS} points (0..{MAX_POINTS - 1})")
     if size_wh is not None:
-        w, h = size_wh
-        mx, my = OUTSIDE_MARGIN_FRAC * w, OUTSIDE_MARGIN_FRAC * h
-        if not (-mx <= fx <= w - 1 + mx and -my <= fy <= h - 1 + my):
-            raise RowError(f"point ({_fmt(fx)}, {_fmt(fy)}) lies outside the {w}x{h} frame")
+        x0, x1, y0, y1 = frame_box(size_wh)
+        if not (x0 <= fx <= x1 and y0 <= fy <= y1):
+            raise RowError(f"point {_outside_text(fx, fy, size_wh)}")
     return f, p, i, fx, fy, src, ident, wd
 
 
+def frame_box(size_wh: tuple[int, int]) -> tuple[float, float, float, float]:
+    """``(x_min, x_max, y_min, y_max)`` a point may take in a ``size_wh`` frame: the pixels,
+    and :data:`OUTSIDE_MARGIN_FRAC` of the size beyond them."""
+    w, h = size_wh
+    mx, my = OUTSIDE_MARGIN_FRAC * w, OUTSIDE_MARGIN_FRAC * h
+    return -mx, w - 1 + mx, -my, h - 1 + my
+
+
+def _outside_text(x: float, y: float, size_wh: tuple[int, int]) -> str:
+    return f"({_fmt(x)}, {_fmt(y)}) lies outside the {size_wh[0]}x{size_wh[1]} frame"
+
+
 def unreadable_rows(labels: Labels, size_wh: tuple[int, int] | None) -> list[str]:
-    """What in ``labels`` the reader would refuse for a ``size_wh`` frame (points outside the
-    frame's margin, non-finite coordinates, frames out of range), at most a few, worded as
-    the reader words them; empty when the file we would write reads back."""
+    """Points of ``labels`` the reader would refuse for a ``size_wh`` frame (outside
+    :func:`frame_box`, or not finite), at most a few, worded as the reader words them; empty
+    when the file we would write reads back. (Counts, ids and sources are held to the
+    reader's rules by :class:`PathLabel` itself.)"""
     out: list[str] = []
     if size_wh is None:
         return out
-    w, h = size_wh
-    mx, my = OUTSIDE_MARGIN_FRAC * w, OUTSIDE_MARGIN_FRAC * h
+    x0, x1, y0, y1 = frame_box(size_wh)
     for f in sorted(labels.frames):
         for p_idx, path in enumerate(labels.frames[f].paths):
             xy = path.xy
-            ok = (
-                np.isfinite(xy).all(axis=1)
-                & (xy[:, 0] >= -mx)
-                & (xy[:, 0] <= w - 1 + mx)
-                & (xy[:, 1] >= -my)
-                & (xy[:, 1] <= h - 1 + my)
-            )
-            for i in np.flatnonzero(~ok):
-                x, y = xy[i]
-                out.append(
-                    f"frame {f} path {p_idx} point {i}: ({_fmt(x)}, {_fmt(y)}) lies outside "
-                    f"the {w}x{h} frame"
-                )
+            ok = (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
+            for i in np.flatnonzero(~ok):  # NaN fails every comparison: refused too
+                out.append(f"frame {f} path {p_idx} point {i}: {_outside_text(*xy[i], size_wh)}")
                 if len(out) >= MAX_REPORTED_ERRORS:
                     return out
         if not 0 <= f <= MAX_FRAME:

@@ -28,6 +28,7 @@ from pathlib import Path
 
 from .errors import LabelFileChangedError, LabelFileError
 from .labels import (
+    MAX_FRAME,
     MAX_POINTS,
     FrameLabel,
     Labels,
@@ -40,6 +41,7 @@ from .labels import (
     parse_labels,
     read_text_file,
     unreadable_rows,
+    whole_number,
 )
 from .locking import lock_file
 
@@ -78,10 +80,11 @@ def frame_from_json(
     frame: object, obj: object, size_wh: tuple[int, int] | None
 ) -> tuple[int, FrameLabel | None]:
     """One journaled frame, checked as a CSV row is; :class:`RowError` otherwise."""
-    if not isinstance(frame, str):
+    if not isinstance(frame, str):  # a JSON object's keys are text
         raise RowError(f"frame {frame!r} is not a whole number")
+    f = whole_number(frame, "frame", MAX_FRAME)
     if obj is None:
-        return check_point(frame, 0, 0, 0, 0)[0], None
+        return f, None
     if not isinstance(obj, list):
         raise RowError(f"frame {frame}: expected a list of paths or null")
     if len(obj) > 1000:
@@ -100,13 +103,12 @@ def frame_from_json(
             if not isinstance(pt, list) or len(pt) != 2:
                 raise RowError(f"frame {frame} path {p_idx} point {i}: expected [x, y]")
             _, _, _, x, y, source, ident, width = check_point(
-                frame, p_idx, i, pt[0], pt[1], p.get("source", "manual"), pid,
+                f, p_idx, i, pt[0], pt[1], p.get("source", "manual"), pid,
                 p.get("width"), size_wh,
             )  # fmt: skip
             rows.append((i, x, y, source, ident, width))
         if rows:
             paths.append(assemble_path(rows))
-    f = check_point(frame, 0, 0, 0, 0)[0]
     return f, FrameLabel(tuple(paths)) if paths else None
 
 
@@ -310,9 +312,11 @@ class LabelStore:
 
         Refused (:class:`LabelFileChangedError`, the journal kept) when the file changed on
         disk since this store read it: the next opening applies the journal over the new file.
+        Needs the lock (``lock=True`` or :meth:`lock`, which reads the file again: taking it
+        here would drop changes made to ``labels`` since).
         """
         if not self.locked:
-            self.lock()
+            raise RuntimeError(f"{self.path}: save() needs the writer's lock; call lock() first")
         if self.changed_on_disk():
             raise LabelFileChangedError(
                 f"{self.path}: changed on disk while open here (not by tuilabel); not "
