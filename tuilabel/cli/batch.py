@@ -10,10 +10,10 @@ from .common import (
     HORIZON,
     WIDTH,
     Progress,
-    _same,
     arg_number,
     check_outputs,
     note,
+    same_file,
     size_wh,
     write_output,
 )
@@ -29,6 +29,20 @@ def _notes(results) -> None:
             note(text)
 
 
+def _pair_arguments(p: argparse.ArgumentParser) -> None:
+    """What agree and sweep share: the two annotators' labels and how frames are compared."""
+    p.add_argument("a", metavar="A")
+    p.add_argument("b", metavar="B")
+    p.add_argument("--horizon", type=HORIZON, help="horizon row (150 at 720 high)")
+    p.add_argument(
+        "--size",
+        type=size_wh,
+        metavar="WxH",
+        help="frame size when the video is not found (1280x720)",
+    )
+    p.add_argument("--empty", choices=("zero", "skip"), default="zero")
+
+
 def add_parsers(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "agree",
@@ -37,18 +51,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         "by either; a frame whose union is empty counts 0 unless --empty skip). "
         "A and B: two label files of one video, or two folders paired by video.",
     )
-    p.add_argument("a", metavar="A")
-    p.add_argument("b", metavar="B")
+    _pair_arguments(p)
     p.add_argument("--width", type=WIDTH, help="max width, source px (300 at 1280 wide)")
-    p.add_argument("--horizon", type=HORIZON, help="horizon row (150 at 720 high)")
     p.add_argument("--per-frame", type=Path, metavar="OUT.csv")
-    p.add_argument("--empty", choices=("zero", "skip"), default="zero")
-    p.add_argument(
-        "--size",
-        type=size_wh,
-        metavar="WxH",
-        help="frame size when the video is not found (1280x720)",
-    )
     p.set_defaults(func=cmd_agree)
 
     p = sub.add_parser(
@@ -58,12 +63,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         "3.8), its knee (kneed: concave, increasing), a PNG plot and the same "
         "curve in the terminal.",
     )
-    p.add_argument("a", metavar="A")
-    p.add_argument("b", metavar="B")
+    _pair_arguments(p)
     p.add_argument("--widths", default="100:600:25", help="LO:HI:STEP or a list (100:600:25)")
-    p.add_argument("--horizon", type=HORIZON)
-    p.add_argument("--size", type=size_wh, metavar="WxH")
-    p.add_argument("--empty", choices=("zero", "skip"), default="zero")
     p.add_argument("-o", "--out", type=Path, metavar="sweep.csv")
     p.add_argument("--plot", type=Path, metavar="sweep.png")
     p.set_defaults(func=cmd_sweep)
@@ -154,7 +155,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     widths = parse_widths(args.widths)
     pairs, unpaired = pair_label_files(Path(args.a), Path(args.b))
     check_outputs([args.out, args.plot], _pair_inputs(pairs, args))
-    if args.out is not None and args.plot is not None and _same(args.out, args.plot):
+    if args.out is not None and args.plot is not None and same_file(args.out, args.plot):
         raise TuilabelError(f"-o and --plot name the same file {args.out}")
     for u in unpaired:
         print(f"unpaired: {u}")

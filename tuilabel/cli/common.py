@@ -13,7 +13,7 @@ from pathlib import Path
 
 from ..core.errors import LabelLockedError, OutputError
 from ..core.labels import atomic_write_text
-from ..core.locking import lock_holder
+from ..core.locking import held_by
 from ..core.store import journal_path
 from ..core.values import BadValue, number, show
 
@@ -139,7 +139,8 @@ def note(text: str) -> None:
 # --------------------------------------------------------------------------- outputs
 
 
-def _same(a: Path, b: Path) -> bool:
+def same_file(a: Path, b: Path) -> bool:
+    """The same file (by inode), or the same path when either does not exist."""
     try:
         if os.path.samefile(a, b):
             return True
@@ -157,7 +158,7 @@ def check_outputs(outputs: Iterable[Path | None], inputs: Iterable[Path | None])
             continue
         out = Path(out)
         for i in ins:
-            if _same(out, i):
+            if same_file(out, i):
                 raise OutputError(
                     f"{out}: is also an input ({i}); writing it would destroy it, give "
                     "another output path"
@@ -169,26 +170,17 @@ def guard_label_file(path: Path) -> None:
     """``path`` may be overwritten only when no writer holds it and no journal of unsaved
     edits lies beside it."""
     j = journal_path(path)
-    try:
-        fd = os.open(j, os.O_RDONLY | os.O_CLOEXEC)
-    except OSError:
+    state = held_by(j)
+    if state is None:
         return
-    try:
-        import fcntl
-
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise LabelLockedError(
-                f"{path}: is open in {lock_holder(fd)}; not overwritten"
-            ) from None
-        if os.fstat(fd).st_size:
-            raise OutputError(
-                f"{path}: has unsaved labeling edits in {j.name}; not overwritten (open it "
-                "in the labeler to fold them in, or choose another output path)"
-            )
-    finally:
-        os.close(fd)
+    holder, size = state
+    if holder is not None:
+        raise LabelLockedError(f"{path}: is open in {holder}; not overwritten")
+    if size:
+        raise OutputError(
+            f"{path}: has unsaved labeling edits in {j.name}; not overwritten (open it "
+            "in the labeler to fold them in, or choose another output path)"
+        )
 
 
 def write_output(path: Path, text: str, inputs: Iterable[Path | None] = ()) -> None:

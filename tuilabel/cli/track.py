@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from ..core.errors import TuilabelError
-from .common import EXIT_INTERRUPTED, Interrupt, Progress, arg_number
+from .common import EXIT_INTERRUPTED, Interrupt, Progress, arg_number, note
 
 TRACKERS = ("robust", "points", "thesis")
 
@@ -177,7 +177,7 @@ def _track(args, src, store, n_frames: int, cfg) -> int:
     if store.recovered:
         print(f"recovered {store.recovered} journaled edit(s) into {args.labels}", file=sys.stderr)
     for text in store.notices:
-        print(f"tuilabel: note: {text}", file=sys.stderr)
+        note(text)
     if not labels.frames:
         raise TuilabelError(f"{args.labels}: no labeled frames; place points first")
     past = [f for f in labels.frames if f >= n_frames]

@@ -65,6 +65,20 @@ def lock_folder(folder: Path) -> int:
     return fd
 
 
+def held_by(path: Path) -> tuple[str | None, int] | None:
+    """Of an existing lock file: ``(holder, size)``, the holder as :func:`lock_holder` says
+    it or None when free (it is not taken); None when there is no such file."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
+    except OSError:
+        return None
+    try:
+        holder = None if _flock(fd, blocking=False) else lock_holder(fd)
+        return holder, os.fstat(fd).st_size
+    finally:
+        os.close(fd)  # closing releases a lock we took to look
+
+
 def describe_pid(pid: int) -> str:
     """``a labeler, pid N`` / ``tuilabel track, pid N`` / ``process N``, from /proc."""
     try:
