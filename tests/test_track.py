@@ -8,9 +8,11 @@ from conftest import known_motion_frames, known_positions, noise_frames, trail_p
 
 from tuilabel.core.errors import FrameDecodeError, TrackingError
 from tuilabel.core.frames import ArrayFrames
-from tuilabel.core.labels import FrameLabel, Labels, PathLabel
+from tuilabel.core.labels import FrameLabel, Labels, PathLabel, unreadable_rows
 from tuilabel.core.lk import TrackConfig
 from tuilabel.core.track import (
+    BY_ARC,
+    BY_ID,
     CANCELLED,
     DECODE,
     END,
@@ -22,6 +24,7 @@ from tuilabel.core.track import (
     TrackGeometry,
     apply_boundary_rules,
     backward_blend,
+    blend_path,
     blend_paths,
     blend_tracks,
     blend_weights,
@@ -520,3 +523,108 @@ def test_backward_pass_drops_an_anchor_extrapolated_too_far():
             assert p.xy[0, 1] - p.xy[1, 1] <= ANCHOR_MAX_SPAN * 360
         else:
             assert 0 not in p.ids
+
+
+# --------------------------------------------------------------------------- inside the frame
+
+
+def test_anchor_slid_along_a_sideways_first_segment_stops_at_the_side():
+    """Issue 9: a first point on the bottom row whose first segment runs nearly sideways,
+    slid back to the bottom row, would land far outside the frame (x = -246): it stops at
+    the side, on the line through the first two points, and says so."""
+    # Points 0-1 rise 15 px over 200 px to the right: their line meets the bottom row
+    # (707) at x = 300 - 32 * 200 / 15 = -127, left of the frame.
+    pts = np.array([(100.0, 690.0), (300.0, 675.0), (320.0, 600.0), (340.0, 500.0)])
+    res = apply_boundary_rules(pts, (7, 8, 9, 10), np.ones(4, bool), GEOM, CFG, anchored=True)
+    w = GEOM.size_wh[0]
+    assert 0 <= res.points_xy[0, 0] <= w - 1 and res.points_xy[0, 1] <= GEOM.y_max
+    # At the left side, on the line through the first two points: y by hand.
+    assert res.points_xy[0] == pytest.approx((0.0, 675 + 300 * 15 / 200))
+    assert res.points_xy[1, 1] < res.points_xy[0, 1]  # below the second point: in order
+    assert res.changes == ((7, "held"),)
+    assert res.ids == (7, 8, 9, 10)
+
+
+def test_a_point_leaving_by_the_side_cuts_the_line_there():
+    """A point along the line that left by a side (the path turning out of view): the line
+    ends at the side, on the segment that left; the points beyond go, reported."""
+    pts = np.array([(600.0, 700.0), (900.0, 500.0), (1400.0, 400.0), (1350.0, 300.0)])
+    res = apply_boundary_rules(pts, (0, 1, 2, 3), np.ones(4, bool), GEOM, CFG)
+    assert res.ids == (0, 1, 2)
+    assert res.points_xy[-1, 0] == GEOM.size_wh[0] - 1
+    # on the segment from point 1 to point 2: y from the slope
+    slope = (400 - 500) / (1400 - 900)
+    assert res.points_xy[-1, 1] == pytest.approx(500 + slope * (1279 - 900))
+    assert res.changes == ((3, "side"),)
+
+
+def test_tracking_off_the_side_keeps_every_written_point_inside_the_frame():
+    """The robust (ground) tracker moves every point with the ground, lost or not: with the
+    camera panning the whole line leaves by the left, and no frame it writes holds a point
+    the reader would refuse."""
+    frames = noise_frames(40, size_wh=(320, 240), drift=(-6.0, 0.0))  # texture moves left
+    start = FrameLabel.single([(40, 239), (30, 200), (20, 150), (12, 100)])
+    for cfg in (TrackConfig.robust(), TrackConfig()):
+        run = propagate(ArrayFrames(frames), 0, start, 38, cfg)
+        assert run.frames, cfg
+        labels = Labels(dict(run.frames))
+        assert unreadable_rows(labels, (320, 240)) == []
+        assert any(reason in ("side", "outside") for *_, reason in run.dropped) or run.held
+
+
+def test_blend_of_a_replaced_line_blends_lines_by_arc_length():
+    """Issue 9: the keyframe laid a new line (no point id shared): the frames between get
+    one line, the new one's ids, each point between the old line's point at the same arc
+    fraction and the new one's — never the two point sets mixed and cut to ten."""
+    fwd = PathLabel.from_xy([(400, 719), (420, 500), (440, 300), (450, 200)], range(4), "tracked")
+    bwd = PathLabel.from_xy(
+        [(500, 719), (505, 610), (510, 500), (515, 390), (520, 280)], range(100, 105), "tracked"
+    )
+    out, how = blend_path(fwd, bwd, 0.25, 0.75)
+    assert how == BY_ARC and out.ids == tuple(range(100, 105)) and out.source == "blended"
+
+    # Independent check: each backward point's fraction of its line's length, and the
+    # forward line's point at that fraction, by np.interp over the cumulative lengths.
+    def cum(xy):
+        return np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))])
+
+    fr = cum(bwd.xy) / cum(bwd.xy)[-1]
+    cf = cum(fwd.xy)
+    expect_f = [
+        np.array([np.interp(t * cf[-1], cf, fwd.xy[:, 0]), np.interp(t * cf[-1], cf, fwd.xy[:, 1])])
+        for t in fr
+    ]
+    assert out.xy == pytest.approx(0.25 * np.array(expect_f) + 0.75 * bwd.xy, abs=1e-6)
+    assert (np.diff(out.xy[:, 1]) < 0).all()  # still one line going up, in order
+
+
+def test_blend_by_id_that_would_fold_the_line_blends_by_arc_length():
+    # Point 9 deleted at the keyframe keeps its forward spot (y 450); the kept point 1 moved
+    # up to 380 there, so half-way it is at 440: by id the line would go 700, 440, 450, 340
+    # — back down, then up. It is blended as a line instead.
+    fwd = PathLabel.from_xy([(400, 700), (400, 500), (400, 450), (400, 380)], [0, 1, 9, 2])
+    bwd = PathLabel.from_xy([(400, 700), (400, 380), (400, 300)], [0, 1, 2])
+    out, how = blend_path(fwd, bwd, 0.5, 0.5)
+    assert how == BY_ARC and out.ids == (0, 1, 2)
+    assert (np.diff(out.xy[:, 1]) < 0).all()
+    # Shared ids in another order: also as lines.
+    bwd2 = PathLabel.from_xy([(400, 700), (400, 300), (400, 500)], [0, 2, 1])
+    fwd2 = PathLabel.from_xy([(400, 700), (400, 500), (400, 300)], [0, 1, 2])
+    assert blend_path(fwd2, bwd2, 0.5, 0.5)[1] == BY_ARC
+    # The same ids in the same order: point by point (eq. 2.7).
+    assert blend_path(fwd2, fwd2, 0.5, 0.5)[1] == BY_ID
+
+
+def test_blend_summary_says_how_and_what_was_shared(photo, walk):
+    labels = Labels({0: _line(), 16: _line()})
+    k_line = labels[16].paths[0]
+    labels.set(
+        16,
+        FrameLabel(
+            (PathLabel(k_line.points, tuple(100 + i for i in range(len(k_line))), "manual"),)
+        ),
+    )
+    res = backward_blend(walk, labels, 16, TrackConfig())
+    assert res.edits
+    assert "by arc length" in res.how and f"shares 0 of {len(k_line)} point ids" in res.how
+    assert all(v is None or v.paths[0].ids == labels[16].paths[0].ids for v in res.edits.values())

@@ -110,6 +110,18 @@ def track_config(args: argparse.Namespace):
         raise TuilabelError(str(e)) from None
 
 
+def _print_adjustments(run, what: str) -> None:
+    """What the boundary rules did to keep a pass's points in the frame, and the points it
+    dropped, one line each (key=value, like the stop line)."""
+    if run is None:
+        return
+    for f, p, pid, reason in run.dropped:
+        print(f"dropped frame={f} path={p} pid={pid} reason={reason} ({what} pass)")
+    for p, pid, a, b in run.held_spans():
+        frames = f"{a}..{b}" if a != b else f"{a}"
+        print(f"held frames={frames} path={p} pid={pid} at the frame's side ({what} pass)")
+
+
 def _print_stop(stop, out=None) -> None:
     from ..core.track import REASON_TEXT
 
@@ -204,6 +216,7 @@ def _track(args, src, store, n_frames: int, cfg) -> int:
                 cancel=interrupted,
             )  # fmt: skip
             edits = dict(run.frames)
+            _print_adjustments(run, "forward")
             stops = [run.stop] if run.stop is not None else []
             cancelled = run.stop is not None and run.stop.reason == CANCELLED
             summary = f"tracked {len(edits)} frame(s) from {start}" + (
@@ -216,9 +229,8 @@ def _track(args, src, store, n_frames: int, cfg) -> int:
             edits = res.edits
             stops = [r.stop for r in (res.forward,) if r is not None and r.stop is not None]
             cancelled = interrupted.cancelled
-            if res.backward is not None:
-                for f, p, pid, reason in res.backward.dropped:
-                    print(f"dropped frame={f} path={p} pid={pid} reason={reason} (backward pass)")
+            for what, r in (("forward", res.forward), ("backward", res.backward)):
+                _print_adjustments(r, what)
             n_blend = sum(
                 1
                 for v in edits.values()

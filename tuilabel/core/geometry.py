@@ -243,3 +243,43 @@ def project_to_polyline(points_xy: np.ndarray, line_xy: np.ndarray) -> Projectio
 def nearest_segment(points_xy: np.ndarray, at: np.ndarray) -> int:
     """Index i of the segment (points i, i+1) of a line nearest the point ``at``."""
     return int(project_to_polyline(np.asarray(at)[None], points_xy).segment[0])
+
+
+# --------------------------------------------------------------------------- lines
+
+
+def arc_fractions(line_xy: np.ndarray) -> np.ndarray:
+    """Each point's arc length from the first, as a fraction of the line's length (0 .. 1);
+    a line of no length (one point, or all at one spot) gives 0, 1/(n-1), … evenly."""
+    line = np.asarray(line_xy, float).reshape(-1, 2)
+    if len(line) < 2:
+        return np.zeros(len(line))
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
+    if arc[-1] <= 1e-9:
+        return np.linspace(0.0, 1.0, len(line))
+    return arc / arc[-1]
+
+
+def point_at_fraction(line_xy: np.ndarray, t: np.ndarray | float) -> np.ndarray:
+    """The points at arc-length fractions ``t`` (0 = first point, 1 = last) along a line."""
+    line = np.asarray(line_xy, float).reshape(-1, 2)
+    t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, 1.0)
+    if len(line) == 1:
+        return np.repeat(line, len(t), axis=0)
+    s = arc_fractions(line)
+    return np.stack([np.interp(t, s, line[:, 0]), np.interp(t, s, line[:, 1])], axis=1)
+
+
+def line_folds(line_xy: np.ndarray, max_turn_deg: float = 120.0) -> bool:
+    """Whether a centre line doubles back on itself: a turn sharper than ``max_turn_deg``
+    between consecutive segments, or two segments that cross (the points out of order)."""
+    line = np.asarray(line_xy, float).reshape(-1, 2)
+    if len(line) < 3:
+        return False
+    seg = np.diff(line, axis=0)
+    n = np.linalg.norm(seg, axis=1)
+    good = n > 1e-9
+    u = seg[good] / n[good, None]
+    if len(u) >= 2 and (np.sum(u[:-1] * u[1:], axis=1) < np.cos(np.radians(max_turn_deg))).any():
+        return True
+    return not shapely.LineString(line).is_simple

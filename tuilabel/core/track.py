@@ -19,9 +19,9 @@ import numpy as np
 
 from .errors import FrameDecodeError, TrackingError
 from .frames import FrameSource
-from .geometry import REF_HORIZON, REF_SIZE_WH
+from .geometry import REF_HORIZON, REF_SIZE_WH, arc_fractions, line_folds, point_at_fraction
 from .ground import GroundState, ground_step
-from .labels import MAX_POINTS, FrameLabel, Labels, PathLabel
+from .labels import MAX_POINTS, FrameLabel, Labels, PathLabel, frame_box
 from .lk import Patches, Pyramid, TrackConfig, lk_track_fb
 
 __all__ = ["TrackConfig", "TrackGeometry", "propagate", "backward_blend", "blend_tracks"]
@@ -35,6 +35,11 @@ KEYFRAME = "keyframe"  # reached a frame a person labeled
 DECODE = "decode_error"  # the next frame failed to decode
 CANCELLED = "cancelled"
 END = "end_of_video"
+
+# What the boundary rules did to keep a line inside the frame (TrackRun.held / .dropped).
+HELD = "held"  # the first point stopped at the frame's side, on its segment
+SIDE = "side"  # a point left by a side and went (its line cut there)
+OUTSIDE = "outside"  # a point outside the frame after every rule: it went
 
 REASON_TEXT = {
     LOST: "LK lost the point",
@@ -118,6 +123,7 @@ class RuleResult:
     ids: tuple[int, ...]
     failed: tuple[tuple[int, str, str], ...]  # (position, reason, detail) of unrecoverable points
     same_height: bool
+    changes: tuple[tuple[int, str], ...] = ()  # (pid, HELD or SIDE): kept in the frame
 
 
 def slide_to_row(p0: np.ndarray, p1: np.ndarray, y_row: float) -> np.ndarray:
@@ -179,16 +185,47 @@ def apply_boundary_rules(
             a, b = xy[1], xy[2]  # the first two nearly level: their line's slope means nothing
         xy[0] = slide_to_row(a, b, geom.y_max)
 
+    changes: list[tuple[int, str]] = []  # (pid, HELD or SIDE) for the report
+    w = geom.size_wh[0]
+
+    def take(mask: np.ndarray) -> None:
+        nonlocal xy, failing, ok, fb, ids_t, pos
+        xy, failing, ok, fb, pos = xy[mask], failing[mask], ok[mask], fb[mask], pos[mask]
+        ids_t = tuple(i for i, k in zip(ids_t, mask, strict=True) if k)
+
     if off_bottom(xy):
         slide_first(xy)
         failing[0] = False
+    if len(xy) >= 2 and not 0 <= xy[0, 0] <= w - 1:
+        # The first point left by a side (slid along a sideways first segment, or moved
+        # with the ground): it stops at the side, on its segment, or goes if it cannot.
+        bound = 0.0 if xy[0, 0] < 0 else w - 1.0
+        if 0 <= xy[1, 0] <= w - 1:
+            xy[0] = clamp_to_side(xy[1], xy[0], bound)
+            failing[0] = False
+            changes.append((ids_t[0], HELD))
+        else:
+            changes.append((ids_t[0], SIDE))
+            take(np.arange(len(xy)) > 0)
     if len(xy) >= 2 and not geom.x_min < xy[-1, 0] < geom.x_max:
         bound = geom.x_min if xy[-1, 0] <= geom.x_min else geom.x_max
         xy[-1] = clamp_to_side(xy[-2], xy[-1], bound)
         failing[-1] = False
         if xy[-1, 1] < geom.horizon:
-            xy, failing, ok, fb = xy[:-1], failing[:-1], ok[:-1], fb[:-1]
-            ids_t, pos = ids_t[:-1], pos[:-1]
+            changes.append((ids_t[-1], SIDE))
+            take(np.arange(len(xy)) < len(xy) - 1)
+    for i in range(1, len(xy)):
+        if 0 <= xy[i, 0] <= w - 1:
+            continue
+        # A point along the line left by a side (the path turns out of view): the line ends
+        # there, cut at the side on the segment that leaves; the points beyond go.
+        bound = 0.0 if xy[i, 0] < 0 else w - 1.0
+        xy[i] = clamp_to_side(xy[i - 1], xy[i], bound)
+        failing[i] = False
+        cut = i + 1 if xy[i, 1] >= geom.horizon else i
+        changes.extend((pid, SIDE) for pid in ids_t[cut:])
+        take(np.arange(len(xy)) < cut)
+        break
     failed = []
     for i in np.nonzero(failing)[0]:
         if not ok[i]:
@@ -202,7 +239,7 @@ def apply_boundary_rules(
         if off_bottom(xy):
             slide_first(xy)
         same = xy[1, 1] >= xy[0, 1] - config.min_separation
-    return RuleResult(xy, ids_t, tuple(failed), bool(same))
+    return RuleResult(xy, ids_t, tuple(failed), bool(same), tuple(changes))
 
 
 # --------------------------------------------------------------------------- propagation
@@ -220,11 +257,24 @@ class TrackRun:
     stop: StopEvent | None = None
     start: int = 0
     direction: int = 1
-    #: Points dropped along the way by a backward pass: (frame, path, pid, reason).
+    #: Points dropped along the way: (frame, path, pid, reason): lost on a backward pass,
+    #: or gone by a side of the frame (SIDE, OUTSIDE) on either.
     dropped: list[tuple[int, int, int, str]] = field(default_factory=list)
+    #: First points stopped at the frame's side by the boundary rules: (frame, path, pid).
+    held: list[tuple[int, int, int]] = field(default_factory=list)
     #: Each point's last frame-to-frame motion, keyed (path, pid): pass it to the next
     #: propagate() that continues from ``last_frame`` so that it starts predicted.
     velocity: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)
+
+    def held_spans(self) -> list[tuple[int, int, int, int]]:
+        """:attr:`held` as (path, pid, first frame, last frame) runs of consecutive frames."""
+        out: list[list[int]] = []
+        for f, p, pid in sorted(self.held, key=lambda h: (h[1], h[2], h[0])):
+            if out and out[-1][:2] == [p, pid] and abs(f - out[-1][3]) == 1:
+                out[-1][3] = f
+            else:
+                out.append([p, pid, f, f])
+        return [(p, pid, min(a, b), max(a, b)) for p, pid, a, b in out]
 
     @property
     def last_frame(self) -> int:
@@ -369,6 +419,11 @@ def propagate(
             at += len(xy)
             res = apply_boundary_rules(nxt[sl], ids, ok[sl], geom, config, fb[sl], anchored[p_idx])
             r_xy, r_ids = res.points_xy, res.ids
+            for pid, what in res.changes:
+                if what == HELD:
+                    run.held.append((f, p_idx, pid))
+                else:
+                    run.dropped.append((f, p_idx, pid, what))
             if res.failed:
                 if drop_lost:
                     lost_pos = {pos for pos, _, _ in res.failed}
@@ -396,6 +451,16 @@ def propagate(
                 run.dropped.append((f, p_idx, r_ids[0], "anchor"))
                 r_xy, r_ids = r_xy[1:], r_ids[1:]
                 anchored[p_idx] = False
+            inside = _inside(r_xy, geom.size_wh)
+            if not inside.all():
+                # Whatever the rules made of it, a point the reader would refuse is not kept.
+                run.dropped.extend(
+                    (f, p_idx, pid, OUTSIDE) for pid, k in zip(r_ids, inside, strict=True) if not k
+                )
+                r_xy, r_ids = (
+                    r_xy[inside],
+                    tuple(i for i, k in zip(r_ids, inside, strict=True) if k),
+                )
             if len(r_xy) == 0:
                 stop = StopEvent(f, NO_POINTS, p_idx)
                 break
@@ -421,6 +486,12 @@ def propagate(
     if last_vel is not None:
         run.velocity = dict(zip(last_keys, last_vel, strict=True))
     return run
+
+
+def _inside(xy: np.ndarray, size_wh: tuple[int, int]) -> np.ndarray:
+    """Which points lie where the label reader accepts them (:func:`labels.frame_box`)."""
+    x0, x1, y0, y1 = frame_box(size_wh)
+    return (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
 
 
 ANCHOR_TOLERANCE = 2.0  # px above the bottom row where a first point counts as on it
@@ -488,22 +559,62 @@ def blend_weights(f: int, j: int, k: int) -> tuple[float, float]:
     return 1.0 - wb, wb
 
 
+BY_ID = "by point id"  # eq. 2.7: each point blended with the same point of the other track
+BY_ARC = "by arc length"  # the two lines blended as lines, point i at its arc fraction
+
+
 def blend_paths(
     fwd: PathLabel | None, bwd: PathLabel | None, wf: float, wb: float
 ) -> PathLabel | None:
-    """Blend two tracks of one path point by point, matching points by id (eq. 2.7).
+    """Blend two tracks of one path (eq. 2.7); see :func:`blend_path` for how."""
+    return blend_path(fwd, bwd, wf, wb)[0]
 
-    A point only in the forward track (deleted at the newer keyframe) keeps its forward
-    position; a point only in the backward track (added there) takes its backward one.
-    Order follows the backward track, forward-only points staying after their forward
-    predecessor. Past ten points, those only the backward track carried are left out first.
+
+def blend_path(
+    fwd: PathLabel | None, bwd: PathLabel | None, wf: float, wb: float
+) -> tuple[PathLabel | None, str]:
+    """Blend two tracks of one path; returns the line and how (:data:`BY_ID`, :data:`BY_ARC`,
+    or "" when only one track is there).
+
+    When the two lines share most of their points (at least half the longer's ids, in the
+    same order), points are matched by id (eq. 2.7): a point only in the forward track
+    (deleted at the newer keyframe) keeps its forward position; a point only in the backward
+    track (added there) takes its backward one; order follows the backward track,
+    forward-only points staying after their forward predecessor; past ten points, those only
+    the backward track carried are left out first. Otherwise (the keyframe laid a new line,
+    or matching by id would fold back a line that folded in neither track) the lines are
+    blended as lines: the backward line's points (and ids) each with the forward line's
+    point at the same fraction of its arc length, so the result is one line, in order.
     """
     if fwd is None and bwd is None:
-        return None
+        return None, ""
     if fwd is None:
-        return bwd.with_source("tracked")
+        return bwd.with_source("tracked"), ""
     if bwd is None:
-        return fwd.with_source("tracked")
+        return fwd.with_source("tracked"), ""
+    width = bwd.width if bwd.width is not None else fwd.width
+    if _match_by_id(fwd, bwd):
+        out = _blend_by_id(fwd, bwd, wf, wb, width)
+        # A trail may wind back on itself; only a fold the matching made is refused.
+        if not line_folds(out.xy) or line_folds(fwd.xy) or line_folds(bwd.xy):
+            return out, BY_ID
+    pf = point_at_fraction(fwd.xy, arc_fractions(bwd.xy))
+    pts = wf * pf + wb * bwd.xy
+    return PathLabel(tuple(map(tuple, pts.tolist())), bwd.ids, "blended", width), BY_ARC
+
+
+def _match_by_id(fwd: PathLabel, bwd: PathLabel) -> bool:
+    f_ids = set(fwd.ids)
+    shared = [pid for pid in bwd.ids if pid in f_ids]
+    if not shared or 2 * len(shared) < max(len(fwd), len(bwd)):
+        return False
+    in_fwd = [pid for pid in fwd.ids if pid in set(shared)]
+    return in_fwd == shared
+
+
+def _blend_by_id(
+    fwd: PathLabel, bwd: PathLabel, wf: float, wb: float, width: float | None
+) -> PathLabel:
     f_pos = dict(zip(fwd.ids, fwd.points, strict=True))
     b_pos = dict(zip(bwd.ids, bwd.points, strict=True))
     order = list(bwd.ids)
@@ -521,16 +632,13 @@ def blend_paths(
         keep = set(sorted(order, key=lambda pid: rank[pid])[:MAX_POINTS])
         order = [pid for pid in order if pid in keep]
     pts = []
-    blended = False
     for pid in order:
         if pid in f_pos and pid in b_pos:
             (xf, yf), (xb, yb) = f_pos[pid], b_pos[pid]
             pts.append((wf * xf + wb * xb, wf * yf + wb * yb))
-            blended = True
         else:
             pts.append(f_pos.get(pid) or b_pos[pid])
-    width = bwd.width if bwd.width is not None else fwd.width
-    return PathLabel(tuple(pts), tuple(order), "blended" if blended else "tracked", width)
+    return PathLabel(tuple(pts), tuple(order), "blended", width)
 
 
 def blend_tracks(
@@ -538,11 +646,13 @@ def blend_tracks(
     backward: dict[int, FrameLabel],
     j: int,
     k: int,
+    how: dict[str, int] | None = None,
 ) -> dict[int, FrameLabel | None]:
     """The labels of frames j+1 .. k-1 from a forward track (from j) and a backward one (from k).
 
     Where only one track reached a frame it is used alone; where neither did, the frame is
-    cleared (None), so that the gap shows.
+    cleared (None), so that the gap shows. ``how``, when given, counts the paths blended
+    :data:`BY_ID` and :data:`BY_ARC`.
     """
     out: dict[int, FrameLabel | None] = {}
     for f in range(j + 1, k):
@@ -553,7 +663,9 @@ def blend_tracks(
         for p in range(n):
             fp = fl.paths[p] if fl and p < len(fl.paths) else None
             bp = bl.paths[p] if bl and p < len(bl.paths) else None
-            merged = blend_paths(fp, bp, wf, wb)
+            merged, mode = blend_path(fp, bp, wf, wb)
+            if how is not None and mode:
+                how[mode] = how.get(mode, 0) + 1
             if merged is not None and len(merged):
                 paths.append(merged)
         out[f] = FrameLabel(tuple(paths)) if paths else None
@@ -621,4 +733,24 @@ def backward_blend(
     )
     if bwd.stop is not None and bwd.stop.reason == CANCELLED:
         return BlendResult({}, j, k, fwd, bwd)
-    return BlendResult(blend_tracks(fwd.frames, bwd.frames, j, k), j, k, fwd, bwd)
+    how: dict[str, int] = {}
+    edits = blend_tracks(fwd.frames, bwd.frames, j, k, how)
+    return BlendResult(edits, j, k, fwd, bwd, blend_how(how, labels[j], labels[k], j, k))
+
+
+def blend_how(how: dict[str, int], at_j: FrameLabel, at_k: FrameLabel, j: int, k: int) -> str:
+    """The printed words for what a blend did, e.g. "lines blended by arc length: keyframe
+    180's line shares 0 of 10 point ids with frame 100's"."""
+    if not how:
+        return ""
+    parts = [f"{n} line(s) {mode}" for mode, n in sorted(how.items())]
+    text = ", ".join(parts)
+    if BY_ARC in how:
+        shares = []
+        for p, (a, b) in enumerate(zip(at_j.paths, at_k.paths, strict=False)):
+            n = len(set(a.ids) & set(b.ids))
+            shares.append(
+                f"path {p}: {n} of {len(b)}" if len(at_k.paths) > 1 else f"{n} of {len(b)}"
+            )
+        text += f"; keyframe {k}'s line shares {', '.join(shares)} point ids with frame {j}'s"
+    return text
