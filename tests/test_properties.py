@@ -21,7 +21,7 @@ from tuilabel.core.labels import (
     write_labels,
 )
 from tuilabel.core.schema import ISSUES, SchemaRow, read_schema, write_schema
-from tuilabel.core.store import LabelStore, journal_path, scan_journal
+from tuilabel.core.store import LabelStore, journal_path, load_labels, scan_journal
 
 EXAMPLES = int(os.environ.get("TUILABEL_FUZZ_EXAMPLES", "60"))
 FUZZ = settings(
@@ -57,14 +57,14 @@ label_text = st.one_of(
 )
 
 
-def _same_labels(a: Labels, b: Labels) -> bool:
+def _same_labels(a: Labels, b: Labels, atol: float = 1e-9) -> bool:
     if sorted(a.frames) != sorted(b.frames):
         return False
     for f in a.frames:
         for pa, pb in zip(a[f].paths, b[f].paths, strict=True):
             if pa.ids != pb.ids or pa.width != pb.width:
                 return False
-            if not np.allclose(pa.xy, pb.xy, atol=1e-9):
+            if not np.allclose(pa.xy, pb.xy, atol=atol, rtol=0):
                 return False
             # A frame's source is its strongest; each path keeps its own.
             if pa.source != pb.source:
@@ -72,8 +72,12 @@ def _same_labels(a: Labels, b: Labels) -> bool:
     return True
 
 
+_TMP_ROOT = tempfile.TemporaryDirectory(prefix="tuilabel-prop-")  # removed at exit
+
+
 def _tmp() -> Path:
-    return Path(tempfile.mkdtemp(prefix="tuilabel-prop-"))
+    """A fresh folder per example, under one that is removed when the tests end."""
+    return Path(tempfile.mkdtemp(dir=_TMP_ROOT.name))
 
 
 # --------------------------------------------------------------------------- label files
@@ -218,3 +222,109 @@ def test_config_settings_are_checked_or_refused_in_one_line(settings_):
         setattr(s, k, v)
     assert s.track_frames >= 1 and s.skip_frames >= 1 and s.idle_seconds > 0
     assert s.max_width is None or 10 <= s.max_width <= 100_000
+
+
+# --------------------------------------------------------------------------- labeling sequences
+
+SEQ_SIZE = (160, 120)
+SEQ_FRAMES = 14
+
+
+def _moving_texture(seed: int, dx: float, dy: float, zoom: float) -> list[np.ndarray]:
+    """Smooth random texture moved by a random affine motion per frame."""
+    import cv2
+
+    rng = np.random.default_rng(seed)
+    w, h = SEQ_SIZE
+    big = cv2.GaussianBlur((rng.random((3 * h, 3 * w)) * 255).astype(np.uint8), (0, 0), 1.5)
+    out = []
+    for k in range(SEQ_FRAMES):
+        s = 1 + zoom * k
+        m = np.float32([[s, 0, -w * s + dx * k], [0, s, -h * s + dy * k]])
+        out.append(cv2.cvtColor(cv2.warpAffine(big, m, (w, h)), cv2.COLOR_GRAY2BGR))
+    return out
+
+
+inside_x = st.floats(0, SEQ_SIZE[0] - 1, allow_nan=False)
+inside_y = st.floats(0, SEQ_SIZE[1] - 1, allow_nan=False)
+operations = st.one_of(
+    st.tuples(st.just("add"), inside_x, inside_y),
+    st.tuples(st.just("extend")),
+    st.tuples(st.just("insert")),
+    st.tuples(st.just("grab"), st.sampled_from([1, -1])),
+    st.tuples(st.just("move"), st.floats(-40, 40), st.floats(-40, 40)),
+    st.tuples(st.just("delete")),
+    st.tuples(st.just("copy")),
+    st.tuples(st.just("goto"), st.integers(0, SEQ_FRAMES - 1)),
+    st.tuples(st.just("track")),
+    st.tuples(st.just("undo")),
+    st.tuples(st.just("redo")),
+)
+
+
+@FUZZ
+@given(
+    ops=st.lists(operations, min_size=1, max_size=30),
+    motion=st.tuples(st.floats(-9, 9), st.floats(-9, 9), st.floats(-0.01, 0.03), st.integers(0, 3)),
+    tracker=st.sampled_from(["robust", "points", "thesis"]),
+)
+def test_any_labeling_sequence_leaves_files_our_reader_reads(ops, motion, tracker):
+    """Edits, tracks (any tracker, any motion: off the sides, over the bottom, into the
+    distance), blends on leaving an edited keyframe, undo/redo: after each step the journal
+    replays, and at the end the saved label file reads back (inside the frame, in full)."""
+    from tuilabel.core.frames import ArrayFrames
+    from tuilabel.core.lk import TrackConfig
+    from tuilabel.core.track import backward_blend, propagate
+    from tuilabel.tui.session import Session, Settings
+
+    dx, dy, zoom, seed = motion
+    config = {
+        "robust": TrackConfig.robust(),
+        "points": TrackConfig(),
+        "thesis": TrackConfig.thesis(),
+    }[tracker]
+    folder = _tmp()
+    path = folder / "v.a.labels.csv"
+    store = LabelStore(path, SEQ_SIZE)
+    store.lock()
+    src = ArrayFrames(_moving_texture(seed, dx, dy, zoom))
+    s = Session(src, store, "a", "v.mp4", folder / "schema.csv", Settings(track_frames=6), config)
+
+    def blend_if_due() -> None:
+        k = s.take_blend()
+        if k is not None:
+            s.apply_blend(backward_blend(src, s.labels, k, s.config, s.geom))
+
+    try:
+        for op in ops:
+            name, *args = op
+            if name == "add":
+                s.cursor = np.array(args, float)
+                s.add_point()
+            elif name == "move":
+                s.move(*args)
+            elif name == "goto":
+                blend_if_due()
+                s.goto(args[0])
+            elif name == "track":
+                blend_if_due()
+                req = s.track_request()
+                if req is not None:
+                    run = propagate(
+                        src, req.start, req.label, req.n_frames, s.config, s.geom,
+                        stop_at=req.stop_at, velocity=req.velocity,
+                    )  # fmt: skip
+                    s.apply_track(run)
+            else:
+                getattr(s, {"extend": "extend_point", "insert": "insert_point", "grab": "grab",
+                            "delete": "delete_point", "copy": "copy_previous", "undo": "undo",
+                            "redo": "redo"}[name])(*args)  # fmt: skip
+            # The journal, replayed as a crash would leave it, reads back into what we hold.
+            replayed, _ = load_labels(path, SEQ_SIZE)
+            assert _same_labels(replayed, s.labels, atol=6e-4)
+        blend_if_due()
+        s.save()
+        # (the file holds coordinates to 1/1000 px)
+        assert _same_labels(read_labels(path, SEQ_SIZE), s.labels, atol=6e-4)
+    finally:
+        store.close()
