@@ -193,3 +193,66 @@ def test_a_save_that_the_reader_would_refuse_is_not_written(tmp_path):
         s.save()
     s.close()
     assert f.read_bytes() == before
+
+
+# --------------------------------------------------------------------------- bad rows set aside
+
+BAD = (
+    "frame,path,point,x,y,source,pid\n"
+    "0,0,0,10,90,manual,0\n"
+    "0,0,1,12,40,manual,1\n"
+    "1,0,0,-50,90,tracked,0\n"  # outside a 100x100 frame
+    "1,0,1,12,40,tracked,1\n"
+    "2,0,0,10,90,manual,3\n"  # frame 2's path repeats id 3: set aside whole
+    "2,0,1,11,60,manual,3\n"
+    "3,0,0,10,90,manual\n"  # a field short
+    "3,0,0,10,91,manual,0\n"
+)
+
+
+def _rows(text: str) -> list[list[str]]:
+    import csv
+    import io
+
+    return [r for r in csv.reader(io.StringIO(text)) if r][1:]
+
+
+def test_bad_rows_set_aside_lose_nothing(tmp_path):
+    """Every row of the file ends up either in the rewritten file (as the reader reads it)
+    or, verbatim with its line and the reason, in the side file; a second set-aside writes a
+    second side file."""
+    f = tmp_path / "v.a.labels.csv"
+    f.write_text(BAD)
+    with pytest.raises(LabelFileError, match="2 bad row"):
+        LabelStore(f, (100, 100), lock=True)  # without asking: refused, file untouched
+    assert f.read_text() == BAD and not journal_path(f).exists()
+    store = LabelStore(f, (100, 100), lock=True, set_aside=True)
+    store.close()
+    side = tmp_path / "v.a.labels.csv.bad-rows.csv"
+    assert store.set_aside_to == side and "4 bad row(s) set aside" in store.notices[0]
+    aside = _rows(side.read_text())
+    assert [r[0] for r in aside] == ["4", "6", "7", "8"]
+    assert aside[2][1].startswith("frame 2, path 0: point ids repeat")
+    kept = read_labels(f, (100, 100))
+    assert sorted(kept.frames) == [0, 1, 3] and kept[1].paths[0].ids == (1,)
+
+    def key(r):  # frame, x, y: the rewritten file numbers a path's points afresh
+        return (r[0], float(r[3]), float(r[4]))
+
+    back = sorted(key(r) for r in [r[2:] for r in aside] + _rows(f.read_text()))
+    assert back == sorted(key(r) for r in _rows(BAD))
+    # Another bad row later: a new side file, the first one untouched.
+    first = side.read_text()
+    f.write_text(f.read_text() + "9,0,0,1e9,5,manual,0\n")
+    LabelStore(f, (100, 100), lock=True, set_aside=True).close()
+    assert side.read_text() == first
+    assert "1e9" in (tmp_path / "v.a.labels.csv.bad-rows.2.csv").read_text()
+
+
+def test_a_bad_header_is_not_set_aside(tmp_path):
+    f = tmp_path / "v.a.labels.csv"
+    f.write_text("frame,x,y\n0,1,2\n")
+    with pytest.raises(LabelFileError, match="header lacks"):
+        LabelStore(f, (100, 100), lock=True, set_aside=True)
+    assert f.read_text() == "frame,x,y\n0,1,2\n"
+    assert not list(tmp_path.glob("*.bad-rows*"))

@@ -214,3 +214,43 @@ def test_a_torn_journal_heals_across_two_crashes(tmp_path):
     # Two points a round, none lost; the torn edit (frame 7) was never committed.
     assert len(saved[3].paths[0]) == 4 and 7 not in saved
     assert {4, 5} <= set(saved.frames) and not journal.exists()
+
+
+BAD_ROWS = (
+    "frame,path,point,x,y,source,pid\n"
+    "0,0,0,200,170,manual,0\n"
+    "0,0,1,205,120,manual,1\n"
+    "5,0,0,-245.6,179,tracked,100\n"  # outside the frame: what issue 9's blend once wrote
+    "5,0,1,210,120,tracked,101\n"
+    "7,0,0,oops,170,manual,0\n"
+)
+
+
+def test_a_file_with_bad_rows_is_named_then_opened_without_them_when_asked(tmp_path):
+    """Issue 9: the labeler names the bad rows, asks, and on "y" opens the file with them
+    moved to a side file (never silently); the good rows are all there."""
+    video = sample_copy(tmp_path)
+    label = tmp_path / "trail.e2e.labels.csv"
+    label.write_text(BAD_ROWS)
+    # Not a terminal: the one-line error says how.
+    out = subprocess.run(_cmd(video), capture_output=True, text=True, timeout=30, cwd=tmp_path)
+    assert out.returncode == 2 and out.stderr.count("\n") == 1
+    assert "2 bad row(s): line 4:" in out.stderr and "--drop-bad-rows" in out.stderr
+    assert label.read_text() == BAD_ROWS
+    t = Tmux(f"tuilabel-bad-{os.getpid()}", _cmd(video), tmp_path)
+    try:
+        screen = t.wait_for("[y/N]")
+        assert "2 bad row(s): line 4: point (-245.6, 179)" in screen.replace("\n", "")
+        t.keys("y", "Enter")
+        t.wait_for("2 bad row(s) set aside in")
+        t.keys("q")
+        _wait_gone(t)
+    finally:
+        t.kill()
+    kept = read_labels(label, (1280, 720))
+    assert sorted(kept.frames) == [0, 5] and len(kept[0].paths[0]) == 2
+    assert kept[5].paths[0].ids == (101,)
+    side = (tmp_path / "trail.e2e.labels.csv.bad-rows.csv").read_text().splitlines()
+    assert side[0] == "file_line,why,frame,path,point,x,y,source,pid"
+    assert side[1].startswith("4,") and side[1].endswith(",5,0,0,-245.6,179,tracked,100")
+    assert side[2] == "6,x 'oops' is not a number,7,0,0,oops,170,manual,0"

@@ -7,7 +7,7 @@ import os
 import sys
 from pathlib import Path
 
-from ..core.errors import TuilabelError
+from ..core.errors import BadRowsError, TuilabelError
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -48,6 +48,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="robust: points moved by the local ground motion (default); points: "
         "each by its own LK window; thesis: the thesis's tracker exactly",
     )
+    p.add_argument(
+        "--drop-bad-rows",
+        action="store_true",
+        help="open a label file that has rows the reader refuses with those rows moved to "
+        "a side file beside it (FILE.bad-rows.csv, never overwritten); without it you are "
+        "asked (in a terminal) or told how",
+    )
     p.set_defaults(func=cmd_label)
 
 
@@ -70,10 +77,39 @@ def cmd_label(args: argparse.Namespace) -> int:
     from ..tui.app import make_app
 
     tracker = {"robust": TrackConfig.robust, "points": TrackConfig, "thesis": TrackConfig.thesis}
-    app = make_app(args.path, annotator, args.labels, config, tracker[args.tracker]())
+
+    def build(set_aside: bool):
+        track = tracker[args.tracker]()
+        return make_app(args.path, annotator, args.labels, config, track, set_aside)
+
+    try:
+        app = build(args.drop_bad_rows)
+    except BadRowsError as e:
+        if not _ask_set_aside(e):
+            raise TuilabelError(
+                f"{e} — to open it with those rows moved to {Path(e.file).name}.bad-rows.csv "
+                "beside it, add --drop-bad-rows"
+            ) from None
+        app = build(True)
     app.run()
     if app.exit_error:
         print(f"tuilabel: error: {app.exit_error}", file=sys.stderr)
     # Textual sets 1 after an internal error (it has printed the traceback); the journal
     # keeps every committed edit, and the next start replays it.
     return app.return_code or 0
+
+
+def _ask_set_aside(e: BadRowsError) -> bool:
+    """In a terminal, show the bad rows and ask whether to open the file without them."""
+    if not (sys.stdin.isatty() and sys.stderr.isatty()):
+        return False
+    print(f"tuilabel: {e}", file=sys.stderr)
+    prompt = (
+        f"Open it with the {e.n_rows} bad row(s) moved to {Path(e.file).name}.bad-rows.csv "
+        "beside it (the rest kept as they are)? [y/N] "
+    )
+    try:
+        answer = input(prompt)
+    except EOFError:
+        return False
+    return answer.strip().lower() in ("y", "yes")

@@ -32,6 +32,19 @@ class LabelFileError(TuilabelError):
     """A label file is malformed; the message lists the first bad lines."""
 
 
+class BadRowsError(LabelFileError):
+    """A label file whose header is sound but some rows are not: the rest can be read once
+    those rows are set aside (:func:`tuilabel.core.store.set_aside_bad_rows`)."""
+
+    def __init__(self, message: str, n_rows: int, file: str = "") -> None:
+        super().__init__(message)
+        self.n_rows = n_rows
+        self.file = file
+
+    def __reduce__(self):
+        return type(self), (str(self), self.n_rows, self.file)
+
+
 class TrackingError(TuilabelError):
     """A tracking request cannot run (no points on the start frame, bad range, ...)."""
 

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import LabelFileError, OutputError
+from .errors import BadRowsError, LabelFileError, OutputError
 from .values import show
 
 MAX_POINTS = 10
@@ -345,11 +345,24 @@ def csv_rows(
         yield reader.line_num, row
 
 
+@dataclass(frozen=True)
+class BadRow:
+    """A row the reader refused: its line, its fields as read, and why."""
+
+    line: int
+    fields: tuple[str, ...]
+    reason: str
+
+
 def parse_labels(
     text: str,
     name: str,
     size_wh: tuple[int, int] | None,
+    bad_rows: list[BadRow] | None = None,
 ) -> Labels:
+    """The labels in ``text``; raises :class:`BadRowsError` naming the bad rows, or with
+    ``bad_rows`` given, collects them there and reads the rest (a frame's path whose points
+    clash, e.g. repeated ids, is set aside whole)."""
     # Universal newlines: a lone CR (an old Mac, a broken editor) ends a line like LF does.
     reader = csv_rows(text, name)
     _, header = next(reader, (1, None))
@@ -370,17 +383,21 @@ def parse_labels(
     rows: dict[tuple[int, int], list[tuple[int, float, float, str, int | None, float | None]]]
     rows = {}
 
-    def bad(line: int, msg: str) -> None:
+    lines_of: dict[tuple[int, int], list[tuple[int, tuple[str, ...]]]] = {}
+
+    def bad(line: int, msg: str, fields=()) -> None:
         nonlocal n_errors
         n_errors += 1
         if len(errors) < MAX_REPORTED_ERRORS:
             errors.append(f"line {line}: {msg}")
+        if bad_rows is not None:
+            bad_rows.append(BadRow(line, tuple(fields), msg))
 
     for line_no, row in reader:
         if not row or all(not c.strip() for c in row):
             continue
         if len(row) < len(header):
-            bad(line_no, f"{len(row)} fields, expected {len(header)} ({','.join(header)})")
+            bad(line_no, f"{len(row)} fields, expected {len(header)} ({','.join(header)})", row)
             continue
 
         def cell(c: str, _row=row) -> str:
@@ -399,25 +416,34 @@ def parse_labels(
                 size_wh,
             )
         except RowError as e:
-            bad(line_no, str(e))
+            bad(line_no, str(e), row)
             continue
         key = (f, p, i)
         if key in seen:
-            bad(line_no, f"duplicate of line {seen[key]} (frame {f}, path {p}, point {i})")
+            bad(line_no, f"duplicate of line {seen[key]} (frame {f}, path {p}, point {i})", row)
             continue
         seen[key] = line_no
         rows.setdefault((f, p), []).append((i, x, y, source, pid, width))
+        lines_of.setdefault((f, p), []).append((line_no, tuple(row)))
 
-    if n_errors:
+    if n_errors and bad_rows is None:
         more = f"; and {n_errors - len(errors)} more" if n_errors > len(errors) else ""
-        raise LabelFileError(f"{name}: {n_errors} bad row(s): " + "; ".join(errors) + more)
+        raise BadRowsError(
+            f"{name}: {n_errors} bad row(s): " + "; ".join(errors) + more, n_errors, name
+        )
 
     by_frame: dict[int, dict[int, PathLabel]] = {}
     for (f, p), pts in rows.items():
         try:
             by_frame.setdefault(f, {})[p] = assemble_path(pts)
         except RowError as e:
-            raise LabelFileError(f"{name}: frame {f}, path {p}: {e}") from None
+            if bad_rows is None:
+                n = len(lines_of[(f, p)])
+                raise BadRowsError(f"{name}: frame {f}, path {p}: {e}", n, name) from None
+            for line_no, fields in lines_of[(f, p)]:
+                bad_rows.append(BadRow(line_no, fields, f"frame {f}, path {p}: {e}"))
+    for f in [f for f, paths in by_frame.items() if not paths]:
+        del by_frame[f]
     labels = Labels()
     for f, paths in by_frame.items():
         labels.frames[f] = FrameLabel(tuple(paths[p] for p in sorted(paths)))

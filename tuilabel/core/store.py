@@ -19,17 +19,20 @@ copied to ``<file>.journal.rejected``; every entry passes the checks a CSV row p
 
 from __future__ import annotations
 
+import csv
 import hashlib
+import io
 import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import LabelFileChangedError, LabelFileError
+from .errors import BadRowsError, LabelFileChangedError, LabelFileError
 from .labels import (
     MAX_FRAME,
     MAX_POINTS,
+    BadRow,
     FrameLabel,
     Labels,
     RowError,
@@ -47,6 +50,18 @@ from .locking import lock_file
 
 #: A journal line longer than this is not one we wrote (ten points of ten paths fit easily).
 MAX_JOURNAL_LINE = 1 << 20
+
+
+def bad_rows_path(label_path: str | os.PathLike[str]) -> Path:
+    """A new side file for a label file's refused rows: ``<file>.bad-rows.csv``, or
+    ``<file>.bad-rows.2.csv``, … when that exists (one is never overwritten)."""
+    p = Path(label_path)
+    side = p.with_name(p.name + ".bad-rows.csv")
+    n = 2
+    while side.exists():
+        side = p.with_name(f"{p.name}.bad-rows.{n}.csv")
+        n += 1
+    return side
 
 
 def journal_path(label_path: str | os.PathLike[str]) -> Path:
@@ -198,8 +213,13 @@ class LabelStore:
         path: str | os.PathLike[str],
         size_wh: tuple[int, int] | None = None,
         lock: bool = False,
+        set_aside: bool = False,
     ) -> None:
         self.path = Path(path)
+        #: With the lock: rows of the file the reader refuses go to a side file
+        #: (:func:`bad_rows_path`) and the file is written without them (a notice says so).
+        self.set_aside = set_aside
+        self.set_aside_to: Path | None = None
         self.size_wh = size_wh
         self.journal = journal_path(self.path)
         self.notices: list[str] = []
@@ -220,7 +240,14 @@ class LabelStore:
         self._disk = _signature(self.path)  # before reading: a change meanwhile is seen later
         if self._disk is not None:
             text = read_text_file(self.path, "label file")
-            self.labels = parse_labels(text, str(self.path), self.size_wh)
+            try:
+                self.labels = parse_labels(text, str(self.path), self.size_wh)
+            except BadRowsError:
+                if not (self.set_aside and self._fd is not None):
+                    raise
+                bad: list[BadRow] = []
+                self.labels = parse_labels(text, str(self.path), self.size_wh, bad)
+                self._write_aside(text, bad)
             self._digest = _digest(text.encode("utf-8"))
         else:
             self.labels = Labels()
@@ -240,8 +267,38 @@ class LabelStore:
         self.notices = self._describe(scan)
         return scan
 
+    def _write_aside(self, text: str, bad: list[BadRow]) -> None:
+        """The refused rows, whole, into a new side file (fsynced before the label file is
+        rewritten without them): columns ``file_line,why`` then the row's own fields."""
+        side = bad_rows_path(self.path)
+        header = next(csv.reader(io.StringIO(text, newline=None)), [])
+        out = io.StringIO()
+        w = csv.writer(out, lineterminator="\n")
+        w.writerow(["file_line", "why", *header])
+        for row in sorted(bad, key=lambda r: r.line):
+            w.writerow([row.line, row.reason, *row.fields])
+        try:
+            with open(side, "x", encoding="utf-8", newline="") as fh:
+                fh.write(out.getvalue())
+                fh.flush()
+                os.fsync(fh.fileno())
+        except OSError as e:
+            raise LabelFileError(
+                f"{side}: cannot write the side file for the bad rows ({e.strerror or e}); "
+                f"{self.path} is unchanged"
+            ) from None
+        fsync_dir(side.parent)
+        self.set_aside_to = side
+        first = sorted(bad, key=lambda r: r.line)[0]
+        self._aside_notice = (
+            f"{self.path.name}: {len(bad)} bad row(s) set aside in {side.name} (line "
+            f"{first.line}: {first.reason}); the file now holds the rest"
+        )
+
     def _describe(self, scan: JournalScan) -> list[str]:
         out = []
+        if self.set_aside_to is not None:
+            out.append(self._aside_notice)
         if scan.base is not None and scan.entries and scan.base != self._digest:
             out.append(
                 f"{self.path} changed on disk after its journal was written; the journal's "
@@ -278,7 +335,8 @@ class LabelStore:
                         fh.write(raw + b"\n")
                     fh.flush()
                     os.fsync(fh.fileno())
-            if scan.entries or scan.bad or scan.torn_at is not None or scan.base is not None:
+            healed = scan.entries or scan.bad or scan.torn_at is not None
+            if healed or scan.base is not None or self.set_aside_to is not None:
                 self.save()  # the journal's edits into the file; the journal starts empty
         except BaseException:
             self.close()  # an empty journal (made just now to lock) goes; a full one stays

@@ -571,13 +571,17 @@ def blend_paths(
 
 
 def blend_path(
-    fwd: PathLabel | None, bwd: PathLabel | None, wf: float, wb: float
+    fwd: PathLabel | None,
+    bwd: PathLabel | None,
+    wf: float,
+    wb: float,
+    by_id: bool | None = None,
 ) -> tuple[PathLabel | None, str]:
     """Blend two tracks of one path; returns the line and how (:data:`BY_ID`, :data:`BY_ARC`,
     or "" when only one track is there).
 
-    When the two lines share most of their points (at least half the longer's ids, in the
-    same order), points are matched by id (eq. 2.7): a point only in the forward track
+    When the two lines share points (two ids or more, in the same order), points are
+    matched by id (eq. 2.7): a point only in the forward track
     (deleted at the newer keyframe) keeps its forward position; a point only in the backward
     track (added there) takes its backward one; order follows the backward track,
     forward-only points staying after their forward predecessor; past ten points, those only
@@ -585,6 +589,8 @@ def blend_path(
     or matching by id would fold back a line that folded in neither track) the lines are
     blended as lines: the backward line's points (and ids) each with the forward line's
     point at the same fraction of its arc length, so the result is one line, in order.
+    ``by_id`` decides instead of the two tracks' ids (a blend decides once, from its two
+    keyframes: a pass that dropped points does not make a line "new").
     """
     if fwd is None and bwd is None:
         return None, ""
@@ -593,7 +599,7 @@ def blend_path(
     if bwd is None:
         return fwd.with_source("tracked"), ""
     width = bwd.width if bwd.width is not None else fwd.width
-    if _match_by_id(fwd, bwd):
+    if (_match_by_id(fwd, bwd) if by_id is None else by_id) and set(fwd.ids) & set(bwd.ids):
         out = _blend_by_id(fwd, bwd, wf, wb, width)
         # A trail may wind back on itself; only a fold the matching made is refused.
         if not line_folds(out.xy) or line_folds(fwd.xy) or line_folds(bwd.xy):
@@ -606,7 +612,7 @@ def blend_path(
 def _match_by_id(fwd: PathLabel, bwd: PathLabel) -> bool:
     f_ids = set(fwd.ids)
     shared = [pid for pid in bwd.ids if pid in f_ids]
-    if not shared or 2 * len(shared) < max(len(fwd), len(bwd)):
+    if len(shared) < min(2, len(fwd), len(bwd)):
         return False
     in_fwd = [pid for pid in fwd.ids if pid in set(shared)]
     return in_fwd == shared
@@ -647,12 +653,13 @@ def blend_tracks(
     j: int,
     k: int,
     how: dict[str, int] | None = None,
+    by_id: list[bool] | None = None,
 ) -> dict[int, FrameLabel | None]:
     """The labels of frames j+1 .. k-1 from a forward track (from j) and a backward one (from k).
 
     Where only one track reached a frame it is used alone; where neither did, the frame is
     cleared (None), so that the gap shows. ``how``, when given, counts the paths blended
-    :data:`BY_ID` and :data:`BY_ARC`.
+    :data:`BY_ID` and :data:`BY_ARC`; ``by_id`` (per path) is passed to :func:`blend_path`.
     """
     out: dict[int, FrameLabel | None] = {}
     for f in range(j + 1, k):
@@ -663,7 +670,8 @@ def blend_tracks(
         for p in range(n):
             fp = fl.paths[p] if fl and p < len(fl.paths) else None
             bp = bl.paths[p] if bl and p < len(bl.paths) else None
-            merged, mode = blend_path(fp, bp, wf, wb)
+            mode_p = by_id[p] if by_id is not None and p < len(by_id) else None
+            merged, mode = blend_path(fp, bp, wf, wb, mode_p)
             if how is not None and mode:
                 how[mode] = how.get(mode, 0) + 1
             if merged is not None and len(merged):
@@ -734,7 +742,9 @@ def backward_blend(
     if bwd.stop is not None and bwd.stop.reason == CANCELLED:
         return BlendResult({}, j, k, fwd, bwd)
     how: dict[str, int] = {}
-    edits = blend_tracks(fwd.frames, bwd.frames, j, k, how)
+    # Matched by id or as lines: decided per path by the two keyframes' own lines.
+    by_id = [_match_by_id(a, b) for a, b in zip(labels[j].paths, labels[k].paths, strict=False)]
+    edits = blend_tracks(fwd.frames, bwd.frames, j, k, how, by_id)
     return BlendResult(edits, j, k, fwd, bwd, blend_how(how, labels[j], labels[k], j, k))
 
 

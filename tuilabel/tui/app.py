@@ -36,6 +36,7 @@ class LabelerApp(App):
         settings: Settings | None = None,
         keymap: dict[str, str] | None = None,
         config: TrackConfig | None = None,
+        set_aside: bool = False,
     ) -> None:
         super().__init__()
         self.path = Path(path)
@@ -47,6 +48,7 @@ class LabelerApp(App):
         self.style_cache = StyleCache()
         self.session: Session | None = None
         self.exit_error: str | None = None  # a one-line error to print after leaving
+        self.set_aside = set_aside  # open label files with their bad rows set aside
         self.project = self.path.is_dir() and not _is_image_folder(self.path)
         self.videos: list[Path] = []
         if self.project:
@@ -90,6 +92,7 @@ class LabelerApp(App):
                 replace(self.settings),
                 self.track_config,
                 dataset=self.path if self.project else None,
+                set_aside=self.set_aside,
             )
         except BaseException:
             source.close()
@@ -220,6 +223,7 @@ def make_app(
     labels: str | None = None,
     config: Config | None = None,
     track: TrackConfig | None = None,
+    set_aside: bool = False,
 ) -> LabelerApp:
     """The app factory: the CLI and the tests build the labeler the same way."""
     settings = Settings()
@@ -229,5 +233,5 @@ def make_app(
         for k, v in config.settings.items():
             setattr(settings, k, v)
     return LabelerApp(
-        Path(path), annotator, Path(labels) if labels else None, settings, keymap, track
+        Path(path), annotator, Path(labels) if labels else None, settings, keymap, track, set_aside
     )

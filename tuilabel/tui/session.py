@@ -465,10 +465,12 @@ def open_session(
     settings: Settings,
     config: TrackConfig | None = None,
     dataset: Path | None = None,
+    set_aside: bool = False,
 ) -> Session:
-    """A session on ``video`` (already opened as ``source``), locking its label file."""
+    """A session on ``video`` (already opened as ``source``), locking its label file; with
+    ``set_aside``, rows of it the reader refuses go to a side file first."""
     label_path = labels or default_label_path(video, annotator)
-    store = LabelStore(label_path, source.info.size_wh, lock=True)
+    store = LabelStore(label_path, source.info.size_wh, lock=True, set_aside=set_aside)
     folder = dataset or Path(video).parent
     try:
         return Session(
