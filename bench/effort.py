@@ -1,6 +1,7 @@
 """The labeling-effort benchmark: what a person must do, measured by a simulated annotator.
 
     python bench/effort.py [--seconds 10] [--seeds 0 1 2] [--size 1280x720] [--tiny]
+    python bench/effort.py --real [--walks ../shared/data/walks] [--seeds 0 1 2]
 
 Renders trail walks (``tuilabel.synth``) for several seeds, plain and with the thesis's
 troubles (curves, glare, motion blur, obstacles), and lets the simulated annotator
@@ -24,6 +25,11 @@ Prints per configuration: manual keyframes per 100 frames, points moved per 100 
 keystrokes per frame (default keymap, cursor steps counted one by one), the final labels'
 mean and 95th-percentile point error against the truth, and the mean IoU of their polygons
 with the truth's; then the keyframe ratio thesis / ours measured in the same run.
+
+``--real``: the same annotator on the real walks of ``../shared/data/walks`` against the
+truth in ``bench/truth/`` (made by segmentation, not by tracking: see its README), over the
+span of frames that has truth. The point error is then the mean lateral distance of the
+label points from the true centre line (sampled every 8 rows).
 """
 
 from __future__ import annotations
@@ -34,10 +40,12 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from tuilabel.core.frames import open_frames  # noqa: E402
-from tuilabel.core.labels import read_labels  # noqa: E402
+from tuilabel.core.frames import FrameSource, open_frames  # noqa: E402
+from tuilabel.core.labels import Labels, read_labels  # noqa: E402
 from tuilabel.core.lk import TrackConfig  # noqa: E402
 from tuilabel.synth import TrailWalk, WalkSpec, write_walk  # noqa: E402
 from tuilabel.synth.annotator import Habits, SimulatedAnnotator, compare_with_truth  # noqa: E402
@@ -82,15 +90,84 @@ def run(seconds: float, seeds: list[int], size: tuple[int, int]) -> list[dict]:
     return rows
 
 
+TRUTH = Path(__file__).resolve().parent / "truth"
+WALKS = ("path-walk-a", "path-walk-b")
+
+
+class FrameSpan(FrameSource):
+    """Frames ``first .. last`` of another source, numbered from 0."""
+
+    def __init__(self, source: FrameSource, first: int, last: int) -> None:
+        super().__init__(cache_bytes=0)
+        self.source, self.first = source, first
+        self.path = source.path
+        info = source.info
+        self.info = type(info)(last - first + 1, info.fps, info.size_wh)
+
+    def _decode(self, idx: int):
+        return self.source.read(self.first + idx)
+
+
+def real_truth(name: str) -> tuple[Labels, dict[int, np.ndarray]]:
+    """A walk's truth lines and its dense centre lines (bottom first), by frame."""
+    import csv
+
+    truth = read_labels(TRUTH / f"{name}.truth.csv")
+    rows: dict[int, list[tuple[float, float]]] = {}
+    with open(TRUTH / f"{name}.centre.csv", newline="") as fh:
+        for r in csv.DictReader(fh):
+            rows.setdefault(int(r["frame"]), []).append((float(r["x"]), float(r["y"])))
+    return truth, {f: np.array(v) for f, v in rows.items()}
+
+
+def run_real(walks: Path, seeds: list[int]) -> list[dict]:
+    rows = []
+    for name in WALKS:
+        truth, dense = real_truth(name)
+        first, last = min(truth.frames), max(truth.frames)
+        shifted = Labels({f - first: truth[f] for f in truth.frames})
+        dense_s = {f - first: v for f, v in dense.items()}
+        with open_frames(walks / f"{name}.mp4") as video:
+            src = FrameSpan(video, first, last)
+            size = src.info.size_wh
+            for seed in seeds:
+                for cname, cfg in CONFIGS.items():
+                    t = time.perf_counter()
+                    ann = SimulatedAnnotator(Habits(seed=seed), cfg, dense_s)
+                    labels, eff = ann.label(src, shifted)
+                    q = compare_with_truth(labels, shifted, size, dense_s)
+                    rows.append(
+                        dict(
+                            trouble=name,
+                            seed=seed,
+                            config=cname,
+                            frames=eff.frames,
+                            keyframes=eff.keyframes,
+                            moved=eff.points_moved,
+                            keys=eff.keystrokes,
+                            by_kind=eff.by_kind,
+                            seconds=time.perf_counter() - t,
+                            **q,
+                        )
+                    )
+    return rows
+
+
 def summarise(rows: list[dict]) -> None:
     print(
         f"{'walks':9s} {'config':7s} {'keyframes/100':>13s} {'moved/100':>9s} "
         f"{'keys/frame':>10s} {'mean err':>8s} {'p95 err':>7s} {'IoU':>6s}"
     )
-    for trouble in TROUBLES:
+    groups = list(dict.fromkeys(r["trouble"] for r in rows))
+    for trouble in groups + (["both"] if len(groups) == 2 and "plain" not in groups else []):
         per = {}
         for name in CONFIGS:
-            sel = [r for r in rows if r["trouble"] == trouble and r["config"] == name]
+            sel = [
+                r
+                for r in rows
+                if r["trouble"] in (groups if trouble == "both" else [trouble])
+                and r["config"] == name
+            ]
             frames = sum(r["frames"] for r in sel)
             kf = 100 * sum(r["keyframes"] for r in sel) / frames
             per[name] = kf
@@ -102,7 +179,12 @@ def summarise(rows: list[dict]) -> None:
                 f"{max(r['p95_error_px'] for r in sel):7.2f} "
                 f"{sum(r['mean_iou'] for r in sel) / len(sel):6.3f}"
             )
-        sel = [r for r in rows if r["trouble"] == trouble and r["config"] == "ours"]
+        sel = [
+            r
+            for r in rows
+            if r["trouble"] in (groups if trouble == "both" else [trouble])
+            and r["config"] == "ours"
+        ]
         frames = sum(r["frames"] for r in sel)
         kinds: dict[str, int] = {}
         for r in sel:
@@ -113,8 +195,8 @@ def summarise(rows: list[dict]) -> None:
             + ", ".join(f"{k} {100 * v / frames:.1f}" for k, v in sorted(kinds.items()))
         )
         print(
-            f"{trouble:9s} keyframes thesis / ours = {per['thesis'] / per['ours']:.2f} "
-            f"(target >= 2); thesis / points = {per['thesis'] / per['points']:.2f}"
+            f"{trouble:9s} keyframes thesis / ours = {per['thesis'] / max(per['ours'], 1e-9):.2f} "
+            f"(target >= 2); thesis / points = {per['thesis'] / max(per['points'], 1e-9):.2f}"
         )
 
 
@@ -124,7 +206,14 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--size", default="1280x720")
     ap.add_argument("--tiny", action="store_true", help="1 s, 320x180, one seed (for tests)")
+    ap.add_argument("--real", action="store_true", help="the real walks against bench/truth")
+    ap.add_argument(
+        "--walks", type=Path, default=Path(__file__).resolve().parents[2] / "shared/data/walks"
+    )
     args = ap.parse_args()
+    if args.real:
+        summarise(run_real(args.walks, args.seeds))
+        return
     size = tuple(int(v) for v in args.size.split("x"))
     if args.tiny:
         args.seconds, args.seeds, size = 1.0, [0], (320, 180)

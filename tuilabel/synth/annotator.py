@@ -241,8 +241,12 @@ class SimulatedAnnotator:
                 f = tracked[-1]  # the view already lands on the last tracked frame
                 continue
             if truth.get(bad) is None:
-                f = bad
-                continue
+                # No truth here (a frame the truth leaves out): the person labels the next
+                # frame that shows the path.
+                later_truth = [g for g in frames_with_truth if g > bad]
+                if not later_truth:
+                    break
+                bad = later_truth[0]
             _go(effort, at, bad)
             previous = labels.get(bad)
             copied = previous is None
