@@ -1,6 +1,6 @@
 """Tracking speed against decoding speed, measured in the same run.
 
-    python bench/track.py [--frames 1500] [--rounds 3] [--chunk 30] [--keep]
+    python bench/track.py [--frames 1500] [--rounds 3] [--chunk 30] [--keep] [--real DIR]
 
 Makes a 1280x720 video of --frames frames (MPEG-4 Part 2 through OpenCV's writer; H.264 too
 when OpenCV has an encoder for it) showing a textured scene under a slow, smooth camera
@@ -15,6 +15,12 @@ motion (pan, bob and zoom), then measures, alternately, for --rounds rounds:
   for reference.
 
 Prints frames/s for each and the ratio propagation / decode-only. Target: >= 0.8.
+
+Then the same on a clip with harder motion (``hard``: a periodic warp, the camera rolling,
+shearing and jolting up and down every 0.6 s), and, with the real walks found (``--real``,
+default ``../shared/data/walks``), the labeler's tracker (``TrackConfig.robust()``) on each
+walk from its truth lines (``bench/truth/``) against decode-only. Targets: the point tracker
+>= 0.8x on both clips, the labeler's tracker >= 0.35x on the real walks.
 """
 
 from __future__ import annotations
@@ -56,7 +62,7 @@ def texture(seed: int = 0, size_wh=(1600, 1000)) -> np.ndarray:
     return np.clip(tint, 0, 255).astype(np.uint8)
 
 
-def make_video(path: Path, n_frames: int, fourcc: str) -> bool:
+def make_video(path: Path, n_frames: int, fourcc: str, hard: bool = False) -> bool:
     tex = texture()
     th, tw = tex.shape[:2]
     w, h = SIZE_WH
@@ -68,7 +74,15 @@ def make_video(path: Path, n_frames: int, fourcc: str) -> bool:
         zoom = 1.0 + 0.04 * np.sin(2 * np.pi * t / 20)
         cx = tw / 2 + 60 * np.sin(2 * np.pi * t / 11)
         cy = th / 2 + 25 * np.sin(2 * np.pi * t / 0.9) + 30 * np.sin(2 * np.pi * t / 7)
-        m = np.float32([[zoom, 0, w / 2 - zoom * cx], [0, zoom, h / 2 - zoom * cy]])
+        if hard:  # roll and shear swinging, and a jolt of 60 px up and down, every 0.6 s
+            a = 0.05 * np.sin(2 * np.pi * t / 0.6)
+            sh = 0.04 * np.sin(2 * np.pi * t / 0.6 + 1.0)
+            cy += 60 * np.sin(2 * np.pi * t / 0.6)
+            r = np.float32([[np.cos(a), -np.sin(a) + sh], [np.sin(a), np.cos(a)]]) * zoom
+        else:
+            r = np.float32([[zoom, 0], [0, zoom]])
+        c = np.float32([w / 2, h / 2]) - r @ np.float32([cx, cy])
+        m = np.hstack([r, c[:, None]]).astype(np.float32)
         writer.write(cv2.warpAffine(tex, m, SIZE_WH, flags=cv2.INTER_LINEAR))
     writer.release()
     return True
@@ -81,17 +95,28 @@ def start_points() -> FrameLabel:
     return FrameLabel.single(np.column_stack([xs, ys]))
 
 
-def interleaved(path: Path, chunk: int) -> tuple[float, float, int, int]:
+def interleaved(
+    path: Path, chunk: int, config: TrackConfig | None = None, lines=None
+) -> tuple[float, float, int, int]:
     """Decode-only and propagation over the same video, alternating every ``chunk`` frames.
 
     Alternating at a fine grain keeps a shared machine's drifting load from favouring
-    either side. Returns (decode-only frames/s, propagation frames/s, frames, stops).
+    either side. ``lines`` (frame -> FrameLabel): where to place the points at the start and
+    after a stop (default :func:`start_points`). Returns (decode-only frames/s, propagation
+    frames/s, frames, stops).
     """
+    config = config or TrackConfig()
+
+    def place(f: int) -> FrameLabel:
+        if lines is None:
+            return start_points()
+        return lines[min(lines, key=lambda g: abs(g - f))]
+
     dec = VideoFrames(path, cache_bytes=0)
     trk = VideoFrames(path, cache_bytes=64 * 1024 * 1024)  # keeps each chunk's start frame
     n = len(dec)
     t_dec = t_trk = 0.0
-    label = start_points()
+    label = place(0)
     velocity = None  # carried from chunk to chunk, as the labeler does for repeated 't'
     stops = 0
     trk.gray(0)
@@ -104,7 +129,7 @@ def interleaved(path: Path, chunk: int) -> tuple[float, float, int, int]:
         t = time.perf_counter()
         f = start
         while f < stop:
-            run = propagate(trk, f, label, stop - f, TrackConfig(), velocity=velocity)
+            run = propagate(trk, f, label, stop - f, config, velocity=velocity)
             if run.frames:
                 f = run.last_frame
                 label = run.frames[f]
@@ -112,7 +137,7 @@ def interleaved(path: Path, chunk: int) -> tuple[float, float, int, int]:
             if run.stop is not None:
                 stops += 1
                 f = run.stop.frame  # a person would re-place the points here
-                label = start_points()
+                label = place(f)
                 velocity = None
                 if f <= stop:
                     trk.gray(f)
@@ -159,14 +184,18 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--chunk", type=int, default=30, help="frames per alternation (as 't')")
     ap.add_argument("--keep", action="store_true", help="reuse a video made by an earlier run")
+    ap.add_argument(
+        "--real", type=Path, default=Path(__file__).resolve().parents[2] / "shared/data/walks"
+    )
     args = ap.parse_args()
     OUT.mkdir(exist_ok=True)
     cfg = TrackConfig()
-    for fourcc, label in (("mp4v", "MPEG-4 Part 2"), ("avc1", "H.264")):
-        path = OUT / f"track-{fourcc}-{args.frames}.mp4"
+    clips = (("mp4v", "MPEG-4 Part 2", False), ("avc1", "H.264", False))
+    for fourcc, label, hard in clips + (("mp4v", "hard motion, MPEG-4 Part 2", True),):
+        path = OUT / f"track-{fourcc}-{args.frames}{'-hard' if hard else ''}.mp4"
         if not (args.keep and path.exists()):
             t = time.perf_counter()
-            if not make_video(path, args.frames, fourcc):
+            if not make_video(path, args.frames, fourcc, hard):
                 print(f"{label}: no encoder in this OpenCV build, skipped")
                 continue
             print(
@@ -189,6 +218,33 @@ def main() -> None:
             f"{label}: propagation / decode-only = {statistics.median(ratios):.2f} "
             f"(rounds: {', '.join(f'{x:.2f}' for x in ratios)}; target >= 0.80); "
             f"full-frame OpenCV / decode-only = {statistics.median(cv_ratios):.2f}"
+        )
+    real(args.real, args.rounds, args.chunk)
+
+
+def real(walks: Path, rounds: int, chunk: int) -> None:
+    """The labeler's tracker on the real walks, from their truth lines, vs decode-only."""
+    from tuilabel.core.labels import read_labels
+
+    truth_dir = Path(__file__).resolve().parent / "truth"
+    for name in ("path-walk-a", "path-walk-b"):
+        video = walks / f"{name}.mp4"
+        if not video.exists():
+            print(f"{name}: {video} not found, skipped")
+            continue
+        lines = read_labels(truth_dir / f"{name}.truth.csv").frames
+        ratios = []
+        for r in range(rounds):
+            dec_fps, trk_fps, n, stops = interleaved(video, chunk, TrackConfig.robust(), lines)
+            ratios.append(trk_fps / dec_fps)
+            print(
+                f"{name} round {r + 1}: decode-only {dec_fps:7.1f} frames/s | labeler's "
+                f"tracker (robust) {trk_fps:7.1f} frames/s ({1000 / trk_fps:.1f} ms/frame), "
+                f"{stops} stops"
+            )
+        print(
+            f"{name}: robust / decode-only = {statistics.median(ratios):.2f} "
+            f"(rounds: {', '.join(f'{x:.2f}' for x in ratios)}; target >= 0.35)"
         )
 
 

@@ -628,3 +628,41 @@ def test_blend_summary_says_how_and_what_was_shared(photo, walk):
     assert res.edits
     assert "by arc length" in res.how and f"shares 0 of {len(k_line)} point ids" in res.how
     assert all(v is None or v.paths[0].ids == labels[16].paths[0].ids for v in res.edits.values())
+
+
+# --------------------------------------------------------------------------- local ground fit
+
+
+def test_local_offsets_reproduce_a_shift_and_a_centred_affine_field():
+    from tuilabel.core.ground import local_offsets
+
+    rng = np.random.default_rng(3)
+    src = rng.uniform(0, 800, (200, 2))
+    pts = np.array([[400.0, 300.0], [120.0, 450.0]])
+    shift = np.tile([1.5, -0.75], (len(src), 1))
+    assert local_offsets(pts, src, shift) == pytest.approx(np.tile([1.5, -0.75], (2, 1)))
+    # An affine field sampled symmetrically about the point: the intercept is the field at
+    # the point, whatever the (ridge-shrunk) slopes.
+    grid = np.array([(400 + dx, 300 + dy) for dx in (-40, -20, 20, 40) for dy in (-30, 30)], float)
+    field = (grid - [400, 300]) @ np.array([[0.01, 0.002], [-0.003, 0.02]]) + [0.4, -0.2]
+    assert local_offsets(pts[:1], grid, field)[0] == pytest.approx([0.4, -0.2], abs=1e-9)
+
+
+def test_local_offsets_without_ridge_are_weighted_least_squares(monkeypatch):
+    """Independent check: numpy's lstsq on the same k nearest, weighted, solves each point."""
+    import tuilabel.core.ground as ground
+
+    monkeypatch.setattr(ground, "RIDGE", 0.0)
+    rng = np.random.default_rng(5)
+    src = rng.uniform(0, 600, (80, 2))
+    resid = rng.normal(0, 1, (80, 2))
+    pts = rng.uniform(100, 500, (4, 2))
+    got = ground.local_offsets(pts, src, resid)
+    for p, g in zip(pts, got, strict=True):
+        d = np.linalg.norm(src - p, axis=1)
+        idx = np.argsort(d)[: ground.NEIGHBOURS]
+        scale = np.median(d[idx]) + 1.0
+        w = np.sqrt(1.0 / (1.0 + (d[idx] / scale) ** 2))
+        a = np.c_[(src[idx] - p) / scale, np.ones(len(idx))]
+        coef, *_ = np.linalg.lstsq(a * w[:, None], resid[idx] * w[:, None], rcond=None)
+        assert g == pytest.approx(coef[2], abs=1e-9)

@@ -3,15 +3,17 @@
 Single-point LK breaks where a label point sits: a textureless trail surface, motion blur,
 glare. But label points lie on the ground, and the ground moves as one surface: between two
 frames it is (nearly) a homography. So many well-textured features are tracked on the ground,
-a homography is fitted to them with RANSAC (the forward–backward check and RANSAC reject the
-outliers among them), and each label point moves by it plus the median residual of the inlier
-features near it (ground that is not quite flat). Where a point's own LK agrees with that
-estimate within a pixel or two, its own (finer) answer is kept.
+a homography is fitted to them with RANSAC (which rejects the outliers among them: the
+features go forwards only, the label points keep the forward–backward check), and each label
+point moves by it plus a local fit of the residuals of its nearest inlier features (ground
+that is not quite flat, and a wide-angle lens that bends its motion away from any one
+homography). Where a point's own LK agrees with that estimate within a pixel or two, its own
+(finer) answer is kept.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -21,6 +23,9 @@ from .lk import Pyramid, TrackConfig, lk_track_fb
 MIN_FEATURES = 40
 MAX_FEATURES = 160
 MIN_INLIERS = 12
+CHECK_EVERY = 4  # one ground feature in this many is tracked back, as a check of the frame
+MIN_HOME = 0.15  # fewer of those coming home: the ground is lost
+NEIGHBOURS = 30  # inlier features whose residuals make a label point's local correction
 
 
 @dataclass
@@ -79,13 +84,28 @@ def ground_step(
     else:
         feats, fvel = state.xy, state.velocity
     n = len(pts)
-    all_xy = np.concatenate([pts, feats])
-    vel = None
+    lvel = fvel_ = None
     if velocity_xy is not None and fvel is not None:
-        vel = np.concatenate([np.asarray(velocity_xy, float).reshape(-1, 2), fvel])
-    res = lk_track_fb(prev, nxt, all_xy, config, vel)
+        lvel, fvel_ = np.asarray(velocity_xy, float).reshape(-1, 2), fvel
+    res = lk_track_fb(prev, nxt, pts, config, lvel)
     good = res.ok & (res.fb_error <= config.fb_threshold)
-    f0, f1, fgood = feats, res.next_xy[n:], good[n:]
+    # The ground features go forwards: RANSAC sorts out their outliers. Only every
+    # CHECK_EVERY-th comes back, as a sample: when too few of them come home (a blank, glared
+    # or blurred next frame, where LK still "moves" every feature by its prediction) the
+    # ground is lost.
+    one_way = replace(config, fb_check=False)
+    fres = lk_track_fb(prev, nxt, feats, one_way, fvel_)
+    f0, f1, fgood = feats, fres.next_xy, fres.ok.copy()
+    sample = np.arange(0, len(feats), CHECK_EVERY)
+    if len(sample):
+        back_v = None if fvel_ is None else -fvel_[sample]
+        back = lk_track_fb(nxt, prev, f1[sample], one_way, back_v)
+        home = back.ok & (np.linalg.norm(back.next_xy - f0[sample], axis=1) <= config.fb_threshold)
+        fgood[sample] &= home
+        if home.mean() < MIN_HOME:
+            kept = GroundState(f1[fgood], (f1 - f0)[fgood])
+            detail = f"{int(home.sum())} of {len(sample)} ground features tracked back"
+            return GroundStep(pts, False, 0, detail, kept)
     kept = GroundState(f1[fgood], (f1 - f0)[fgood])
     if fgood.sum() < MIN_INLIERS:
         return GroundStep(
@@ -99,14 +119,37 @@ def ground_step(
     src, dst = f0[fgood][inl], f1[fgood][inl]
     pred = cv2.perspectiveTransform(pts.reshape(-1, 1, 2), hmat).reshape(-1, 2)
     resid = dst - cv2.perspectiveTransform(src.reshape(-1, 1, 2), hmat).reshape(-1, 2)
-    w = prev.size_wh[0]
-    radius = 0.12 * w
-    for i, p in enumerate(pts):
-        d = np.linalg.norm(src - p, axis=1)
-        near = d < radius
-        if near.sum() >= 4:
-            pred[i] += np.median(resid[near], axis=0)
+    pred += local_offsets(pts, src, resid)
     own, own_good = res.next_xy[:n], good[:n]
     agree = own_good & (np.linalg.norm(own - pred, axis=1) < 2.0)
     out = np.where(agree[:, None], own, pred)
     return GroundStep(out, True, int(inl.sum()), "", kept)
+
+
+def local_offsets(points: np.ndarray, src: np.ndarray, resid: np.ndarray) -> np.ndarray:
+    """The ground's departure from the homography at each label point: an affine fit (in
+    position) of the residuals of its :data:`NEIGHBOURS` nearest inlier features, weighted
+    down with distance, read at the point. A wide-angle lens bends the ground's motion away
+    from any one homography most at the bottom and the sides; a local fit follows the bend
+    where a median of the residuals nearby lags it. Slopes are held small (ridge) so that
+    neighbours all on one side, or on one line, cannot tilt the fit far."""
+    n, m = len(points), len(src)
+    out = np.zeros((n, 2))
+    if m < 6:
+        return out
+    k = min(NEIGHBOURS, m)
+    d = np.linalg.norm(points[:, None, :] - src[None, :, :], axis=2)  # (n, m)
+    idx = np.argpartition(d, k - 1, axis=1)[:, :k]
+    dk = np.take_along_axis(d, idx, axis=1)
+    scale = np.median(dk, axis=1, keepdims=True) + 1.0
+    w = 1.0 / (1.0 + (dk / scale) ** 2)  # (n, k)
+    rel = (src[idx] - points[:, None, :]) / scale[..., None]  # (n, k, 2), unitless
+    a = np.concatenate([rel, np.ones((n, k, 1))], axis=2)  # (n, k, 3)
+    aw = a * w[..., None]
+    normal = np.einsum("nki,nkj->nij", aw, a) + np.diag([RIDGE, RIDGE, 0.0])[None]
+    rhs = np.einsum("nki,nkc->nic", aw, resid[idx])  # (n, 3, 2)
+    coef = np.linalg.solve(normal, rhs)
+    return coef[:, 2, :]
+
+
+RIDGE = 1.0  # against steep local slopes (in units of the neighbours' spread)
