@@ -196,3 +196,16 @@ def test_insert_splits_the_grabbed_segment_or_the_nearest(session):
 def test_insert_needs_two_points(session):
     _place(session, [(160, 220)])
     assert not session.insert_point() and "two points" in session.last_message
+
+
+def test_a_track_that_keeps_points_in_the_frame_says_so(session):
+    """The robust tracker with the line leaving by the left: the status line says what went."""
+    from tuilabel.core.frames import ArrayFrames
+    from tuilabel.core.lk import TrackConfig
+
+    session.source = ArrayFrames(noise_frames(40, size_wh=(320, 240), drift=(-6.0, 0.0)))
+    _place(session, [(40, 239), (30, 200), (20, 150), (12, 100)])
+    req = session.track_request()
+    run = propagate(session.source, req.start, req.label, 30, TrackConfig.robust())
+    session.apply_track(run)
+    assert "left the frame by a side" in session.last_message

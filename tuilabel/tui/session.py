@@ -412,6 +412,9 @@ class Session:
             self.last_message = f"tracking cancelled after {len(changes)} frames"
         else:
             self.last_message = f"tracked {len(changes)} frames"
+        kept_in = _kept_in_frame(run)
+        if kept_in:
+            self.last_message += f"; {kept_in}"
         if run.frames:
             self.goto(run.last_frame)
             self.last_velocity = (run.last_frame, run.velocity)
@@ -432,6 +435,8 @@ class Session:
         if res.edits:
             self._apply(res.edits, f"blend {res.j}..{res.k}")
             self.last_message = f"blended frames {res.j + 1}..{res.k - 1}"
+            if "by arc length" in res.how:
+                self.last_message += " (a new line: blended as lines, by arc length)"
 
     # ------------------------------------------------------------------ schema
 
@@ -485,3 +490,14 @@ def open_session(
     except BaseException:  # a bad schema file: release the lock, leave no empty journal
         store.close()
         raise
+
+
+def _kept_in_frame(run: TrackRun) -> str:
+    """What the boundary rules did to keep a run's points in the frame, in a few words."""
+    side = sum(1 for *_, reason in run.dropped if reason in ("side", "outside"))
+    parts = []
+    if side:
+        parts.append(f"{side} point(s) left the frame by a side")
+    if run.held:
+        parts.append(f"the first point held at the side in {len(run.held)} frame(s)")
+    return ", ".join(parts)
