@@ -10,7 +10,7 @@ import sys
 from collections.abc import Sequence
 
 from ..core.errors import TuilabelError
-from . import batch, label, synth, track
+from . import batch, imports, label, synth, track
 from .common import EXIT_BAD_INPUT, EXIT_INTERRUPTED, OneLineParser, Progress
 
 __all__ = ["main", "build_parser", "Progress"]
@@ -29,6 +29,7 @@ def build_parser() -> OneLineParser:
     track.add_parser(sub)
     synth.add_parser(sub)
     batch.add_parsers(sub)
+    imports.add_parser(sub)
     return parser
 
 

@@ -101,6 +101,14 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster (tuilabel[dask])")
     p.add_argument("--annotator", help="whose label files, when LABELS holds several")
+    p.add_argument(
+        "--format",
+        choices=("masks", "coco", "yolo", "cvat"),
+        default="masks",
+        help="masks: images + mask PNGs + manifest.csv (default); coco: images + "
+        "annotations.json (RLE); yolo: images + labels/*.txt + data.yaml; cvat: "
+        "annotations/VIDEO.xml (CVAT for video 1.1 polylines, no images)",
+    )
     p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("stats", help="labeling time and issue statistics from schema files")
@@ -209,10 +217,16 @@ def cmd_export(args: argparse.Namespace) -> int:
     from ..tools.export import plan, run_export
 
     check_outputs([args.out], [args.videos, args.labels])
-    jobs = plan(args.videos, args.labels, args.out, args.width, args.image_format, args.annotator)
-    manifest = run_export(jobs, args.workers, args.scheduler, progress=Progress("videos", 2))
-    n = sum(1 for _ in open(manifest)) - 1
-    print(f"exported {n} frames of {len(jobs)} video(s) to {args.out} ({manifest.name})")
+    jobs = plan(
+        args.videos, args.labels, args.out, args.width, args.image_format, args.annotator,
+        args.format,
+    )  # fmt: skip
+    made = run_export(jobs, args.workers, args.scheduler, progress=Progress("videos", 2))
+    if args.format == "masks":
+        n = sum(1 for _ in open(made)) - 1
+        print(f"exported {n} frames of {len(jobs)} video(s) to {args.out} ({made.name})")
+    else:
+        print(f"exported {len(jobs)} video(s) as {args.format} to {args.out} ({made.name})")
     return 0
 
 

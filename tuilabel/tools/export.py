@@ -1,11 +1,16 @@
-"""Dataset export: every labeled frame as an image and a binary path mask.
+"""Dataset export: every labeled frame as an image and its path, in one of four formats.
 
-Layout (the thesis's figure 2.12, one folder per video)::
+``masks`` (the thesis's figure 2.12, one folder per video)::
 
     DATASET/
       images/VIDEO/000123.jpg     the frame, as decoded while labeling
       masks/VIDEO/000123.png      1-bit PNG: 255 inside the path polygon, 0 outside
       manifest.csv                video,frame,image,mask,mask_area  (paths relative)
+
+``coco``: the images, and ``annotations.json`` (COCO instances, a path's mask as RLE);
+``yolo``: the images, ``labels/VIDEO/000123.txt`` (Ultralytics segmentation) and
+``data.yaml``; ``cvat``: ``annotations/VIDEO.xml`` (CVAT for video 1.1 polyline tracks of
+the labels themselves; no images). See :mod:`tuilabel.tools.formats`.
 
 Every file is written to a temporary name and renamed, so an existing file is complete: a
 second run skips them (resumable, idempotent). Videos are exported in parallel by a process
@@ -16,11 +21,12 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import os
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
@@ -32,9 +38,12 @@ from ..core.frames import VIDEO_SUFFIXES, open_frames
 from ..core.geometry import PathShape, rasterize
 from ..core.labels import atomic_write_text
 from ..core.store import load_labels
+from ..core.values import show
+from . import formats
 from .pairs import annotator_of, label_files, video_key
 
 MANIFEST_COLUMNS = ("video", "frame", "image", "mask", "mask_area")
+FORMATS = ("masks", "coco", "yolo", "cvat")
 
 
 @dataclass(frozen=True)
@@ -44,6 +53,7 @@ class Job:
     out: str
     width: float | None
     image_format: str
+    fmt: str = "masks"
 
 
 def plan(
@@ -53,8 +63,11 @@ def plan(
     width: float | None,
     image_format: str,
     annotator: str | None = None,
+    fmt: str = "masks",
 ) -> list[Job]:
     """One job per (video, label file)."""
+    if fmt not in FORMATS:
+        raise TuilabelError(f"--format {show(fmt)}: expected one of {', '.join(FORMATS)}")
     videos, labels = Path(videos), Path(labels)
     if not videos.exists():
         raise TuilabelError(f"{videos}: no such video or folder")
@@ -64,7 +77,7 @@ def plan(
         if labels.is_dir():
             cands = [f for f in label_files(labels) if video_key(f) == videos.stem]
             labels = _pick(videos.stem, cands, annotator, labels)
-        return [Job(str(videos), str(labels), str(out), width, image_format)]
+        return [Job(str(videos), str(labels), str(out), width, image_format, fmt)]
     if labels.is_file():
         raise TuilabelError(f"{labels} is one label file: give one video, not the folder {videos}")
     by_key: dict[str, list[Path]] = {}
@@ -77,7 +90,7 @@ def plan(
             cands = [c for c in cands if annotator_of(c) == annotator]
         if cands:
             f = _pick(v.stem, cands, annotator, labels)
-            jobs.append(Job(str(v), str(f), str(out), width, image_format))
+            jobs.append(Job(str(v), str(f), str(out), width, image_format, fmt))
     if not jobs:
         raise TuilabelError(f"{labels}: no label file matches a video in {videos}")
     return jobs
@@ -105,12 +118,21 @@ def _write_atomic(path: Path, write: Callable[[Path], None]) -> None:
     os.replace(tmp, path)
 
 
-def export_video(job: Job) -> list[tuple]:
-    """Export one video's labeled frames; returns its manifest rows. Skips complete files."""
+@dataclass
+class VideoExport:
+    """What one video's export made: manifest rows, and what the format gathers whole."""
+
+    rows: list[tuple] = field(default_factory=list)
+    coco: list[tuple[dict, list[dict]]] = field(default_factory=list)  # (image, annotations)
+    cvat: tuple[str, str] | None = None  # (video key, XML)
+
+
+def export_video(job: Job) -> VideoExport:
+    """Export one video's labeled frames. Skips files that are complete (resumable)."""
     out = Path(job.out)
     key = Path(job.video).stem
-    img_dir, mask_dir = out / "images" / key, out / "masks" / key
-    rows = []
+    img_dir, mask_dir, txt_dir = out / "images" / key, out / "masks" / key, out / "labels" / key
+    result = VideoExport()
     with open_frames(job.video) as src:
         size = src.info.size_wh
         labels, _ = load_labels(job.labels, size)  # with a labeler's journaled edits
@@ -121,28 +143,38 @@ def export_video(job: Job) -> list[tuple]:
                 f"({src.info.frame_count} frames)"
             )
         shape = PathShape.for_size(size, max_width=job.width)
+        if job.fmt == "cvat":  # the labels themselves: no frame is decoded
+            result.cvat = (key, formats.cvat_video_xml(labels, key, src.info.frame_count, size))
+            return result
         img_dir.mkdir(parents=True, exist_ok=True)
-        mask_dir.mkdir(parents=True, exist_ok=True)
+        if job.fmt == "masks":
+            mask_dir.mkdir(parents=True, exist_ok=True)
+        if job.fmt == "yolo":
+            txt_dir.mkdir(parents=True, exist_ok=True)
         for f in sorted(labels.frames):
             img_path = img_dir / f"{f:06d}.{job.image_format}"
-            mask_path = mask_dir / f"{f:06d}.png"
-            mask = rasterize([p.xy for p in labels[f].paths], shape) > 0
             if not img_path.exists():
                 frame = src.read(f)
                 params = [cv2.IMWRITE_JPEG_QUALITY, 95] if job.image_format == "jpg" else []
                 _write_atomic(img_path, lambda p, fr=frame, prm=params: _imwrite(p, fr, prm))
+            image = str(img_path.relative_to(out))
+            if job.fmt == "coco":
+                info = {"file_name": image, "width": size[0], "height": size[1]}
+                info.update(video=key, frame=f)
+                result.coco.append((info, formats.coco_annotations(labels[f], shape)))
+                continue
+            if job.fmt == "yolo":
+                txt = txt_dir / f"{f:06d}.txt"
+                if not txt.exists():
+                    text = "".join(ln + "\n" for ln in formats.yolo_lines(labels[f], shape))
+                    _write_atomic(txt, lambda p, t=text: p.write_text(t))
+                continue
+            mask_path = mask_dir / f"{f:06d}.png"
+            mask = rasterize([p.xy for p in labels[f].paths], shape) > 0
             if not mask_path.exists():
                 _write_atomic(mask_path, lambda p, m=mask: Image.fromarray(m).save(p, "PNG"))
-            rows.append(
-                (
-                    key,
-                    f,
-                    str(img_path.relative_to(out)),
-                    str(mask_path.relative_to(out)),
-                    int(mask.sum()),
-                )
-            )
-    return rows
+            result.rows.append((key, f, image, str(mask_path.relative_to(out)), int(mask.sum())))
+    return result
 
 
 def _imwrite(path: Path, frame: np.ndarray, params) -> None:
@@ -192,12 +224,33 @@ def run_export(
                     ) from None
                 if progress is not None:
                     progress(i, len(jobs))
-    rows = sorted(r for part in results for r in part)
+    out.mkdir(parents=True, exist_ok=True)
+    fmt = jobs[0].fmt
+    if fmt == "coco":
+        pairs = sorted(
+            (pair for part in results for pair in part.coco),
+            key=lambda pr: (pr[0]["video"], pr[0]["frame"]),
+        )
+        doc = formats.coco_document([i for i, _ in pairs], [a for _, a in pairs])
+        target = out / "annotations.json"
+        atomic_write_text(target, json.dumps(doc, separators=(",", ":")) + "\n")
+        return target
+    if fmt == "yolo":
+        target = out / "data.yaml"
+        atomic_write_text(target, formats.YOLO_DATA.format(label=formats.LABEL))
+        return target
+    if fmt == "cvat":
+        folder = out / "annotations"
+        folder.mkdir(exist_ok=True)
+        for part in results:
+            key, xml = part.cvat
+            atomic_write_text(folder / f"{key}.xml", xml)
+        return folder
+    rows = sorted(r for part in results for r in part.rows)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(MANIFEST_COLUMNS)
     w.writerows(rows)
     manifest = out / "manifest.csv"
-    out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(manifest, buf.getvalue())
     return manifest

@@ -1,0 +1,201 @@
+"""Export formats other tools read (COCO, YOLO segmentation, CVAT), checked by readers we did
+not write (pycocotools, OpenCV's polygon fill, an XML schema of CVAT's published format), and
+``tuilabel import`` of CVAT XML."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from PIL import Image
+
+from tuilabel.core.labels import format_labels, read_labels
+from tuilabel.tools.formats import coco_rle
+
+SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
+DATA = Path(__file__).resolve().parent / "data"
+VIDEO = SAMPLE / "trail.mp4"
+
+
+def _tuilabel(*args, cwd=None) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "tuilabel", *map(str, args)],
+        capture_output=True, text=True, timeout=300, cwd=cwd,
+    )  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def exports(tmp_path_factory) -> dict[str, Path]:
+    root = tmp_path_factory.mktemp("exports")
+    labels = SAMPLE / "trail.alice.labels.csv"
+    out = {}
+    for fmt in ("masks", "coco", "yolo", "cvat"):
+        r = _tuilabel("export", VIDEO, labels, "-o", root / fmt, "--format", fmt)
+        assert r.returncode == 0, r.stderr
+        out[fmt] = root / fmt
+    return out
+
+
+def _mask(masks: Path, frame: int) -> np.ndarray:
+    return np.array(Image.open(masks / "masks" / "trail" / f"{frame:06d}.png")) > 0
+
+
+def test_rle_by_hand():
+    m = np.array([[0, 1, 1], [0, 1, 0]], bool)  # column-major: 0 0 | 1 1 | 1 0
+    assert coco_rle(m) == {"size": [2, 3], "counts": [2, 3, 1]}
+    assert coco_rle(np.ones((2, 2), bool))["counts"] == [0, 4]  # starts with no zeros
+
+
+def test_coco_export_decodes_with_pycocotools_to_our_masks(exports):
+    from pycocotools import mask as mask_utils
+    from pycocotools.coco import COCO
+
+    coco = COCO(str(exports["coco"] / "annotations.json"))
+    assert [c["name"] for c in coco.loadCats(coco.getCatIds())] == ["path"]
+    images = coco.loadImgs(coco.getImgIds())
+    assert len(images) == len(read_labels(SAMPLE / "trail.alice.labels.csv").frames)
+    for img in images:
+        anns = coco.loadAnns(coco.getAnnIds(imgIds=img["id"]))
+        union = np.zeros((img["height"], img["width"]), bool)
+        for a in anns:
+            m = coco.annToMask(a).astype(bool)
+            assert a["area"] == pytest.approx(float(mask_utils.area(coco.annToRLE(a))))
+            if m.any():
+                ys, xs = np.nonzero(m)
+                assert a["bbox"] == [
+                    xs.min(),
+                    ys.min(),
+                    xs.max() - xs.min() + 1,
+                    ys.max() - ys.min() + 1,
+                ]
+            union |= m
+        assert (union == _mask(exports["masks"], img["frame"])).all(), img["file_name"]
+        assert (exports["coco"] / img["file_name"]).exists()
+
+
+def test_yolo_polygons_filled_by_opencv_overlap_our_masks(exports):
+    root = exports["yolo"]
+    assert "names:" in (root / "data.yaml").read_text()
+    files = sorted((root / "labels" / "trail").glob("*.txt"))
+    assert len(files) == len(read_labels(SAMPLE / "trail.alice.labels.csv").frames)
+    inter = union = 0
+    for txt in files:
+        frame = int(txt.stem)
+        assert (root / "images" / "trail" / f"{frame:06d}.jpg").exists()
+        ours = _mask(exports["masks"], frame)
+        h, w = ours.shape
+        theirs = np.zeros((h, w), np.uint8)
+        for line in txt.read_text().splitlines():
+            cls, *nums = line.split()
+            assert cls == "0" and len(nums) % 2 == 0 and len(nums) >= 6
+            xy = np.array(nums, float).reshape(-1, 2) * (w, h)
+            assert ((xy >= 0) & (xy <= (w, h))).all()
+            pts = np.round((xy - 0.5) * 256).astype(np.int32)  # pixel centres, 8-bit subpixel
+            cv2.fillPoly(theirs, [pts], 1, cv2.LINE_8, 8)
+        inter += int((ours & (theirs > 0)).sum())
+        union += int((ours | (theirs > 0)).sum())
+    assert inter / union >= 0.995
+
+
+def test_cvat_export_is_valid_cvat_xml_and_comes_back_identical(exports, tmp_path):
+    import xmlschema
+
+    schema = xmlschema.XMLSchema(DATA / "cvat-1.1.xsd")
+    xml = exports["cvat"] / "annotations" / "trail.xml"
+    schema.validate(xml)
+    for hand in ("cvat-video-hand.xml", "cvat-images-hand.xml"):
+        schema.validate(DATA / hand)  # the schema takes what CVAT writes ...
+    broken = tmp_path / "broken.xml"  # ... and refuses what it does not
+    broken.write_text(xml.read_text().replace('keyframe="1" ', "", 1))
+    assert not schema.is_valid(broken)
+    for who in ("alice", "bob"):
+        labels = SAMPLE / f"trail.{who}.labels.csv"
+        r = _tuilabel("export", VIDEO, labels, "-o", tmp_path / who, "--format", "cvat")
+        assert r.returncode == 0, r.stderr
+        back = tmp_path / f"{who}.labels.csv"
+        xml = tmp_path / who / "annotations" / "trail.xml"
+        r = _tuilabel("import", xml, "-o", back, "--video", VIDEO)
+        assert r.returncode == 0, r.stderr
+        assert format_labels(read_labels(back)) == format_labels(read_labels(labels))
+
+
+def test_cvat_export_marks_keyframes_and_where_a_path_ends(tmp_path):
+    labels = tmp_path / "trail.t.labels.csv"
+    labels.write_text(
+        "frame,path,point,x,y,source,pid\n"
+        "3,0,0,640,719,manual,0\n3,0,1,650,500,manual,1\n"
+        "4,0,0,641,719,tracked,0\n4,0,1,651,500,tracked,1\n"
+    )
+    r = _tuilabel("export", VIDEO, labels, "-o", tmp_path / "x", "--format", "cvat")
+    assert r.returncode == 0, r.stderr
+    text = (tmp_path / "x" / "annotations" / "trail.xml").read_text()
+    assert '<polyline frame="3" keyframe="1" outside="0"' in text
+    assert '<polyline frame="4" keyframe="0" outside="0"' in text
+    assert '<polyline frame="5" keyframe="1" outside="1"' in text  # the path ends after 4
+
+
+def test_import_cvat_for_video_and_for_images_written_by_hand(tmp_path):
+    out = tmp_path / "v.labels.csv"
+    r = _tuilabel("import", DATA / "cvat-video-hand.xml", "-o", out, "--video", VIDEO)
+    assert r.returncode == 0, r.stderr
+    assert "resampled 1 line(s) of more than 10 points to 10" in r.stdout
+    assert "skipped shapes other than polylines: box 1" in r.stdout
+    got = read_labels(out, (1280, 720))
+    assert sorted(got.frames) == [0, 1]  # frame 2: the track is outside
+    assert got[0].paths[0].points == ((640.0, 719.0), (650.5, 500.25), (660.0, 300.0))
+    assert got[0].paths[0].source == "manual" and got[1].paths[0].source == "tracked"
+    assert len(got[1].paths) == 2 and len(got[1].paths[1]) == 10
+    assert got[1].paths[1].points[0] == (100.0, 719.0) and got[1].paths[1].points[-1] == (
+        210.0,
+        380.0,
+    )
+    out2 = tmp_path / "i.labels.csv"
+    r = _tuilabel("import", DATA / "cvat-images-hand.xml", "-o", out2)
+    assert r.returncode == 0, r.stderr
+    assert "polygon 1" in r.stdout and "CVAT for images 1.1" in r.stdout
+    got = read_labels(out2, (1280, 720))
+    assert sorted(got.frames) == [0, 2] and len(got[2].paths) == 2
+
+
+def test_import_refuses_in_one_line(tmp_path):
+    bad = tmp_path / "late.xml"
+    text = (DATA / "cvat-video-hand.xml").read_text()
+    head = '<polyline frame="1" outside="0" occluded="0" keyframe="1"'
+    bad.write_text(text.replace(head, head.replace('"1"', '"500"', 1)))
+    line = next(i for i, ln in enumerate(bad.read_text().splitlines(), 1) if 'frame="500"' in ln)
+    r = _tuilabel("import", bad, "-o", tmp_path / "x.csv", "--video", VIDEO)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1
+    assert f"late.xml:{line}: frame 500 is outside the video (frames 0..119)" in r.stderr
+    assert not (tmp_path / "x.csv").exists()
+    junk = tmp_path / "junk.xml"
+    junk.write_text("<annotations><track></annotations>")
+    r = _tuilabel("import", junk, "-o", tmp_path / "y.csv")
+    assert r.returncode == 2 and "junk.xml:1: not XML" in r.stderr
+    bomb = tmp_path / "bomb.xml"
+    bomb.write_text('<?xml version="1.0"?><!DOCTYPE a [<!ENTITY b "c">]><annotations/>')
+    r = _tuilabel("import", bomb, "-o", tmp_path / "z.csv")
+    assert r.returncode == 2 and "DOCTYPE" in r.stderr
+    existing = tmp_path / "have.labels.csv"
+    shutil.copy(SAMPLE / "trail.bob.labels.csv", existing)
+    r = _tuilabel("import", DATA / "cvat-video-hand.xml", "-o", existing)
+    assert r.returncode == 2 and "exists" in r.stderr
+    assert existing.read_text() == (SAMPLE / "trail.bob.labels.csv").read_text()
+
+
+def test_exports_resume_without_redoing_work(exports):
+    before = {p: p.stat().st_mtime_ns for p in (exports["yolo"] / "labels").rglob("*.txt")}
+    images = {p: p.stat().st_mtime_ns for p in (exports["coco"] / "images").rglob("*.jpg")}
+    for fmt in ("yolo", "coco"):
+        r = _tuilabel(
+            "export", VIDEO, SAMPLE / "trail.alice.labels.csv", "-o", exports[fmt], "--format", fmt
+        )
+        assert r.returncode == 0, r.stderr
+    assert {p: p.stat().st_mtime_ns for p in before} == before
+    assert {p: p.stat().st_mtime_ns for p in images} == images
+    assert json.loads((exports["coco"] / "annotations.json").read_text())["annotations"]
