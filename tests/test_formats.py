@@ -199,3 +199,24 @@ def test_exports_resume_without_redoing_work(exports):
     assert {p: p.stat().st_mtime_ns for p in before} == before
     assert {p: p.stat().st_mtime_ns for p in images} == images
     assert json.loads((exports["coco"] / "annotations.json").read_text())["annotations"]
+
+
+def test_datumaro_reads_the_cvat_export_as_our_labels(exports):
+    """Datumaro's CVAT importer (a reader we did not write) sees every labeled frame with the
+    same points, keyframe flags and attributes."""
+    pytest.importorskip("datumaro")
+    from datumaro.components.dataset import Dataset
+
+    labels = read_labels(SAMPLE / "trail.alice.labels.csv")
+    ds = Dataset.import_from(str(exports["cvat"] / "annotations" / "trail.xml"), "cvat")
+    seen = {}
+    for item in ds:
+        for a in item.annotations:
+            seen[(item.attributes["frame"], a.attributes["track_id"])] = a
+    assert sorted(f for f, _ in seen) == sorted(labels.frames)
+    for (f, t), a in seen.items():
+        path = labels[f].paths[t]
+        # (Datumaro keeps points to 1/100 px; our file holds 1/1000)
+        assert np.array(a.points).reshape(-1, 2) == pytest.approx(path.xy, abs=0.006)
+        assert a.attributes["keyframe"] == (path.source in ("manual", "copied"))
+        assert a.attributes["pids"] == " ".join(map(str, path.ids))
