@@ -220,3 +220,23 @@ def test_datumaro_reads_the_cvat_export_as_our_labels(exports):
         assert np.array(a.points).reshape(-1, 2) == pytest.approx(path.xy, abs=0.006)
         assert a.attributes["keyframe"] == (path.source in ("manual", "copied"))
         assert a.attributes["pids"] == " ".join(map(str, path.ids))
+
+
+def test_datumaro_and_our_import_agree_on_a_cvat_file_written_by_hand(tmp_path):
+    pytest.importorskip("datumaro")
+    from datumaro.components.dataset import Dataset
+
+    from tuilabel.tools.formats import read_cvat
+
+    ds = Dataset.import_from(str(DATA / "cvat-video-hand.xml"), "cvat")
+    theirs = {
+        (item.attributes["frame"], a.attributes["track_id"]): np.array(a.points).reshape(-1, 2)
+        for item in ds
+        for a in item.annotations
+        if a.type.name == "polyline" and not a.attributes.get("outside")
+    }
+    ours = read_cvat(DATA / "cvat-video-hand.xml", 120, (1280, 720)).labels
+    assert sorted({f for f, _ in theirs}) == sorted(ours.frames)
+    for (f, t), xy in theirs.items():
+        if len(xy) <= 10:  # (we resample longer lines to ten points)
+            assert ours[f].paths[t].xy == pytest.approx(xy, abs=0.006)
