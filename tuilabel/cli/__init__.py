@@ -10,7 +10,7 @@ import sys
 from collections.abc import Sequence
 
 from ..core.errors import TuilabelError
-from . import batch, imports, label, synth, track
+from . import batch, hints, imports, label, synth, track
 from .common import EXIT_BAD_INPUT, EXIT_INTERRUPTED, OneLineParser, Progress
 
 __all__ = ["main", "build_parser", "Progress"]
@@ -30,6 +30,7 @@ def build_parser() -> OneLineParser:
     synth.add_parser(sub)
     batch.add_parsers(sub)
     imports.add_parser(sub)
+    hints.add_parser(sub)
     return parser
 
 
