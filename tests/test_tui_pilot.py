@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from tui_helpers import sample_copy, wait_idle
+from tui_helpers import sample_copy, wait_hints, wait_idle
 
 from tuilabel.core.errors import LabelFileError, LabelLockedError
 from tuilabel.core.labels import read_labels
@@ -66,7 +66,10 @@ async def test_full_session(video, tmp_path):
         assert s.labels[6].paths[0].source == "tracked"
         await pilot.press("u")
         assert s.labels[12].paths[0].points[2] == pytest.approx(before)
-        # Tag issues: curves (first) and motion blur (third), and a note.
+        # Tag issues: curves (first) and motion blur (third), and a note; the frames'
+        # suggestions (glare, bright spots: the sample's sun) come pre-ticked and are kept.
+        await wait_hints(pilot)
+        assert app.session.suggested == ("glare", "bright_spots")
         await pilot.press("i")
         await pilot.pause()
         await pilot.press("space", "down", "down", "space", "tab")
@@ -81,7 +84,8 @@ async def test_full_session(video, tmp_path):
     assert not journal_path(tmp_path / "trail.tester.labels.csv").exists()
     row = read_schema(tmp_path / "schema.csv")[0]
     assert (row.annotator, row.video, row.frames) == ("tester", "trail.mp4", 120)
-    assert row.issues == ("curves", "motion_blur") and row.notes == "muddy"
+    assert row.issues == ("curves", "glare", "motion_blur", "bright_spots")
+    assert row.notes == "muddy"
     assert row.labeled_frames == len(labels) and row.active_seconds >= 0
 
 

@@ -30,3 +30,19 @@ async def wait_idle(pilot, screen, timeout: float = 20.0) -> None:
 
 def workers_running(screen) -> bool:
     return any(w.group == "track" and not w.is_finished for w in screen.workers)
+
+
+async def wait_hints(pilot, timeout: float = 30.0) -> None:
+    """Wait until the background frame-hints passes (a video's, the video list's) are done."""
+    waited = 0.0
+    await pilot.pause()
+    while any(
+        w.group in ("hints", "suggest") and not w.is_finished
+        for screen in pilot.app.screen_stack
+        for w in screen.workers
+    ):
+        await pilot.pause(0.05)
+        waited += 0.05
+        if waited > timeout:
+            pytest.fail(f"frame hints still running after {timeout} s")
+    await pilot.pause()

@@ -78,6 +78,41 @@ class LabelScreen(Screen):
     def on_mount(self) -> None:
         self.refresh_all()
         self.prefetch()
+        self.find_hints()
+
+    @work(thread=True, exclusive=True, group="hints")
+    def find_hints(self) -> None:
+        """The frame hints, in the background on a decoder of its own (the labeler's frames
+        are not touched); cached by the app for the video list."""
+        from ..core.frames import open_frames
+        from ..core.hints import video_hints
+
+        s = self.session
+        worker = get_current_worker()
+        cached = (
+            self.app.hint_cache.get(str(s.source.path)) if hasattr(self.app, "hint_cache") else None
+        )
+        if cached is None:
+            try:
+                with open_frames(s.source.path, cache_bytes=0) as src:
+                    cached = video_hints(src, cancel=lambda: worker.is_cancelled)
+            except TuilabelError:
+                return
+            if worker.is_cancelled:
+                return
+        self.app.call_from_thread(self._hints_done, cached)
+
+    def _hints_done(self, hints) -> None:
+        from ..core.hints import suggested_issues
+
+        if hasattr(self.app, "hint_cache"):
+            self.app.hint_cache[str(self.session.source.path)] = hints
+            self.app.suggested_cache[str(self.session.source.path)] = tuple(suggested_issues(hints))
+        had = self.session.last_message
+        self.session.set_hints(hints)
+        if had:  # the person's last action speaks first; the panel shows the suggestion
+            self.session.last_message = had
+        self.update_status()
 
     # ------------------------------------------------------------------ display
 
@@ -104,6 +139,9 @@ class LabelScreen(Screen):
             f"width {s.shape.max_width:.0f} | blend {'on' if s.settings.blend else 'off'} | "
             f"{s.annotator} {_fmt_time(s.timer.total)}"
         )
+        flags = s.hints.get(s.frame)
+        if flags:
+            text += " | " + ", ".join(ISSUES.get(k, k).lower() for k in flags)
         if s.last_message:
             text += f" | {s.last_message}"
         self.query_one(StatusBar).update(text)
@@ -124,6 +162,8 @@ class LabelScreen(Screen):
             lines += ["", f"[yellow]stopped here:[/] {escape(stop.describe())}"]
         if s.schema_row.issues:
             lines += ["", "issues: " + ", ".join(ISSUES[i] for i in s.schema_row.issues)]
+        if s.suggested and not s.suggestions_reviewed:
+            lines += ["", "[dim]suggested: " + ", ".join(ISSUES[i] for i in s.suggested) + "[/]"]
         self.query_one("#info", Static).update("\n".join(lines))
 
     # ------------------------------------------------------------------ helpers
@@ -248,6 +288,8 @@ class LabelScreen(Screen):
         f = self.session.next_attention(d)
         if f is not None:
             self.go(f)
+            self.session.last_message = self.session.attention_reason(f)
+            self.update_status()
         else:
             self.update_status()
 
@@ -317,12 +359,12 @@ class LabelScreen(Screen):
                     self.session.toggle_issue(key, key in issues)
                 self.session.set_notes(notes)
                 self.session.save_schema()
+                self.session.suggestions_reviewed = True
                 self.session.last_message = "issues saved"
             self.update_status()
 
-        self.app.push_screen(
-            IssuesScreen(self.session.schema_row.issues, self.session.schema_row.notes), done
-        )
+        ticked, suggested = self.session.issues_to_show()
+        self.app.push_screen(IssuesScreen(ticked, self.session.schema_row.notes, suggested), done)
 
     def action_help(self) -> None:
         self.app.push_screen(HelpScreen())
@@ -472,17 +514,26 @@ class IssuesScreen(ModalScreen[tuple[list[str], str] | None]):
     """
     BINDINGS = [Binding("escape", "close", "save and close"), Binding("ctrl+s", "close", "save")]
 
-    def __init__(self, issues: tuple[str, ...], notes: str) -> None:
+    def __init__(
+        self, issues: tuple[str, ...], notes: str, suggested: tuple[str, ...] = ()
+    ) -> None:
         super().__init__()
         self.issues = issues
         self.notes = notes
+        self.suggested = suggested
 
     def compose(self) -> ComposeResult:
         with Vertical():
             yield Label("Issues met in this video (space toggles, tab to notes, esc saves)")
+            if self.suggested:
+                yield Label("(suggested: what the frames show; keep or clear them)")
             yield SelectionList[str](
-                *[(name, key, key in self.issues) for key, name in ISSUES.items()]
-            )
+                *[
+                    (name + (" (suggested)" if key in self.suggested else ""), key,
+                     key in self.issues)
+                    for key, name in ISSUES.items()
+                ]
+            )  # fmt: skip
             yield Input(value=self.notes, placeholder="notes")
 
     def action_close(self) -> None:
@@ -572,16 +623,50 @@ class VideoListScreen(Screen):
         room = max(12, self.size.width - 60)
         width = min(room, max([len("video")] + [len(e.path.name) for e in entries]))
         table.add_column("video", width=width)
-        table.add_columns("frames", "labeled", "active", "issues")
+        table.add_columns("frames", "labeled", "active", "issues", "suggested")
+        suggested = getattr(self.app, "suggested_cache", {})
         for e in entries:
+            sug = suggested.get(str(e.path))
             table.add_row(  # names and errors as plain text, never markup
                 Text(middle_cut(e.path.name, width)),
                 str(e.frames) if e.frames else "?",
                 f"{e.labeled:.0%}" if not e.error else Text(e.error[:40]),
                 _fmt_time(e.active),
                 ", ".join(e.issues),
+                "…" if sug is None else ", ".join(sug),
                 key=str(e.path),
             )
+        self.find_suggestions([e.path for e in entries if str(e.path) not in suggested])
+
+    @work(thread=True, exclusive=True, group="suggest")
+    def find_suggestions(self, videos: list[Path]) -> None:
+        """The issues each video's frames suggest, one video after another, in the
+        background; each shows in the table when found."""
+        from ..core.frames import open_frames
+        from ..core.hints import suggested_issues, video_hints
+
+        worker = get_current_worker()
+        for v in videos:
+            if worker.is_cancelled:
+                return
+            try:
+                with open_frames(v, cache_bytes=0) as src:
+                    hints = video_hints(src, cancel=lambda: worker.is_cancelled)
+            except TuilabelError:
+                continue
+            if worker.is_cancelled:
+                return
+            self.app.call_from_thread(self._suggested, v, hints, tuple(suggested_issues(hints)))
+
+    def _suggested(self, video: Path, hints, issues: tuple[str, ...]) -> None:
+        self.app.hint_cache[str(video)] = hints
+        self.app.suggested_cache[str(video)] = issues
+        table = self.query_one(DataTable)
+        try:
+            col = table.ordered_columns[-1].key
+            table.update_cell(str(video), col, ", ".join(issues), update_width=True)
+        except Exception:  # the table was rebuilt meanwhile: the next reload shows it
+            pass
 
     @on(DataTable.RowSelected)
     def open_video(self, event: DataTable.RowSelected) -> None:

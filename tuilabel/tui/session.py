@@ -24,7 +24,7 @@ from ..core.frames import FrameSource, VideoInfo
 from ..core.geometry import PathShape, extend_line, nearest_segment
 from ..core.labels import MAX_POINTS, FrameLabel, Labels, PathLabel, copy_previous
 from ..core.lk import TrackConfig
-from ..core.schema import SchemaRow, find_row, read_schema, schema_path, update_schema
+from ..core.schema import ISSUES, SchemaRow, find_row, read_schema, schema_path, update_schema
 from ..core.store import LabelStore
 from ..core.track import BlendResult, StopEvent, TrackGeometry, TrackRun
 
@@ -156,6 +156,10 @@ class Session:
         self.geom = TrackGeometry.for_size((w, h), config=self.config)
         self.last_velocity: tuple[int, dict] | None = None
         self.last_run: tuple[int, int] | None = None  # (start, last frame) of the last 't'
+        #: Frame hints (core.hints), once the background pass is done: frame -> flags.
+        self.hints: dict[int, tuple[str, ...]] = {}
+        self.suggested: tuple[str, ...] = ()  # issues the frames suggest for this video
+        self.suggestions_reviewed = False  # the issues panel was closed since they came
         if self.labels.frames:
             self.frame = min(self.labels.frames)
 
@@ -365,11 +369,49 @@ class Session:
         self.frame = f
 
     def attention_frames(self) -> list[int]:
-        """Frames needing a look: where tracking stopped, and the first frame of each gap
-        (an unlabeled frame right after a labeled one)."""
+        """Frames needing a look: where tracking stopped, the first frame of each gap (an
+        unlabeled frame right after a labeled one), and the first frame of each run of
+        frames the hints flag (glare, motion blur, bright spots)."""
         labeled = self.labels.frames
         gaps = [f + 1 for f in labeled if f + 1 < self.info.frame_count and f + 1 not in labeled]
-        return sorted(set(gaps) | {f for f in self.stops if f < self.info.frame_count})
+        flagged = [f for f, fl in self.hints.items() if fl and not self.hints.get(f - 1)]
+        stops = {f for f in self.stops if f < self.info.frame_count}
+        return sorted(set(gaps) | stops | set(flagged))
+
+    def attention_reason(self, f: int) -> str:
+        """Why frame ``f`` is an attention frame, in a few words."""
+        why = []
+        if f in self.stops:
+            why.append("tracking stopped: " + self.stops[f].describe())
+        if f not in self.labels and f - 1 in self.labels:
+            why.append("unlabeled after a labeled frame")
+        flags = self.hints.get(f, ())
+        if flags:
+            run = f
+            while self.hints.get(run + 1):
+                run += 1
+            names = ", ".join(ISSUES.get(k, k).lower() for k in flags)
+            span = f" (frames {f}..{run})" if run > f else ""
+            why.append(f"the frame shows {names}{span}")
+        return "; ".join(why)
+
+    def set_hints(self, hints) -> None:
+        """The background hints pass is done: flags by frame, and suggested issues."""
+        from ..core.hints import suggested_issues
+
+        self.hints = {h.frame: h.flags for h in hints if h.flags}
+        self.suggested = tuple(suggested_issues(hints))
+        if self.suggested:
+            names = ", ".join(ISSUES[k].lower() for k in self.suggested)
+            self.last_message = f"the frames suggest: {names} (i reviews the issues)"
+
+    def issues_to_show(self) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """(ticked, suggested) for the issues panel: the saved issues, and the frames'
+        suggestions pre-ticked until the annotator has closed the panel once with them."""
+        ticked = tuple(self.schema_row.issues)
+        if self.suggested and not self.suggestions_reviewed and not ticked:
+            ticked = tuple(k for k in ISSUES if k in self.suggested)
+        return ticked, self.suggested
 
     def next_attention(self, direction: int) -> int | None:
         """The next (direction 1) or previous (-1) frame needing attention, or None."""
