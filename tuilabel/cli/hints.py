@@ -8,6 +8,8 @@ import io
 import sys
 from pathlib import Path
 
+from ..core.errors import OutputError
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -33,6 +35,8 @@ def cmd_hints(args: argparse.Namespace) -> int:
     from .common import EXIT_INTERRUPTED, Interrupt, Progress, check_outputs, write_output
 
     if args.out is not None:
+        if args.out.is_dir():
+            raise OutputError(f"{args.out}: is a folder; -o names the CSV file to write")
         check_outputs([args.out], [args.video])
     with open_frames(args.video) as src, Interrupt() as interrupted:
         hints = video_hints(src, Progress("frames"), interrupted)

@@ -462,12 +462,13 @@ def read_text_file(p: Path, what: str) -> str:
         raise LabelFileError(f"{p}: permission denied") from None
     except OSError as e:
         raise LabelFileError(f"{p}: cannot read ({e.strerror or e})") from None
+    kind = "text XML file" if "XML" in what else "text CSV file"
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as e:
-        raise LabelFileError(f"{p}: not a text CSV file (byte {e.start} is not UTF-8)") from None
+        raise LabelFileError(f"{p}: not a {kind} (byte {e.start} is not UTF-8)") from None
     if "\x00" in text:
-        raise LabelFileError(f"{p}: not a text CSV file (contains NUL bytes)")
+        raise LabelFileError(f"{p}: not a {kind} (contains NUL bytes)")
     return text
 
 
