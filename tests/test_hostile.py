@@ -186,6 +186,36 @@ def _cases() -> list[Case]:
         ),  # fmt: skip
         Case(("stats", "{d}/schema.csv", "-o", "{d}/schema.csv"), "is also an input"),
     ]
+    # The formats: export --format, import of CVAT XML, hints.
+    hand = (Path(__file__).resolve().parent / "data" / "cvat-video-hand.xml").read_bytes()
+    cases += [
+        Case(("export", v, a, "-o", "{d}/ds", "--format", "png"), "--format: invalid choice"),
+        Case(("export", v, a, "-o", a, "--format", "cvat"), "is also an input"),
+        Case(("import", "{d}/none.xml", "-o", "{d}/x.csv"), "no such CVAT XML file"),
+        Case(("import", v, "-o", "{d}/x.csv"), "not a text XML file"),
+        Case(("import", "{d}", "-o", "{d}/x.csv"), "is a folder, expected a CVAT XML file"),
+        Case(("import", "{d}/c.xml", "-o", "{d}/x.csv"), "c.xml:1: not XML",
+             (("c.xml", b"<annotations><track></annotations>"),)),
+        Case(("import", "{d}/c.xml", "-o", "{d}/x.csv"), "not CVAT XML (the root is <a>",
+             (("c.xml", b"<a/>"),)),
+        Case(("import", "{d}/c.xml", "-o", "{d}/x.csv"), "a DOCTYPE is not CVAT XML",
+             (("c.xml", b'<!DOCTYPE a [<!ENTITY b "c">]><annotations/>'),)),
+        Case(("import", "{d}/c.xml", "-o", "{d}/x.csv", "--video", v),
+             "frame 500 is outside the video",
+             (("c.xml", hand.replace(b'frame="1" outside="0" occluded="0" keyframe="1"',
+                                     b'frame="500" outside="0" occluded="0" keyframe="1"', 1)),)),
+        Case(("import", "{d}/c.xml", "-o", "{d}/x.csv", "--video", v),
+             "point (2000, 719) lies outside the 1280x720 frame",
+             (("c.xml", hand.replace(b"640.00,719.00", b"2000,719", 1)),)),
+        Case(("import", "{d}/c.xml", "-o", "{d}/x.csv"), "points 'a,b' are not x,y",
+             (("c.xml", hand.replace(b'points="640.00,719.00;650.50,500.25;660.00,300.00"',
+                                     b'points="a,b"', 1)),)),
+        Case(("import", "{d}/c.xml", "-o", a), "exists; tuilabel import writes only new",
+             (("c.xml", hand),)),
+        Case(("hints", "{d}/none.mp4"), "no such file or folder"),
+        Case(("hints", v, "-o", v), "is also an input"),
+        Case(("hints", v, "-o", "{d}"), "is a folder; -o names the CSV file"),
+    ]  # fmt: skip
     # Schema files and knee tables.
     sh = b"annotator,video,frames,labeled_frames,keyframes,active_seconds,issues,notes\n"
     for row, msg in [
