@@ -7,15 +7,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
-
-from ..core.errors import TuilabelError
 from ..core.labels import FrameLabel, Labels, PathLabel, atomic_write_text, format_labels
+from ..core.videowriter import VideoOut
 from .walk import TrailWalk, WalkSpec
 
-#: The codec of the videos we write: MPEG-4 Part 2 ("mp4v"), which every OpenCV build
-#: (opencv-python-headless included) both writes and reads; H.264 encoders are not bundled.
-FOURCC = "mp4v"
 #: Default bit rate (bits/s): about a phone's for 720p; the encoder's own default is ~36 Mbit/s.
 DEFAULT_BITRATE = 12_000_000
 CAMERA_COLUMNS = "frame,time_s,x_m,height_m,z_m,yaw_deg,pitch_deg,roll_deg,glare,blur_px"
@@ -72,23 +67,11 @@ def write_walk(
     name = name or f"walk-{spec.seed}"
     files = walk_files(out, name)
     walk = TrailWalk(spec)
-    tmp = files.video.with_name(f".{files.video.stem}.partial.mp4")
-    params = []
-    if bitrate and hasattr(cv2, "VIDEOWRITER_PROP_BITRATE"):
-        params = [cv2.VIDEOWRITER_PROP_BITRATE, int(bitrate)]
-    writer = cv2.VideoWriter(
-        str(tmp), cv2.CAP_FFMPEG, cv2.VideoWriter_fourcc(*FOURCC), spec.fps, spec.size_wh, params
-    )
-    if not writer.isOpened():
-        raise TuilabelError(f"{tmp}: OpenCV cannot write {FOURCC} video here")
-    try:
+    with VideoOut(files.video, spec.fps, spec.size_wh, bitrate) as video:
         for k in range(spec.n_frames):
-            writer.write(walk.frame(k))
+            video.write(walk.frame(k))
             if progress is not None:
                 progress(k + 1, spec.n_frames)
-    finally:
-        writer.release()
-    tmp.replace(files.video)
     atomic_write_text(files.truth, format_labels(truth_labels(walk)))
     atomic_write_text(files.camera, camera_csv(walk))
     return files

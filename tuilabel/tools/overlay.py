@@ -8,12 +8,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..core.errors import TuilabelError
 from ..core.frames import open_frames
 from ..core.geometry import PathShape, rasterize
 from ..core.labels import Labels
 from ..core.store import load_labels
-from ..synth.writer import FOURCC
+from ..core.videowriter import VideoOut
 
 RED = np.array([40, 40, 230], np.float32)  # BGR
 BLUE = np.array([230, 90, 30], np.float32)
@@ -63,28 +62,18 @@ def render_overlay(
         lb = load_labels(b, size)[0] if b is not None else None
         shape = PathShape.for_size(size, max_width=width)
         n = src.info.frame_count
-        writer = None
-        tmp = None
         if frames_dir is not None:
             frames_dir.mkdir(parents=True, exist_ok=True)
-        else:
-            assert out is not None
-            tmp = out.with_name(f".{out.stem}.partial{out.suffix or '.mp4'}")
-            writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*FOURCC), src.info.fps, size)
-            if not writer.isOpened():
-                raise TuilabelError(f"{out}: cannot write a {FOURCC} video here")
-        try:
             for k in range(n):
                 img = draw_frame(src.read(k), k, shape, la, lb)
-                if writer is not None:
-                    writer.write(img)
-                else:
-                    cv2.imwrite(str(frames_dir / f"{k:06d}.png"), img)
+                cv2.imwrite(str(frames_dir / f"{k:06d}.png"), img)
                 if progress is not None:
                     progress(k + 1, n)
-        finally:
-            if writer is not None:
-                writer.release()
-        if tmp is not None:
-            tmp.replace(out)
+        else:
+            assert out is not None
+            with VideoOut(out, src.info.fps, size) as video:
+                for k in range(n):
+                    video.write(draw_frame(src.read(k), k, shape, la, lb))
+                    if progress is not None:
+                        progress(k + 1, n)
     return n
