@@ -254,3 +254,24 @@ def test_a_file_with_bad_rows_is_named_then_opened_without_them_when_asked(tmp_p
     assert side[0] == "file_line,why,frame,path,point,x,y,source,pid"
     assert side[1].startswith("4,") and side[1].endswith(",5,0,0,-245.6,179,tracked,100")
     assert side[2] == "6,x 'oops' is not a number,7,0,0,oops,170,manual,0"
+
+
+def test_keys_typed_fast_after_go_to_are_not_lost(tmp_path):
+    """'g 50 enter e e' typed 20 ms apart: the two points land on frame 50 (with the go-to
+    dialog of old, the keys after enter went to the closing dialog and were lost)."""
+    video = sample_copy(tmp_path)
+    t = Tmux(f"tuilabel-fast-{os.getpid()}", _cmd(video), tmp_path)
+    try:
+        t.wait_for("frame 0/119")
+        for k in ("g", "5", "0", "Enter", "e", "e"):
+            subprocess.run(["tmux", "send-keys", "-t", t.name, k], check=True)
+            time.sleep(0.02)
+        t.wait_for("frame 50/119")
+        t.wait_for("1:   ")  # the second point, in the side panel
+        assert "[manual]" in t.screen()
+        t.keys("q")
+        _wait_gone(t)
+    finally:
+        t.kill()
+    labels = read_labels(tmp_path / "trail.e2e.labels.csv")
+    assert sorted(labels.frames) == [50] and len(labels[50].paths[0]) == 2

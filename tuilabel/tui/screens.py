@@ -1,4 +1,4 @@
-"""The labeler's screens: labeling, help, go-to-frame, issues, the video list."""
+"""The labeler's screens: labeling (with its go-to-frame prompt), help, issues, the video list."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rich.text import Text
-from textual import on, work
+from textual import events, on, work
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
@@ -63,6 +63,7 @@ class LabelScreen(Screen):
         self._play_t0 = 0.0
         self._play_f0 = 0
         self._play_end: int | None = None  # a review plays up to here
+        self._goto: str | None = None  # digits typed after 'g', while going to a frame
 
     def compose(self) -> ComposeResult:
         self.view = FrameView(self.session, self.style_cache, id="frame")
@@ -294,13 +295,42 @@ class LabelScreen(Screen):
             self.update_status()
 
     def action_goto(self) -> None:
+        """Go to a frame typed in the status line (digits, enter; esc cancels): no dialog,
+        so the keys typed right after enter are the labeler's, however fast."""
         self._key()
+        self._goto = ""
+        self._goto_prompt()
 
-        def done(value: int | None) -> None:
-            if value is not None:
-                self.go(value)
+    def _goto_prompt(self) -> None:
+        n = self.session.info.frame_count
+        self.session.last_message = (
+            f"go to frame (0..{n - 1}): {self._goto}_  (enter goes, esc cancels)"
+        )
+        self.update_status()
 
-        self.app.push_screen(GotoScreen(self.session.info.frame_count), done)
+    def on_key(self, event: events.Key) -> None:
+        if self._goto is None:
+            return
+        event.stop()
+        event.prevent_default()
+        if event.character is not None and event.character.isdigit():
+            if len(self._goto) < 10:
+                self._goto += event.character
+            self._goto_prompt()
+        elif event.key == "backspace":
+            self._goto = self._goto[:-1]
+            self._goto_prompt()
+        elif event.key == "enter":
+            typed, self._goto = self._goto, None
+            self.session.last_message = ""
+            if typed:
+                self.go(min(int(typed), self.session.info.frame_count - 1))
+            else:
+                self.update_status()
+        elif event.key == "escape":
+            self._goto = None
+            self.session.last_message = "go to: cancelled"
+            self.update_status()
 
     def action_play(self) -> None:
         self._key()
@@ -480,28 +510,6 @@ class LabelScreen(Screen):
                 s.source.read(f)
             except TuilabelError:
                 return
-
-
-class GotoScreen(ModalScreen[int | None]):
-    DEFAULT_CSS = "GotoScreen { align: center middle; } GotoScreen Input { width: 40; }"
-    BINDINGS = [Binding("escape", "cancel", "cancel")]
-
-    def __init__(self, n_frames: int) -> None:
-        super().__init__()
-        self.n_frames = n_frames
-
-    def compose(self) -> ComposeResult:
-        yield Input(placeholder=f"go to frame (0..{self.n_frames - 1})", type="integer")
-
-    @on(Input.Submitted)
-    def submitted(self, event: Input.Submitted) -> None:
-        try:
-            self.dismiss(int(event.value))
-        except ValueError:
-            self.dismiss(None)
-
-    def action_cancel(self) -> None:
-        self.dismiss(None)
 
 
 class IssuesScreen(ModalScreen[tuple[list[str], str] | None]):
