@@ -328,3 +328,20 @@ def test_any_labeling_sequence_leaves_files_our_reader_reads(ops, motion, tracke
         assert _same_labels(read_labels(path, SEQ_SIZE), s.labels, atol=6e-4)
     finally:
         store.close()
+
+
+# --------------------------------------------------------------------------- CVAT round trip
+
+
+@FUZZ
+@given(labels_strategy)
+def test_cvat_export_reads_back_as_the_same_labels(labels):
+    """Any label file, exported as CVAT for video 1.1 and imported again, is the same labels
+    (points to the file's 1/1000 px, ids, sources, widths, frames)."""
+    from tuilabel.tools.formats import cvat_video_xml, read_cvat
+
+    n = max(labels.frames, default=0) + 1
+    f = _tmp() / "v.xml"
+    f.write_text(cvat_video_xml(labels, "v", n, SIZE))
+    back = read_cvat(f, n, SIZE).labels
+    assert _same_labels(back, labels, atol=6e-4)

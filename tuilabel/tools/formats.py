@@ -270,10 +270,12 @@ def _parse_xml(text: str, name: str) -> _Node:
     parser.StartElementHandler = start
     parser.EndElementHandler = end
     parser.CharacterDataHandler = chars
-    # No DTDs: nothing in a CVAT file needs one, and entity tricks are refused.
-    parser.StartDoctypeDeclHandler = lambda *a: (_ for _ in ()).throw(
-        LabelFileError(f"{name}:{parser.CurrentLineNumber}: a DOCTYPE is not CVAT XML")
-    )
+
+    def doctype(*_):
+        # No DTDs: nothing in a CVAT file needs one, and entity tricks are refused.
+        raise LabelFileError(f"{name}:{parser.CurrentLineNumber}: a DOCTYPE is not CVAT XML")
+
+    parser.StartDoctypeDeclHandler = doctype
     try:
         parser.Parse(text, True)
     except xml.parsers.expat.ExpatError as e:
