@@ -166,6 +166,9 @@ async def test_project_mode_lists_videos_and_survives_a_broken_one(tmp_path):
         await pilot.pause()
         table = app.screen.query_one("DataTable")
         assert table.row_count == 2
+        await wait_hints(pilot)  # the video list's suggestions, found in the background
+        suggested = [table.get_row_at(i)[-1] for i in range(2)]
+        assert suggested == ["?", "glare, bright_spots"]  # broken.mp4, trail.mp4
         await pilot.press("enter")  # broken.mp4 sorts first: an error, not a crash
         await pilot.pause()
         assert app.session is None

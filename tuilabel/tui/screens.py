@@ -622,6 +622,10 @@ class VideoListScreen(Screen):
     def on_screen_resume(self) -> None:
         self.action_reload()
 
+    def on_screen_suspend(self) -> None:
+        # A video is open: its labeler gets the CPU; the reload on return goes on.
+        self.workers.cancel_group(self, "suggest")
+
     def action_reload(self) -> None:
         table = self.query_one(DataTable)
         table.clear(columns=True)
@@ -661,18 +665,21 @@ class VideoListScreen(Screen):
                 with open_frames(v, cache_bytes=0) as src:
                     hints = video_hints(src, cancel=lambda: worker.is_cancelled)
             except TuilabelError:
+                self.app.call_from_thread(self._suggested, v, None, None)
                 continue
             if worker.is_cancelled:
                 return
             self.app.call_from_thread(self._suggested, v, hints, tuple(suggested_issues(hints)))
 
-    def _suggested(self, video: Path, hints, issues: tuple[str, ...]) -> None:
-        self.app.hint_cache[str(video)] = hints
-        self.app.suggested_cache[str(video)] = issues
+    def _suggested(self, video: Path, hints, issues: tuple[str, ...] | None) -> None:
+        if hints is not None:  # (None: the video does not open; its error shows already)
+            self.app.hint_cache[str(video)] = hints
+            self.app.suggested_cache[str(video)] = issues
         table = self.query_one(DataTable)
         try:
             col = table.ordered_columns[-1].key
-            table.update_cell(str(video), col, ", ".join(issues), update_width=True)
+            text = "?" if issues is None else ", ".join(issues)
+            table.update_cell(str(video), col, text, update_width=True)
         except Exception:  # the table was rebuilt meanwhile: the next reload shows it
             pass
 
