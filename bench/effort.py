@@ -68,25 +68,32 @@ def run(seconds: float, seeds: list[int], size: tuple[int, int]) -> list[dict]:
                 walk = TrailWalk(spec)
                 dense = walk.dense_truth()
                 with open_frames(files.video) as src:
-                    for name, cfg in CONFIGS.items():
-                        t = time.perf_counter()
-                        ann = SimulatedAnnotator(Habits(seed=seed), cfg, dense)
-                        labels, eff = ann.label(src, truth)
-                        q = compare_with_truth(labels, truth, size, dense)
-                        rows.append(
-                            dict(
-                                trouble=trouble,
-                                seed=seed,
-                                config=name,
-                                frames=eff.frames,
-                                keyframes=eff.keyframes,
-                                moved=eff.points_moved,
-                                keys=eff.keystrokes,
-                                by_kind=eff.by_kind,
-                                seconds=time.perf_counter() - t,
-                                **q,
-                            )
-                        )
+                    rows += label_with_each_tracker(src, truth, dense, trouble, seed)
+    return rows
+
+
+def label_with_each_tracker(src, truth, dense, trouble: str, seed: int) -> list[dict]:
+    """The simulated annotator labels ``src`` once per tracker configuration."""
+    rows = []
+    for name, cfg in CONFIGS.items():
+        t = time.perf_counter()
+        ann = SimulatedAnnotator(Habits(seed=seed), cfg, dense)
+        labels, eff = ann.label(src, truth)
+        q = compare_with_truth(labels, truth, src.info.size_wh, dense)
+        rows.append(
+            dict(
+                trouble=trouble,
+                seed=seed,
+                config=name,
+                frames=eff.frames,
+                keyframes=eff.keyframes,
+                moved=eff.points_moved,
+                keys=eff.keystrokes,
+                by_kind=eff.by_kind,
+                seconds=time.perf_counter() - t,
+                **q,
+            )
+        )
     return rows
 
 
@@ -129,27 +136,8 @@ def run_real(walks: Path, seeds: list[int]) -> list[dict]:
         dense_s = {f - first: v for f, v in dense.items()}
         with open_frames(walks / f"{name}.mp4") as video:
             src = FrameSpan(video, first, last)
-            size = src.info.size_wh
             for seed in seeds:
-                for cname, cfg in CONFIGS.items():
-                    t = time.perf_counter()
-                    ann = SimulatedAnnotator(Habits(seed=seed), cfg, dense_s)
-                    labels, eff = ann.label(src, shifted)
-                    q = compare_with_truth(labels, shifted, size, dense_s)
-                    rows.append(
-                        dict(
-                            trouble=name,
-                            seed=seed,
-                            config=cname,
-                            frames=eff.frames,
-                            keyframes=eff.keyframes,
-                            moved=eff.points_moved,
-                            keys=eff.keystrokes,
-                            by_kind=eff.by_kind,
-                            seconds=time.perf_counter() - t,
-                            **q,
-                        )
-                    )
+                rows += label_with_each_tracker(src, shifted, dense_s, name, seed)
     return rows
 
 
