@@ -203,7 +203,9 @@ def test_exports_resume_without_redoing_work(exports):
 
 def test_datumaro_reads_the_cvat_export_as_our_labels(exports):
     """Datumaro's CVAT importer (a reader we did not write) sees every labeled frame with the
-    same points, keyframe flags and attributes."""
+    same points, keyframe flags and attributes. (Datumaro is not in the test extras: it pins
+    opencv-python-headless below 5, which would test another OpenCV than users get; where it
+    is installed, this runs. The XML schema test runs everywhere.)"""
     pytest.importorskip("datumaro")
     from datumaro.components.dataset import Dataset
 
