@@ -279,6 +279,14 @@ def frame_box(size_wh: tuple[int, int]) -> tuple[float, float, float, float]:
     return -mx, w - 1 + mx, -my, h - 1 + my
 
 
+def inside_frame(xy: np.ndarray, size_wh: tuple[int, int]) -> np.ndarray:
+    """Which of the points ``xy`` (N, 2) lie where the reader takes them (:func:`frame_box`);
+    NaN fails every comparison, so it is outside."""
+    x0, x1, y0, y1 = frame_box(size_wh)
+    xy = np.asarray(xy, float).reshape(-1, 2)
+    return (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
+
+
 def _outside_text(x: float, y: float, size_wh: tuple[int, int]) -> str:
     return f"({_fmt(x)}, {_fmt(y)}) lies outside the {size_wh[0]}x{size_wh[1]} frame"
 
@@ -291,12 +299,10 @@ def unreadable_rows(labels: Labels, size_wh: tuple[int, int] | None) -> list[str
     out: list[str] = []
     if size_wh is None:
         return out
-    x0, x1, y0, y1 = frame_box(size_wh)
     for f in sorted(labels.frames):
         for p_idx, path in enumerate(labels.frames[f].paths):
             xy = path.xy
-            ok = (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
-            for i in np.flatnonzero(~ok):  # NaN fails every comparison: refused too
+            for i in np.flatnonzero(~inside_frame(xy, size_wh)):
                 out.append(f"frame {f} path {p_idx} point {i}: {_outside_text(*xy[i], size_wh)}")
                 if len(out) >= MAX_REPORTED_ERRORS:
                     return out

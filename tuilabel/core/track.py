@@ -21,7 +21,7 @@ from .errors import FrameDecodeError, TrackingError
 from .frames import FrameSource
 from .geometry import REF_HORIZON, REF_SIZE_WH, arc_fractions, line_folds, point_at_fraction
 from .ground import GroundState, ground_step
-from .labels import MAX_POINTS, FrameLabel, Labels, PathLabel, frame_box
+from .labels import MAX_POINTS, FrameLabel, Labels, PathLabel, inside_frame
 from .lk import Patches, Pyramid, TrackConfig, lk_track_fb
 
 __all__ = ["TrackConfig", "TrackGeometry", "propagate", "backward_blend", "blend_tracks"]
@@ -270,11 +270,11 @@ class TrackRun:
         """:attr:`held` as (path, pid, first frame, last frame) runs of consecutive frames."""
         out: list[list[int]] = []
         for f, p, pid in sorted(self.held, key=lambda h: (h[1], h[2], h[0])):
-            if out and out[-1][:2] == [p, pid] and abs(f - out[-1][3]) == 1:
+            if out and out[-1][:2] == [p, pid] and f == out[-1][3] + 1:
                 out[-1][3] = f
             else:
                 out.append([p, pid, f, f])
-        return [(p, pid, min(a, b), max(a, b)) for p, pid, a, b in out]
+        return [(p, pid, a, b) for p, pid, a, b in out]
 
     @property
     def last_frame(self) -> int:
@@ -451,7 +451,7 @@ def propagate(
                 run.dropped.append((f, p_idx, r_ids[0], "anchor"))
                 r_xy, r_ids = r_xy[1:], r_ids[1:]
                 anchored[p_idx] = False
-            inside = _inside(r_xy, geom.size_wh)
+            inside = inside_frame(r_xy, geom.size_wh)
             if not inside.all():
                 # Whatever the rules made of it, a point the reader would refuse is not kept.
                 run.dropped.extend(
@@ -486,12 +486,6 @@ def propagate(
     if last_vel is not None:
         run.velocity = dict(zip(last_keys, last_vel, strict=True))
     return run
-
-
-def _inside(xy: np.ndarray, size_wh: tuple[int, int]) -> np.ndarray:
-    """Which points lie where the label reader accepts them (:func:`labels.frame_box`)."""
-    x0, x1, y0, y1 = frame_box(size_wh)
-    return (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
 
 
 ANCHOR_TOLERANCE = 2.0  # px above the bottom row where a first point counts as on it

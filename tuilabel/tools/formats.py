@@ -34,7 +34,7 @@ from ..core.labels import (
     FrameLabel,
     Labels,
     PathLabel,
-    frame_box,
+    inside_frame,
     read_text_file,
 )
 from ..core.values import show
@@ -399,8 +399,7 @@ def _path(node: _Node, name: str, size_wh, result: CvatImport) -> PathLabel:
         raise LabelFileError(f"{name}:{node.line}: points {show(raw)} are not finite x,y pairs")
     if size_wh is not None:
         w, h = size_wh
-        x0, x1, y0, y1 = frame_box(size_wh)  # where our reader takes points
-        bad = (xy[:, 0] < x0) | (xy[:, 0] > x1) | (xy[:, 1] < y0) | (xy[:, 1] > y1)
+        bad = ~inside_frame(xy, size_wh)  # where our reader takes points
         if bad.any():
             x, y = xy[np.flatnonzero(bad)[0]]
             raise LabelFileError(
