@@ -48,10 +48,9 @@ class LabelerApp(App):
         self.style_cache = StyleCache()
         self.session: Session | None = None
         self.exit_error: str | None = None  # a one-line error to print after leaving
-        #: Frame hints and suggested issues by video path, as the background passes find
-        #: them (the video list shows the suggestions; reopening a video reuses its hints).
+        #: Frame hints by video path, as the background passes find them (the video list
+        #: shows their suggested issues; reopening a video reuses its hints).
         self.hint_cache: dict[str, list] = {}
-        self.suggested_cache: dict[str, tuple[str, ...]] = {}
         self.set_aside = set_aside  # open label files with their bad rows set aside
         self.project = self.path.is_dir() and not _is_image_folder(self.path)
         self.videos: list[Path] = []

@@ -90,9 +90,7 @@ class LabelScreen(Screen):
 
         s = self.session
         worker = get_current_worker()
-        cached = (
-            self.app.hint_cache.get(str(s.source.path)) if hasattr(self.app, "hint_cache") else None
-        )
+        cached = self.app.hint_cache.get(str(s.source.path))
         if cached is None:
             try:
                 with open_frames(s.source.path, cache_bytes=0) as src:
@@ -104,11 +102,7 @@ class LabelScreen(Screen):
         self.app.call_from_thread(self._hints_done, cached)
 
     def _hints_done(self, hints) -> None:
-        from ..core.hints import suggested_issues
-
-        if hasattr(self.app, "hint_cache"):
-            self.app.hint_cache[str(self.session.source.path)] = hints
-            self.app.suggested_cache[str(self.session.source.path)] = tuple(suggested_issues(hints))
+        self.app.hint_cache[str(self.session.source.path)] = hints
         had = self.session.last_message
         self.session.set_hints(hints)
         if had:  # the person's last action speaks first; the panel shows the suggestion
@@ -636,9 +630,12 @@ class VideoListScreen(Screen):
         width = min(room, max([len("video")] + [len(e.path.name) for e in entries]))
         table.add_column("video", width=width)
         table.add_columns("frames", "labeled", "active", "issues", "suggested")
-        suggested = getattr(self.app, "suggested_cache", {})
+        from ..core.hints import suggested_issues
+
+        cache = self.app.hint_cache
         for e in entries:
-            sug = suggested.get(str(e.path))
+            hints = cache.get(str(e.path))
+            sug = None if hints is None else suggested_issues(hints)
             table.add_row(  # names and errors as plain text, never markup
                 Text(middle_cut(e.path.name, width)),
                 str(e.frames) if e.frames else "?",
@@ -648,14 +645,14 @@ class VideoListScreen(Screen):
                 "…" if sug is None else ", ".join(sug),
                 key=str(e.path),
             )
-        self.find_suggestions([e.path for e in entries if str(e.path) not in suggested])
+        self.find_suggestions([e.path for e in entries if str(e.path) not in cache])
 
     @work(thread=True, exclusive=True, group="suggest")
     def find_suggestions(self, videos: list[Path]) -> None:
         """The issues each video's frames suggest, one video after another, in the
         background; each shows in the table when found."""
         from ..core.frames import open_frames
-        from ..core.hints import suggested_issues, video_hints
+        from ..core.hints import video_hints
 
         worker = get_current_worker()
         for v in videos:
@@ -665,20 +662,21 @@ class VideoListScreen(Screen):
                 with open_frames(v, cache_bytes=0) as src:
                     hints = video_hints(src, cancel=lambda: worker.is_cancelled)
             except TuilabelError:
-                self.app.call_from_thread(self._suggested, v, None, None)
+                self.app.call_from_thread(self._suggested, v, None)
                 continue
             if worker.is_cancelled:
                 return
-            self.app.call_from_thread(self._suggested, v, hints, tuple(suggested_issues(hints)))
+            self.app.call_from_thread(self._suggested, v, hints)
 
-    def _suggested(self, video: Path, hints, issues: tuple[str, ...] | None) -> None:
+    def _suggested(self, video: Path, hints) -> None:
+        from ..core.hints import suggested_issues
+
         if hints is not None:  # (None: the video does not open; its error shows already)
             self.app.hint_cache[str(video)] = hints
-            self.app.suggested_cache[str(video)] = issues
         table = self.query_one(DataTable)
         try:
             col = table.ordered_columns[-1].key
-            text = "?" if issues is None else ", ".join(issues)
+            text = "?" if hints is None else ", ".join(suggested_issues(hints))
             table.update_cell(str(video), col, text, update_width=True)
         except Exception:  # the table was rebuilt meanwhile: the next reload shows it
             pass
