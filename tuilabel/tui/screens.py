@@ -22,7 +22,7 @@ from ..core.schema import ISSUES
 from ..core.track import backward_blend, propagate
 from .halfblock import StyleCache
 from .keymap import GROUPS, KEYS, bindings, key_display
-from .session import Session
+from .session import Session, issue_names
 from .widgets import FrameView, Loupe, StatusBar
 
 
@@ -103,10 +103,7 @@ class LabelScreen(Screen):
 
     def _hints_done(self, hints) -> None:
         self.app.hint_cache[str(self.session.source.path)] = hints
-        had = self.session.last_message
         self.session.set_hints(hints)
-        if had:  # the person's last action speaks first; the panel shows the suggestion
-            self.session.last_message = had
         self.update_status()
 
     # ------------------------------------------------------------------ display
@@ -136,7 +133,7 @@ class LabelScreen(Screen):
         )
         flags = s.hints.get(s.frame)
         if flags:
-            text += " | " + ", ".join(ISSUES.get(k, k).lower() for k in flags)
+            text += " | " + issue_names(flags)
         if s.last_message:
             text += f" | {s.last_message}"
         self.query_one(StatusBar).update(text)

@@ -390,9 +390,8 @@ class Session:
             run = f
             while self.hints.get(run + 1):
                 run += 1
-            names = ", ".join(ISSUES.get(k, k).lower() for k in flags)
             span = f" (frames {f}..{run})" if run > f else ""
-            why.append(f"the frame shows {names}{span}")
+            why.append(f"the frame shows {issue_names(flags)}{span}")
         return "; ".join(why)
 
     def set_hints(self, hints) -> None:
@@ -401,9 +400,10 @@ class Session:
 
         self.hints = {h.frame: h.flags for h in hints if h.flags}
         self.suggested = tuple(suggested_issues(hints))
-        if self.suggested:
-            names = ", ".join(ISSUES[k].lower() for k in self.suggested)
-            self.last_message = f"the frames suggest: {names} (i reviews the issues)"
+        if self.suggested and not self.last_message:  # the person's last action speaks first
+            self.last_message = (
+                f"the frames suggest: {issue_names(self.suggested)} (i reviews the issues)"
+            )
 
     def issues_to_show(self) -> tuple[tuple[str, ...], tuple[str, ...]]:
         """(ticked, suggested) for the issues panel: the saved issues, and the frames'
@@ -543,3 +543,8 @@ def _kept_in_frame(run: TrackRun) -> str:
     if run.held:
         parts.append(f"the first point held at the side in {len(run.held)} frame(s)")
     return ", ".join(parts)
+
+
+def issue_names(keys) -> str:
+    """Schema issue keys in words for the status line: ``motion blur, glare``."""
+    return ", ".join(ISSUES.get(k, k).lower() for k in keys)
