@@ -19,6 +19,9 @@ from ..core.values import BadValue, number, show
 
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
+#: The trackers ``--tracker`` names (kept here, not imported from core.lk: parsing the
+#: command line loads no OpenCV); core.lk.TrackConfig.named makes each.
+TRACKERS = ("robust", "points", "thesis")
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from ..core.errors import BadRowsError, TuilabelError
+from .common import TRACKERS
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -43,7 +44,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--tracker",
-        choices=("robust", "points", "thesis"),
+        choices=TRACKERS,
         default="robust",
         help="robust: points moved by the local ground motion (default); points: "
         "each by its own LK window; thesis: the thesis's tracker exactly",
@@ -76,10 +77,8 @@ def cmd_label(args: argparse.Namespace) -> int:
     annotator = check_annotator(args.annotator or default_annotator())
     from ..tui.app import make_app
 
-    tracker = {"robust": TrackConfig.robust, "points": TrackConfig, "thesis": TrackConfig.thesis}
-
     def build(set_aside: bool):
-        track = tracker[args.tracker]()
+        track = TrackConfig.named(args.tracker)
         return make_app(args.path, annotator, args.labels, config, track, set_aside)
 
     try:

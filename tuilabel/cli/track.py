@@ -7,9 +7,7 @@ import sys
 from pathlib import Path
 
 from ..core.errors import TuilabelError
-from .common import EXIT_INTERRUPTED, Interrupt, Progress, arg_number, note
-
-TRACKERS = ("robust", "points", "thesis")
+from .common import EXIT_INTERRUPTED, TRACKERS, Interrupt, Progress, arg_number, note
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -92,9 +90,7 @@ def track_config(args: argparse.Namespace):
 
     from ..core.lk import TrackConfig
 
-    cfg = {"robust": TrackConfig.robust, "points": TrackConfig, "thesis": TrackConfig.thesis}[
-        tracker_name(args)
-    ]()
+    cfg = TrackConfig.named(tracker_name(args))
     changes = {}
     if args.no_fb_check:
         changes["fb_check"] = False

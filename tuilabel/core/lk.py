@@ -60,6 +60,12 @@ class TrackConfig:
         return cls(fb_check=False, predict=False)
 
     @classmethod
+    def named(cls, name: str) -> TrackConfig:
+        """The tracker a user names (``--tracker``): ``robust`` (the labeler's default),
+        ``points`` (each point by its own LK window) or ``thesis``."""
+        return {"robust": cls.robust, "points": cls, "thesis": cls.thesis}[name]()
+
+    @classmethod
     def robust(cls) -> TrackConfig:
         """Points moved by the local ground motion; the first point dropped at the bottom."""
         return cls(method="ground", bottom_rule="drop", anchor_bottom=True)
