@@ -190,7 +190,8 @@ def copy_previous(labels: Labels, idx: int) -> FrameLabel | None:
 MAX_FRAME = 2**31 - 2
 
 
-def _fmt(v: float) -> str:
+def format_number(v: float) -> str:
+    """A coordinate or width as label files (and our CVAT export) write it: 1/1000 px."""
     s = f"{v:.3f}".rstrip("0").rstrip(".")
     return "0" if s in ("-0", "") else s
 
@@ -267,7 +268,7 @@ def check_point(
     if size_wh is not None:
         x0, x1, y0, y1 = frame_box(size_wh)
         if not (x0 <= fx <= x1 and y0 <= fy <= y1):
-            raise RowError(f"point {_outside_text(fx, fy, size_wh)}")
+            raise RowError(f"point {outside_text(fx, fy, size_wh)}")
     return f, p, i, fx, fy, src, ident, wd
 
 
@@ -287,8 +288,10 @@ def inside_frame(xy: np.ndarray, size_wh: tuple[int, int]) -> np.ndarray:
     return (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
 
 
-def _outside_text(x: float, y: float, size_wh: tuple[int, int]) -> str:
-    return f"({_fmt(x)}, {_fmt(y)}) lies outside the {size_wh[0]}x{size_wh[1]} frame"
+def outside_text(x: float, y: float, size_wh: tuple[int, int]) -> str:
+    return (
+        f"({format_number(x)}, {format_number(y)}) lies outside the {size_wh[0]}x{size_wh[1]} frame"
+    )
 
 
 def unreadable_rows(labels: Labels, size_wh: tuple[int, int] | None) -> list[str]:
@@ -303,7 +306,7 @@ def unreadable_rows(labels: Labels, size_wh: tuple[int, int] | None) -> list[str
         for p_idx, path in enumerate(labels.frames[f].paths):
             xy = path.xy
             for i in np.flatnonzero(~inside_frame(xy, size_wh)):
-                out.append(f"frame {f} path {p_idx} point {i}: {_outside_text(*xy[i], size_wh)}")
+                out.append(f"frame {f} path {p_idx} point {i}: {outside_text(*xy[i], size_wh)}")
                 if len(out) >= MAX_REPORTED_ERRORS:
                     return out
         if not 0 <= f <= MAX_FRAME:
@@ -495,9 +498,15 @@ def format_labels(labels: Labels) -> str:
     out = [",".join(cols)]
     for f in sorted(labels.frames):
         for p_idx, path in enumerate(labels.frames[f].paths):
-            wcol = ("," + ("" if path.width is None else _fmt(path.width))) if with_width else ""
+            wcol = (
+                ("," + ("" if path.width is None else format_number(path.width)))
+                if with_width
+                else ""
+            )
             for i, ((x, y), pid) in enumerate(zip(path.points, path.ids, strict=True)):
-                out.append(f"{f},{p_idx},{i},{_fmt(x)},{_fmt(y)},{path.source},{pid}{wcol}")
+                out.append(
+                    f"{f},{p_idx},{i},{format_number(x)},{format_number(y)},{path.source},{pid}{wcol}"
+                )
     return "\n".join(out) + "\n"
 
 

@@ -34,7 +34,9 @@ from ..core.labels import (
     FrameLabel,
     Labels,
     PathLabel,
+    format_number,
     inside_frame,
+    outside_text,
     read_text_file,
 )
 from ..core.values import show
@@ -135,13 +137,8 @@ names:
 # --------------------------------------------------------------------------- CVAT (writing)
 
 
-def _num(v: float) -> str:
-    s = f"{v:.3f}".rstrip("0").rstrip(".")
-    return "0" if s in ("-0", "") else s
-
-
 def _points(xy: np.ndarray) -> str:
-    return ";".join(f"{_num(x)},{_num(y)}" for x, y in xy)
+    return ";".join(f"{format_number(x)},{format_number(y)}" for x, y in xy)
 
 
 def cvat_video_xml(labels: Labels, name: str, n_frames: int, size_wh: tuple[int, int]) -> str:
@@ -214,7 +211,7 @@ def _attr_spec(name: str, kind: str, default: str, values: str) -> str:
 
 
 def _shape_attrs(p: PathLabel) -> list[str]:
-    width = "" if p.width is None else _num(p.width)
+    width = "" if p.width is None else format_number(p.width)
     return [
         f'      <attribute name="source">{p.source}</attribute>',
         f'      <attribute name="width">{width}</attribute>',
@@ -398,13 +395,10 @@ def _path(node: _Node, name: str, size_wh, result: CvatImport) -> PathLabel:
     if not len(xy) or not np.isfinite(xy).all():
         raise LabelFileError(f"{name}:{node.line}: points {show(raw)} are not finite x,y pairs")
     if size_wh is not None:
-        w, h = size_wh
         bad = ~inside_frame(xy, size_wh)  # where our reader takes points
         if bad.any():
             x, y = xy[np.flatnonzero(bad)[0]]
-            raise LabelFileError(
-                f"{name}:{node.line}: point ({_num(x)}, {_num(y)}) lies outside the {w}x{h} frame"
-            )
+            raise LabelFileError(f"{name}:{node.line}: point {outside_text(x, y, size_wh)}")
     attrs = {c.attrs.get("name", ""): c.text.strip() for c in node.children if c.tag == "attribute"}
     source = attrs.get("source", "")
     if source not in SOURCES:
