@@ -10,6 +10,7 @@ import pytest
 from conftest import known_motion_frames, known_positions, shared, trail_photo
 from flow import opencv_lk, read_flo, sample
 
+import tuilabel.core.lk as lk_module
 from tuilabel.core.lk import Pyramid, TrackConfig, lk_track, lk_track_fb, lk_track_predicted
 
 CFG = TrackConfig()
@@ -34,8 +35,13 @@ def _opencv(a, b, pts, cfg=CFG):
     return opencv_lk(a, b, pts, cfg)
 
 
+@pytest.mark.parametrize("solve_on", ["chosen", "mosaics", "whole levels"])
 @pytest.mark.parametrize(("name", "a", "b", "flo"), FLOW_PAIRS)
-def test_tiled_lk_equals_opencv_full_frame_lk(name, a, b, flo):
+def test_tiled_lk_equals_opencv_full_frame_lk(name, a, b, flo, solve_on, monkeypatch):
+    """Solved on mosaics of patches, on the whole pyramid levels (many points), or as
+    lk_track chooses level by level: OpenCV's answer every way."""
+    share = {"chosen": lk_module.DIRECT_SHARE, "mosaics": np.inf, "whole levels": 0.0}[solve_on]
+    monkeypatch.setattr(lk_module, "DIRECT_SHARE", share)
     ga, gb, _ = _pair(name, a, b)
     pts = _features(ga)
     ours, ok = lk_track(Pyramid(ga, 3), Pyramid(gb, 3), pts, CFG)[:2]

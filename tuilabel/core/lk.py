@@ -161,9 +161,10 @@ def _gather(img: np.ndarray, origins: np.ndarray, size: int, border: int) -> np.
 
 @dataclass
 class Patches:
-    """The patch centres and mosaics one LK pass used on each level (key = level)."""
+    """The patch centres and mosaics one LK pass used on each level (key = level); centres
+    None where the pass solved on the whole level image (its "mosaic")."""
 
-    centres: dict[int, np.ndarray]
+    centres: dict[int, np.ndarray | None]
     mosaics: dict[int, np.ndarray]
 
     def take(self, idx: np.ndarray) -> Patches:
@@ -171,10 +172,19 @@ class Patches:
         out = Patches({}, {})
         for level, c in self.centres.items():
             m = self.mosaics[level]
+            if c is None:  # the whole level, not patches (see lk_track)
+                out.centres[level], out.mosaics[level] = None, m
+                continue
             s = m.shape[1]
             out.centres[level] = c[idx]
             out.mosaics[level] = m.reshape(-1, s, s)[idx].reshape(-1, s)
         return out
+
+
+#: Solve on the whole pyramid level instead of a mosaic when the points' patches would add up
+#: to more than this share of the level's pixels (cutting and stacking them then costs more
+#: than it saves).
+DIRECT_SHARE = 0.15
 
 
 def _radius(config: TrackConfig) -> int:
@@ -223,26 +233,35 @@ def lk_track(
     ok = np.ones(n, bool)
     stale = np.zeros(n, bool)
     used_prev, used_next = Patches({}, {}), Patches({}, {})
+    w0, h0 = pyr_next.size_wh
+    old_p, old_q = reuse if reuse is not None else (None, None)
     for level in range(top, -1, -1):
         p = pts / (1 << level)
         q = p + disp
-        old_p, old_q = reuse if reuse is not None else (None, None)
-        if old_p is not None and level in old_p.centres:
-            pc, prev_m = old_p.centres[level], old_p.mosaics[level]
-            stale |= (np.abs(p - pc) > reach).any(axis=1)
+        direct = n * size * size > DIRECT_SHARE * (w0 >> level) * (h0 >> level)
+        if direct:
+            # So many points that their patches would cover much of the level: solve on the
+            # level itself (OpenCV's own per-level step), no patches cut.
+            pc = qc = None
+            prev_m, next_m = pyr_prev[level], pyr_next[level]
+            base_p = base_q = np.zeros((n, 2))
         else:
-            pc = np.rint(p).astype(np.int64)
-            prev_m = pyr_prev.mosaic(level, pc, r)
-        if old_q is not None and level in old_q.centres:
-            qc, next_m = old_q.centres[level], old_q.mosaics[level]
-            stale |= (np.abs(q - qc) > reach).any(axis=1)
-        else:
-            qc = np.rint(q).astype(np.int64)
-            next_m = pyr_next.mosaic(level, qc, r)
+            if old_p is not None and old_p.centres.get(level) is not None:
+                pc, prev_m = old_p.centres[level], old_p.mosaics[level]
+                stale |= (np.abs(p - pc) > reach).any(axis=1)
+            else:
+                pc = np.rint(p).astype(np.int64)
+                prev_m = pyr_prev.mosaic(level, pc, r)
+            if old_q is not None and old_q.centres.get(level) is not None:
+                qc, next_m = old_q.centres[level], old_q.mosaics[level]
+                stale |= (np.abs(q - qc) > reach).any(axis=1)
+            else:
+                qc = np.rint(q).astype(np.int64)
+                next_m = pyr_next.mosaic(level, qc, r)
+            base_p = offsets + r - pc
+            base_q = offsets + r - qc
         used_prev.centres[level], used_prev.mosaics[level] = pc, prev_m
         used_next.centres[level], used_next.mosaics[level] = qc, next_m
-        base_p = offsets + r - pc
-        base_q = offsets + r - qc
         res, status, _ = cv2.calcOpticalFlowPyrLK(
             prev_m,
             next_m,
@@ -256,8 +275,9 @@ def lk_track(
         )
         new_q = res.reshape(-1, 2) - base_q
         good = status.reshape(-1).astype(bool)
-        # A result that left its patch matched a neighbour's pixels: not a measurement.
-        good &= (np.abs(new_q - qc) <= reach).all(axis=1)
+        if not direct:
+            # A result that left its patch matched a neighbour's pixels: not a measurement.
+            good &= (np.abs(new_q - qc) <= reach).all(axis=1)
         # As in OpenCV, a failure on a coarse level keeps the guess; only full resolution
         # decides the status.
         q = np.where(good[:, None], new_q, q)
