@@ -8,7 +8,7 @@ import pytest
 from conftest import noise_frames, shared, write_video
 
 from tuilabel.core.errors import FrameDecodeError, FrameSourceError
-from tuilabel.core.frames import FrameCache, VideoFrames, open_frames
+from tuilabel.core.frames import FrameCache, ReadAhead, VideoFrames, open_frames
 
 
 def test_video_info(noise_video):
@@ -174,3 +174,66 @@ def test_video_written_here_reads_back(tmp_path):
     src = open_frames(path)
     # Lossy codec: close to what was written, not equal.
     assert np.abs(src.read(1).astype(int) - frames[1]).mean() < 12
+
+
+def test_read_ahead_gives_the_frames_asked_for_whatever_was_announced(noise_video):
+    """A tracker's read-ahead: the frame asked for is that frame, whether the announced one
+    was it (forwards, backwards), another one, or nothing; nothing is left decoding."""
+    plain = open_frames(noise_video, cache_bytes=0)
+    want = [plain.gray(i) for i in range(len(plain))]
+    src = open_frames(noise_video, cache_bytes=0)
+    calls = [(0, 1), (1, 2), (2, 3), (3, 20), (4, 5), (5, None), (30, 29), (29, 28), (28, 39)]
+    with ReadAhead(src) as ahead:
+        for idx, then in calls:
+            np.testing.assert_array_equal(ahead.gray(idx, then), want[idx])
+        np.testing.assert_array_equal(ahead.gray(39, 40), want[39])  # 40: past the end
+        assert ahead._pending is None
+    assert ahead._pool is None
+
+
+def test_read_ahead_reports_a_frame_that_fails_to_decode_when_it_is_asked_for(tmp_path):
+    path = tmp_path / "cut.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30, (160, 120))
+    for f in noise_frames(60, size_wh=(160, 120)):
+        writer.write(f)
+    writer.release()
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    try:
+        src = open_frames(path, cache_bytes=0)
+    except FrameSourceError:
+        pytest.skip("this OpenCV build refuses the cut file outright")
+    if src.info.frame_count != 60:
+        pytest.skip("this OpenCV build counts only the frames before the cut")
+    first_bad = None
+    with ReadAhead(src) as ahead:
+        for i in range(60):
+            try:
+                ahead.gray(i, i + 1)  # the failing frame is decoded ahead, on the worker
+            except FrameDecodeError as e:
+                first_bad = i
+                assert e.frame_idx == i and f"frame {i} failed to decode" in str(e)
+                break
+    assert first_bad is not None and first_bad > 10
+
+
+def test_one_source_read_from_several_threads_gives_each_its_frame(noise_video):
+    """The labeler's screen, prefetch and tracking workers share one decoder."""
+    import threading
+
+    plain = open_frames(noise_video, cache_bytes=0)
+    want = [plain.read(i) for i in range(len(plain))]
+    src = open_frames(noise_video, cache_bytes=0)
+    bad = []
+
+    def reader(order):
+        for i in order:
+            if not np.array_equal(src.read(i), want[i]):
+                bad.append(i)
+
+    orders = [range(40), range(39, -1, -1), list(range(0, 40, 3)) * 2]
+    threads = [threading.Thread(target=reader, args=(o,)) for o in orders]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert bad == []

@@ -8,7 +8,9 @@ and memory stays bounded however long the video is.
 from __future__ import annotations
 
 import os
+import threading
 from collections import OrderedDict
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -97,6 +99,9 @@ class FrameSource:
         self.cache = FrameCache(cache_bytes)
         #: Indices of frames that failed to decode, for reporting.
         self.bad_frames: set[int] = set()
+        # One decoder, several readers (the labeler's screen, its prefetch and tracking
+        # workers, a tracker's read-ahead): one read at a time.
+        self._lock = threading.RLock()
 
     def __len__(self) -> int:
         return self.info.frame_count
@@ -122,11 +127,12 @@ class FrameSource:
     def read(self, idx: int) -> np.ndarray:
         """The frame at ``idx`` as a BGR array; raises FrameDecodeError if it cannot decode."""
         idx = self._check_index(idx)
-        frame = self.cache.get(idx)
-        if frame is None:
-            frame = self._decode(idx)
-            frame.setflags(write=False)
-            self.cache.put(idx, frame)
+        with self._lock:
+            frame = self.cache.get(idx)
+            if frame is None:
+                frame = self._decode(idx)
+                frame.setflags(write=False)
+                self.cache.put(idx, frame)
         return frame
 
     def gray(self, idx: int) -> np.ndarray:
@@ -135,6 +141,50 @@ class FrameSource:
 
     def _decode(self, idx: int) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
+
+
+class ReadAhead:
+    """Grayscale frames for a reader that goes through them in order (a tracker): while the
+    reader works on one frame, the next one it announced is decoded on a worker thread
+    (OpenCV's decoder releases the GIL), so decoding and tracking overlap on two cores.
+
+    ``gray(idx, then)`` returns frame ``idx`` (raising what :meth:`FrameSource.gray` raises)
+    and starts decoding ``then`` (None: nothing more is wanted). Use it as a context manager:
+    leaving it waits for a decode still under way.
+    """
+
+    def __init__(self, source: FrameSource) -> None:
+        self.source = source
+        self._pool: ThreadPoolExecutor | None = None
+        self._pending: tuple[int, Future[np.ndarray]] | None = None
+
+    def __enter__(self) -> ReadAhead:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def gray(self, idx: int, then: int | None = None) -> np.ndarray:
+        pending, self._pending = self._pending, None
+        if pending is not None and pending[0] == idx:
+            frame = pending[1].result()
+        else:
+            if pending is not None:
+                pending[1].cancel() or pending[1].exception()  # let it finish, ignore it
+            frame = self.source.gray(idx)
+        if then is not None and 0 <= then < self.source.info.frame_count:
+            if self._pool is None:
+                self._pool = ThreadPoolExecutor(1, thread_name_prefix="tuilabel-read-ahead")
+            self._pending = (then, self._pool.submit(self.source.gray, then))
+        return frame
+
+    def close(self) -> None:
+        pending, self._pending = self._pending, None
+        if pending is not None and not pending[1].cancel():
+            pending[1].exception()  # wait: the decoder is the source's, in use until then
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
 
 
 class VideoFrames(FrameSource):

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .errors import FrameDecodeError, TrackingError
-from .frames import FrameSource
+from .frames import FrameSource, ReadAhead
 from .geometry import REF_HORIZON, REF_SIZE_WH, arc_fractions, line_folds, point_at_fraction
 from .ground import GroundState, ground_step
 from .labels import MAX_POINTS, FrameLabel, Labels, PathLabel, inside_frame
@@ -336,151 +336,163 @@ def propagate(
     ground: GroundState | None = None  # the ground features (method "ground")
     widths = [p.width for p in label.paths]
     total = max(0, int(n_frames))
+    frames = ReadAhead(source)  # decodes frame f + 1 while frame f is tracked
     try:
-        prev_pyr = Pyramid(source.gray(start), config.max_level)
-    except FrameDecodeError as e:
-        raise TrackingError(f"cannot track from frame {start}: {e}") from None
-    step = 0
-    while step < total:
-        step += 1
-        f = start + direction * step
-        if progress is not None:
-            progress(step - 1, total)
-        if cancel is not None and cancel():
-            run.stop = StopEvent(f, CANCELLED)
-            break
-        if not 0 <= f < source.info.frame_count:
-            run.stop = StopEvent(f, END)
-            break
-        if f in stop_set:
-            run.stop = StopEvent(f, KEYFRAME)
-            break
         try:
-            next_pyr = Pyramid(source.gray(f), config.max_level)
+            then = start + direction if total else None
+            prev_pyr = Pyramid(frames.gray(start, then), config.max_level)
         except FrameDecodeError as e:
-            run.stop = StopEvent(f, DECODE, detail=str(e))
-            break
-        all_xy = paths[0][0] if len(paths) == 1 else np.concatenate([xy for xy, _ in paths])
-        keys = tuple((p_idx, pid) for p_idx, (_, ids) in enumerate(paths) for pid in ids)
-        if keys != last_keys:  # points were dropped (or this is the first step): realign
-            vel, reuse = _realign(keys, last_keys, last_vel, velocity, carried)
-        else:
-            vel, reuse = last_vel, carried
-        if config.method == "ground":
-            gs = ground_step(prev_pyr, next_pyr, all_xy, vel, ground, config, geom.horizon)
-            ground = gs.state
-            if not gs.ok:
-                # A bad frame (glare, blur): re-acquire the ground a frame or two later and
-                # label the frames skipped by interpolation.
-                found = _reacquire(
-                    source,
-                    prev_pyr,
-                    all_xy,
-                    vel,
-                    config,
-                    geom,
-                    f,
-                    direction,
-                    min(MAX_SKIP, total - step),
-                    stop_set,
-                )
-                if found is None:
-                    run.stop = StopEvent(f, LOST, 0, 0, paths[0][1][0], gs.detail)
-                    break
-                skip, next_pyr, gs = found
+            raise TrackingError(f"cannot track from frame {start}: {e}") from None
+        step = 0
+        while step < total:
+            step += 1
+            f = start + direction * step
+            if progress is not None:
+                progress(step - 1, total)
+            if cancel is not None and cancel():
+                run.stop = StopEvent(f, CANCELLED)
+                break
+            if not 0 <= f < source.info.frame_count:
+                run.stop = StopEvent(f, END)
+                break
+            if f in stop_set:
+                run.stop = StopEvent(f, KEYFRAME)
+                break
+            try:
+                then = f + direction if step < total else None
+                next_pyr = Pyramid(frames.gray(f, then), config.max_level)
+            except FrameDecodeError as e:
+                run.stop = StopEvent(f, DECODE, detail=str(e))
+                break
+            all_xy = paths[0][0] if len(paths) == 1 else np.concatenate([xy for xy, _ in paths])
+            keys = tuple((p_idx, pid) for p_idx, (_, ids) in enumerate(paths) for pid in ids)
+            if keys != last_keys:  # points were dropped (or this is the first step): realign
+                vel, reuse = _realign(keys, last_keys, last_vel, velocity, carried)
+            else:
+                vel, reuse = last_vel, carried
+            if config.method == "ground":
+                gs = ground_step(prev_pyr, next_pyr, all_xy, vel, ground, config, geom.horizon)
                 ground = gs.state
-                for s_ in range(skip):
-                    t = (s_ + 1) / (skip + 1)
-                    mid_xy = all_xy + t * (gs.next_xy - all_xy)
-                    at_ = 0
-                    mids = []
-                    for (xy_, ids_), w_ in zip(paths, widths, strict=True):
-                        part = mid_xy[at_ : at_ + len(xy_)]
-                        at_ += len(xy_)
-                        mids.append(
-                            PathLabel(tuple(map(tuple, part.tolist())), ids_, "tracked", w_)
-                        )
-                    run.frames[f + direction * s_] = FrameLabel(tuple(mids))
-                step += skip
-                f = start + direction * step
-                if vel is not None:
-                    vel = (gs.next_xy - all_xy) / (skip + 1)
-            nxt, ok, fb = gs.next_xy, np.ones(len(all_xy), bool), np.zeros(len(all_xy))
-            lk = None
-        else:
-            fast = vel is not None and last_pred_err < config.fast_error
-            lk = lk_track_fb(prev_pyr, next_pyr, all_xy, config, vel, reuse, fast)
-            nxt, ok, fb = lk.next_xy, lk.ok, lk.fb_error
-        new_paths = []
-        at = 0
-        stop = None
-        for p_idx, (xy, ids) in enumerate(paths):
-            sl = slice(at, at + len(xy))
-            at += len(xy)
-            res = apply_boundary_rules(nxt[sl], ids, ok[sl], geom, config, fb[sl], anchored[p_idx])
-            r_xy, r_ids = res.points_xy, res.ids
-            for pid, what in res.changes:
-                if what == HELD:
-                    run.held.append((f, p_idx, pid))
-                else:
-                    run.dropped.append((f, p_idx, pid, what))
-            if res.failed:
-                if drop_lost:
-                    lost_pos = {pos for pos, _, _ in res.failed}
-                    keep_mask = [ids.index(i) not in lost_pos for i in r_ids]
-                    for pos, reason, _ in res.failed:
-                        run.dropped.append((f, p_idx, ids[pos], reason))
-                    r_xy = r_xy[np.array(keep_mask, bool)] if len(r_xy) else r_xy
-                    r_ids = tuple(i for i, k in zip(r_ids, keep_mask, strict=True) if k)
-                else:
-                    pos, reason, detail = res.failed[0]
-                    stop = StopEvent(f, reason, p_idx, pos, ids[pos], detail)
+                if not gs.ok:
+                    # A bad frame (glare, blur): re-acquire the ground a frame or two later and
+                    # label the frames skipped by interpolation.
+                    found = _reacquire(
+                        source,
+                        prev_pyr,
+                        all_xy,
+                        vel,
+                        config,
+                        geom,
+                        f,
+                        direction,
+                        min(MAX_SKIP, total - step),
+                        stop_set,
+                    )
+                    if found is None:
+                        run.stop = StopEvent(f, LOST, 0, 0, paths[0][1][0], gs.detail)
+                        break
+                    skip, next_pyr, gs = found
+                    ground = gs.state
+                    for s_ in range(skip):
+                        t = (s_ + 1) / (skip + 1)
+                        mid_xy = all_xy + t * (gs.next_xy - all_xy)
+                        at_ = 0
+                        mids = []
+                        for (xy_, ids_), w_ in zip(paths, widths, strict=True):
+                            part = mid_xy[at_ : at_ + len(xy_)]
+                            at_ += len(xy_)
+                            mids.append(
+                                PathLabel(tuple(map(tuple, part.tolist())), ids_, "tracked", w_)
+                            )
+                        run.frames[f + direction * s_] = FrameLabel(tuple(mids))
+                    step += skip
+                    f = start + direction * step
+                    if vel is not None:
+                        vel = (gs.next_xy - all_xy) / (skip + 1)
+                nxt, ok, fb = gs.next_xy, np.ones(len(all_xy), bool), np.zeros(len(all_xy))
+                lk = None
+            else:
+                fast = vel is not None and last_pred_err < config.fast_error
+                lk = lk_track_fb(prev_pyr, next_pyr, all_xy, config, vel, reuse, fast)
+                nxt, ok, fb = lk.next_xy, lk.ok, lk.fb_error
+            new_paths = []
+            at = 0
+            stop = None
+            for p_idx, (xy, ids) in enumerate(paths):
+                sl = slice(at, at + len(xy))
+                at += len(xy)
+                res = apply_boundary_rules(
+                    nxt[sl], ids, ok[sl], geom, config, fb[sl], anchored[p_idx]
+                )
+                r_xy, r_ids = res.points_xy, res.ids
+                for pid, what in res.changes:
+                    if what == HELD:
+                        run.held.append((f, p_idx, pid))
+                    else:
+                        run.dropped.append((f, p_idx, pid, what))
+                if res.failed:
+                    if drop_lost:
+                        lost_pos = {pos for pos, _, _ in res.failed}
+                        keep_mask = [ids.index(i) not in lost_pos for i in r_ids]
+                        for pos, reason, _ in res.failed:
+                            run.dropped.append((f, p_idx, ids[pos], reason))
+                        r_xy = r_xy[np.array(keep_mask, bool)] if len(r_xy) else r_xy
+                        r_ids = tuple(i for i, k in zip(r_ids, keep_mask, strict=True) if k)
+                    else:
+                        pos, reason, detail = res.failed[0]
+                        stop = StopEvent(f, reason, p_idx, pos, ids[pos], detail)
+                        break
+                if res.same_height and not drop_lost:
+                    stop = StopEvent(f, SAME_HEIGHT, p_idx, 1, r_ids[1])
                     break
-            if res.same_height and not drop_lost:
-                stop = StopEvent(f, SAME_HEIGHT, p_idx, 1, r_ids[1])
+                if (
+                    drop_lost
+                    and anchored[p_idx]
+                    and len(r_xy) >= 2
+                    and r_xy[0, 1] - r_xy[1, 1] > ANCHOR_MAX_SPAN * geom.size_wh[1]
+                ):
+                    # Tracked backwards, the ground near the bottom was behind the camera at the
+                    # keyframe: the anchor is only an extrapolation along an ever longer first
+                    # segment. Past this span it is dropped (a blend keeps the forward track's).
+                    run.dropped.append((f, p_idx, r_ids[0], "anchor"))
+                    r_xy, r_ids = r_xy[1:], r_ids[1:]
+                    anchored[p_idx] = False
+                inside = inside_frame(r_xy, geom.size_wh)
+                if not inside.all():
+                    # Whatever the rules made of it, a point the reader would refuse is not kept.
+                    run.dropped.extend(
+                        (f, p_idx, pid, OUTSIDE)
+                        for pid, k in zip(r_ids, inside, strict=True)
+                        if not k
+                    )
+                    r_xy, r_ids = (
+                        r_xy[inside],
+                        tuple(i for i, k in zip(r_ids, inside, strict=True) if k),
+                    )
+                if len(r_xy) == 0:
+                    stop = StopEvent(f, NO_POINTS, p_idx)
+                    break
+                new_paths.append((r_xy, r_ids))
+            if stop is not None:
+                run.stop = stop
                 break
-            if (
-                drop_lost
-                and anchored[p_idx]
-                and len(r_xy) >= 2
-                and r_xy[0, 1] - r_xy[1, 1] > ANCHOR_MAX_SPAN * geom.size_wh[1]
-            ):
-                # Tracked backwards, the ground near the bottom was behind the camera at the
-                # keyframe: the anchor is only an extrapolation along an ever longer first
-                # segment. Past this span it is dropped (a blend keeps the forward track's).
-                run.dropped.append((f, p_idx, r_ids[0], "anchor"))
-                r_xy, r_ids = r_xy[1:], r_ids[1:]
-                anchored[p_idx] = False
-            inside = inside_frame(r_xy, geom.size_wh)
-            if not inside.all():
-                # Whatever the rules made of it, a point the reader would refuse is not kept.
-                run.dropped.extend(
-                    (f, p_idx, pid, OUTSIDE) for pid, k in zip(r_ids, inside, strict=True) if not k
-                )
-                r_xy, r_ids = (
-                    r_xy[inside],
-                    tuple(i for i, k in zip(r_ids, inside, strict=True) if k),
-                )
-            if len(r_xy) == 0:
-                stop = StopEvent(f, NO_POINTS, p_idx)
-                break
-            new_paths.append((r_xy, r_ids))
-        if stop is not None:
-            run.stop = stop
-            break
-        paths = new_paths
-        last_keys, last_vel, velocity = keys, nxt - all_xy, None
-        carried = lk.next_patches if lk is not None else None
-        last_pred_err = (
-            float(lk.pred_error.max()) if lk is not None and lk.pred_error is not None else np.inf
-        )
-        run.frames[f] = FrameLabel(
-            tuple(
-                PathLabel(tuple(map(tuple, xy.tolist())), ids, "tracked", w)
-                for (xy, ids), w in zip(paths, widths, strict=True)
+            paths = new_paths
+            last_keys, last_vel, velocity = keys, nxt - all_xy, None
+            carried = lk.next_patches if lk is not None else None
+            last_pred_err = (
+                float(lk.pred_error.max())
+                if lk is not None and lk.pred_error is not None
+                else np.inf
             )
-        )
-        prev_pyr = next_pyr
+            run.frames[f] = FrameLabel(
+                tuple(
+                    PathLabel(tuple(map(tuple, xy.tolist())), ids, "tracked", w)
+                    for (xy, ids), w in zip(paths, widths, strict=True)
+                )
+            )
+            prev_pyr = next_pyr
+    finally:
+        frames.close()
     if progress is not None:
         progress(total if run.stop is None else len(run.frames), total)
     if last_vel is not None:
