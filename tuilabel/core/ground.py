@@ -2,13 +2,14 @@
 
 Single-point LK breaks where a label point sits: a textureless trail surface, motion blur,
 glare. But label points lie on the ground, and the ground moves as one surface: between two
-frames it is (nearly) a homography. So many well-textured features are tracked on the ground,
+frames it is (nearly) a homography. So many well-textured features are tracked on the ground
+(from the highest label point down: not the distance beyond the path's end),
 a homography is fitted to them with RANSAC (which rejects the outliers among them: the
 features go forwards only, the label points keep the forward–backward check), and each label
 point moves by it plus a local fit of the residuals of its nearest inlier features (ground
 that is not quite flat, and a wide-angle lens that bends its motion away from any one
-homography). Where a point's own LK agrees with that estimate within a pixel or two, its own
-(finer) answer is kept.
+homography). Each point's own LK then starts from that estimate: where it holds both ways and
+stays within a pixel or two of it, its own (finer) answer is kept.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
-from .lk import Pyramid, TrackConfig, lk_track_fb
+from .lk import Pyramid, TrackConfig, lk_track, lk_track_fb
 
 MIN_FEATURES = 40
 MAX_FEATURES = 160
@@ -26,6 +27,7 @@ MIN_INLIERS = 12
 CHECK_EVERY = 4  # one ground feature in this many is tracked back, as a check of the frame
 MIN_HOME = 0.15  # fewer of those coming home: the ground is lost
 NEIGHBOURS = 30  # inlier features whose residuals make a label point's local correction
+ABOVE_POINTS = 40  # px over the highest label point that ground features may be found at
 
 
 @dataclass
@@ -36,12 +38,25 @@ class GroundState:
     velocity: np.ndarray | None = None
 
 
-def detect_features(pyr: Pyramid, horizon: float, existing: np.ndarray | None = None) -> np.ndarray:
-    """Shi–Tomasi corners below the horizon, found on the half-resolution level."""
+def detect_features(
+    pyr: Pyramid,
+    horizon: float,
+    existing: np.ndarray | None = None,
+    points: np.ndarray | None = None,
+) -> np.ndarray:
+    """Shi–Tomasi corners on the ground the label points lie on, found on the half-resolution
+    level: below the horizon and, given the label ``points``, no higher than
+    :data:`ABOVE_POINTS` px over the highest of them. What lies beyond the path's far end
+    (buildings, parked cars, tree crowns, the far hillside) is not the ground that carries
+    the points, yet it is where the corners are strongest: fitted with them, the one motion
+    follows the distance and the points on the ground near the camera drift."""
     half = pyr[1]
     h, w = half.shape[:2]
+    top = horizon
+    if points is not None and len(points):
+        top = max(top, float(np.min(points[:, 1])) - ABOVE_POINTS)
     mask = np.zeros((h, w), np.uint8)
-    mask[int(max(0, horizon / 2 + 4)) : h - 4, 4 : w - 4] = 255
+    mask[int(max(0, top / 2 + 4)) : h - 4, 4 : w - 4] = 255
     if existing is not None and len(existing):
         for x, y in (existing / 2).astype(int):
             cv2.circle(mask, (int(x), int(y)), max(4, w // 60), 0, -1)
@@ -74,7 +89,7 @@ def ground_step(
     """Move ``points_xy`` from ``prev`` to ``nxt`` by the local ground motion."""
     pts = np.asarray(points_xy, float).reshape(-1, 2)
     if state is None or len(state.xy) < MIN_FEATURES:
-        feats = detect_features(prev, horizon, None if state is None else state.xy)
+        feats = detect_features(prev, horizon, None if state is None else state.xy, pts)
         fvel = None
         if state is not None and state.velocity is not None and len(state.velocity):
             mean_v = np.median(state.velocity, axis=0)
@@ -83,12 +98,9 @@ def ground_step(
             )
     else:
         feats, fvel = state.xy, state.velocity
-    n = len(pts)
-    lvel = fvel_ = None
-    if velocity_xy is not None and fvel is not None:
-        lvel, fvel_ = np.asarray(velocity_xy, float).reshape(-1, 2), fvel
-    res = lk_track_fb(prev, nxt, pts, config, lvel)
-    good = res.ok & (res.fb_error <= config.fb_threshold)
+    # The features' last motion predicts their next one, except on a run's first step (no
+    # velocity for the label points: the features' is stale too).
+    fvel_ = fvel if velocity_xy is not None else None
     # The ground features go forwards: RANSAC sorts out their outliers. Only every
     # CHECK_EVERY-th comes back, as a sample: when too few of them come home (a blank, glared
     # or blurred next frame, where LK still "moves" every feature by its prediction) the
@@ -120,10 +132,24 @@ def ground_step(
     pred = cv2.perspectiveTransform(pts.reshape(-1, 1, 2), hmat).reshape(-1, 2)
     resid = dst - cv2.perspectiveTransform(src.reshape(-1, 1, 2), hmat).reshape(-1, 2)
     pred += local_offsets(pts, src, resid)
-    own, own_good = res.next_xy[:n], good[:n]
+    own, own_good = own_refined(prev, nxt, pts, pred, config)
     agree = own_good & (np.linalg.norm(own - pred, axis=1) < 2.0)
     out = np.where(agree[:, None], own, pred)
     return GroundStep(out, True, int(inl.sum()), "", kept)
+
+
+def own_refined(
+    prev: Pyramid, nxt: Pyramid, pts: np.ndarray, pred: np.ndarray, config: TrackConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each point's own LK, started at the ground's prediction ``pred`` and solved on the two
+    finest levels (all it may move and still agree with the ground), then tracked back from
+    there by the reversed ground motion: (positions, True where LK held both ways and came
+    home within ``config.fb_threshold``)."""
+    lv = min(1, config.max_level)
+    own, ok, _, _ = lk_track(prev, nxt, pts, config, pred, lv)
+    back, ok_back, _, _ = lk_track(nxt, prev, own, config, own - (pred - pts), lv)
+    home = np.linalg.norm(back - pts, axis=1) <= config.fb_threshold
+    return own, ok & ok_back & home
 
 
 def local_offsets(points: np.ndarray, src: np.ndarray, resid: np.ndarray) -> np.ndarray:
