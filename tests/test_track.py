@@ -10,6 +10,7 @@ from tuilabel.core.errors import FrameDecodeError, TrackingError
 from tuilabel.core.frames import ArrayFrames
 from tuilabel.core.labels import FrameLabel, Labels, PathLabel, unreadable_rows
 from tuilabel.core.lk import TrackConfig
+import tuilabel.core.track as track_mod
 from tuilabel.core.track import (
     BY_ARC,
     BY_ID,
@@ -328,6 +329,64 @@ def test_blend_tracks_uses_what_reached_each_frame():
     assert out[2].paths[0].points[0][0] == pytest.approx(8 * 2 / 5)
     assert out[3].paths[0].points[0] == (8.0, 700.0)
     assert out[4] is None  # neither track: the gap shows
+
+
+def _vertical(x, ids=(0, 1, 2), top=300.0):
+    ys = np.linspace(479.0, top, len(ids))
+    return FrameLabel((PathLabel.from_xy(np.column_stack([np.full(len(ids), x), ys]), ids),))
+
+
+def test_lines_apart_counts_only_where_both_lines_reach():
+    a = np.array([(100.0, 479.0), (100.0, 300.0)])
+    b = np.array([(107.0, 479.0), (107.0, 400.0), (160.0, 200.0)])  # goes on, off to the side
+    # b's top point (y=200) lies above a's span of rows: not counted. a's top point
+    # (100, 300) lies within b's span; its nearest spot on b is on the segment
+    # (107, 400)-(160, 200), worked out here by hand.
+    seg = np.array([160.0 - 107.0, 200.0 - 400.0])
+    rel = np.array([100.0 - 107.0, 300.0 - 400.0])
+    t = rel @ seg / (seg @ seg)
+    by_hand = float(np.linalg.norm(rel - t * seg))
+    assert track_mod._lines_apart(a, b) == pytest.approx(max(7.0, by_hand))
+    assert track_mod._lines_apart(a, a) == 0.0
+
+
+def test_a_backward_track_that_goes_astray_is_not_blended_in():
+    """Forward drifts 1 px a frame (the person corrects 10 px at k = 10); the backward track
+    is right near k but from frame 4 back runs off 60 px: frames 1..4 keep the forward track,
+    and the blend's ramp starts at 4, so nothing jumps."""
+    j, k = 0, 10
+    fwd = {f: _vertical(200.0 + f) for f in range(1, k)}
+    bwd = {f: _vertical(210.0 if f > 4 else 270.0) for f in range(1, k)}
+    astray = track_mod.backward_astray(fwd, bwd, j, k, 480)
+    assert list(astray) == [0] and astray[0][0] == 4 and astray[0][1] == pytest.approx(66.0)
+    out = blend_tracks(fwd, bwd, j, k, since={0: 4})
+    for f in range(1, 5):
+        assert out[f].paths[0].xy[:, 0] == pytest.approx(200.0 + f)
+    for f in range(5, k):
+        wb = (f - 4) / (k - 4)
+        assert out[f].paths[0].xy[:, 0] == pytest.approx((1 - wb) * (200.0 + f) + wb * 210.0)
+    # Tracks that close in towards j, as the blend assumes, are blended all the way.
+    good = {f: _vertical(210.0) for f in range(1, k)}
+    assert track_mod.backward_astray(fwd, good, j, k, 480) == {}
+
+
+def test_backward_blend_says_where_the_backward_track_went_astray(monkeypatch, walk):
+    j, k = 0, 10
+    labels = Labels({j: _vertical(200.0), k: _vertical(210.0)})  # manual: keyframes
+    runs = {
+        1: track_mod.TrackRun(frames={f: _vertical(200.0 + f) for f in range(1, k)}),
+        -1: track_mod.TrackRun(
+            frames={f: _vertical(210.0 if f > 4 else 270.0) for f in range(1, k)},
+            start=k,
+            direction=-1,
+        ),
+    }
+    monkeypatch.setattr(track_mod, "propagate", lambda *a, direction=1, **kw: runs[direction])
+    res = backward_blend(walk, labels, k, CFG)
+    assert res.astray == {0: (4, pytest.approx(66.0))}
+    assert "backward track left the forward one by 66 px at frame 4" in res.how
+    assert "frames 1..4 keep the forward track" in res.how
+    assert res.edits[3].paths[0].xy[:, 0] == pytest.approx(203.0)
 
 
 def test_backward_blend_between_keyframes(photo, walk):

@@ -19,7 +19,14 @@ import numpy as np
 
 from .errors import FrameDecodeError, TrackingError
 from .frames import FrameSource, ReadAhead
-from .geometry import REF_HORIZON, REF_SIZE_WH, arc_fractions, line_folds, point_at_fraction
+from .geometry import (
+    REF_HORIZON,
+    REF_SIZE_WH,
+    arc_fractions,
+    line_folds,
+    point_at_fraction,
+    project_to_polyline,
+)
 from .ground import GroundState, ground_step
 from .labels import MAX_POINTS, FrameLabel, Labels, PathLabel, inside_frame
 from .lk import Patches, Pyramid, TrackConfig, lk_track_fb
@@ -660,16 +667,18 @@ def blend_tracks(
     k: int,
     how: dict[str, int] | None = None,
     by_id: list[bool] | None = None,
+    since: dict[int, int] | None = None,
 ) -> dict[int, FrameLabel | None]:
     """The labels of frames j+1 .. k-1 from a forward track (from j) and a backward one (from k).
 
     Where only one track reached a frame it is used alone; where neither did, the frame is
     cleared (None), so that the gap shows. ``how``, when given, counts the paths blended
     :data:`BY_ID` and :data:`BY_ARC`; ``by_id`` (per path) is passed to :func:`blend_path`.
+    ``since`` (path -> frame s, see :func:`backward_astray`): that path's backward track is
+    not used at s and before, and its weight grows from 0 at s to 1 at k instead of from j.
     """
     out: dict[int, FrameLabel | None] = {}
     for f in range(j + 1, k):
-        wf, wb = blend_weights(f, j, k)
         fl, bl = forward.get(f), backward.get(f)
         n = max(len(fl.paths) if fl else 0, len(bl.paths) if bl else 0)
         paths = []
@@ -677,6 +686,10 @@ def blend_tracks(
             fp = fl.paths[p] if fl and p < len(fl.paths) else None
             bp = bl.paths[p] if bl and p < len(bl.paths) else None
             mode_p = by_id[p] if by_id is not None and p < len(by_id) else None
+            s = j if since is None or since.get(p) is None else since[p]
+            if f <= s and fp is not None:
+                bp = None  # the backward track went astray by here: the forward one alone
+            wf, wb = blend_weights(f, s, k) if f > s else (1.0, 0.0)
             merged, mode = blend_path(fp, bp, wf, wb, mode_p)
             if how is not None and mode:
                 how[mode] = how.get(mode, 0) + 1
@@ -696,6 +709,8 @@ class BlendResult:
     forward: TrackRun | None = None
     backward: TrackRun | None = None
     how: str = ""  # what was blended and how, for the printed summary
+    #: paths whose backward track went astray: path -> (frame, px apart), see backward_astray
+    astray: dict[int, tuple[int, float]] = field(default_factory=dict)
 
 
 def backward_blend(
@@ -750,8 +765,72 @@ def backward_blend(
     how: dict[str, int] = {}
     # Matched by id or as lines: decided per path by the two keyframes' own lines.
     by_id = [_match_by_id(a, b) for a, b in zip(labels[j].paths, labels[k].paths, strict=False)]
-    edits = blend_tracks(fwd.frames, bwd.frames, j, k, how, by_id)
-    return BlendResult(edits, j, k, fwd, bwd, blend_how(how, labels[j], labels[k], j, k))
+    height = source.info.size_wh[1]
+    astray = backward_astray(fwd.frames, bwd.frames, j, k, height)
+    edits = blend_tracks(
+        fwd.frames, bwd.frames, j, k, how, by_id, {p: f for p, (f, _) in astray.items()}
+    )
+    text = blend_how(how, labels[j], labels[k], j, k)
+    for p, (f, gap) in sorted(astray.items()):
+        name = f"path {p}'s" if len(labels[k].paths) > 1 else "the"
+        text += (
+            f"{'; ' if text else ''}{name} backward track left the forward one by {gap:.0f} px at "
+            f"frame {f}: frames {j + 1}..{f} keep the forward track"
+        )
+    return BlendResult(edits, j, k, fwd, bwd, text, astray)
+
+
+ASTRAY_SLACK = 0.02  # of the frame height: drift a track may add to the correction made at k
+ASTRAY_FACTOR = 2.0  # times the correction made at k
+
+
+def backward_astray(
+    forward: dict[int, FrameLabel],
+    backward: dict[int, FrameLabel],
+    j: int,
+    k: int,
+    height: int,
+) -> dict[int, tuple[int, float]]:
+    """Where a path's backward track went astray: {path: (frame, how far apart, px)}.
+
+    The forward track reached k - 1 off by about the correction the person made at k (the
+    two tracks' distance there, D); going back towards j the two should close in, as the
+    blend assumes. Where they are instead more than ASTRAY_FACTOR·D + ASTRAY_SLACK·height
+    apart, the backward track (not looked at by anyone, unlike the forward one the person
+    reviewed before correcting k) has lost the path: through tall grass, say, or a stretch
+    the keyframe's points had not yet come into view in. The first such frame, going back.
+    """
+    out: dict[int, tuple[int, float]] = {}
+    last_f, last_b = forward.get(k - 1), backward.get(k - 1)
+    if last_f is None or last_b is None:
+        return out
+    for p in range(min(len(last_f.paths), len(last_b.paths))):
+        d_k = _lines_apart(last_f.paths[p].xy, last_b.paths[p].xy)
+        limit = ASTRAY_FACTOR * d_k + ASTRAY_SLACK * height
+        for f in range(k - 2, j, -1):
+            fl, bl = forward.get(f), backward.get(f)
+            if fl is None or bl is None or p >= len(fl.paths) or p >= len(bl.paths):
+                continue
+            gap = _lines_apart(fl.paths[p].xy, bl.paths[p].xy)
+            if gap > limit:
+                out[p] = (f, gap)
+                break
+    return out
+
+
+def _lines_apart(a: np.ndarray, b: np.ndarray) -> float:
+    """How far apart two lines are where both reach: the largest distance from a point of
+    either to the other line, over the points within the other's span of rows (a line that
+    goes on further up, or down, is not apart for that)."""
+    worst = 0.0
+    for u, v in ((a, b), (b, a)):
+        if len(u) == 0 or len(v) < 2:
+            continue
+        lo, hi = v[:, 1].min(), v[:, 1].max()
+        inside = u[(u[:, 1] >= lo) & (u[:, 1] <= hi)]
+        if len(inside):
+            worst = max(worst, float(project_to_polyline(inside, v).distance.max()))
+    return worst
 
 
 def blend_how(how: dict[str, int], at_j: FrameLabel, at_k: FrameLabel, j: int, k: int) -> str:

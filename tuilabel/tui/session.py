@@ -479,6 +479,12 @@ class Session:
             self.last_message = f"blended frames {res.j + 1}..{res.k - 1}"
             if "by arc length" in res.how:
                 self.last_message += " (a new line: blended as lines, by arc length)"
+            if res.astray:
+                f = max(f for f, _ in res.astray.values())
+                self.last_message += (
+                    f"; the backward track went astray at frame {f}: "
+                    f"{res.j + 1}..{f} keep the forward track"
+                )
 
     # ------------------------------------------------------------------ schema
 
