@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from conftest import known_motion_frames, known_positions, noise_frames, trail_photo
 
+import tuilabel.core.track as track_mod
 from tuilabel.core.errors import FrameDecodeError, TrackingError
 from tuilabel.core.frames import ArrayFrames
 from tuilabel.core.labels import FrameLabel, Labels, PathLabel, unreadable_rows
 from tuilabel.core.lk import TrackConfig
-import tuilabel.core.track as track_mod
 from tuilabel.core.track import (
     BY_ARC,
     BY_ID,
