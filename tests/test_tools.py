@@ -14,7 +14,7 @@ from PIL import Image
 from tuilabel.cli import main
 from tuilabel.core.agreement import frame_areas, shapely_areas
 from tuilabel.core.geometry import PathShape, rasterize
-from tuilabel.core.labels import FrameLabel, Labels, write_labels
+from tuilabel.core.labels import FrameLabel, Labels, PathLabel, write_labels
 from tuilabel.core.schema import SchemaRow, write_schema
 from tuilabel.tools import stats as st
 from tuilabel.tools.agree import find_knee, parse_widths, read_table
@@ -420,3 +420,97 @@ def test_general_route_equals_shapely_on_folding_lines_near_the_edges():
         for j, w in enumerate(widths):
             ref = shapely_areas([a], [b, a[::-1] + 15], PathShape((1280, 720), 150, w))
             assert np.allclose([g[j] for g in got], ref, atol=1e-6)
+
+
+# --------------------------------------------------------------------------- several paths
+
+
+def _fork(x0=640.0, spread=260.0):
+    """Two paths from one stem: a fork, as the two annotators of a branching trail see it."""
+    stem = np.array([[x0, 719.0], [x0 - 10, 520.0]])
+    left = np.vstack([stem, [[x0 - spread, 300.0], [x0 - spread - 60, 200.0]]])
+    right = np.vstack([stem, [[x0 + spread, 320.0], [x0 + spread + 40, 210.0]]])
+    return [left, right]
+
+
+def _frame(lines) -> FrameLabel:
+    return FrameLabel(tuple(PathLabel.from_xy(p) for p in lines))
+
+
+def test_two_path_frames_score_their_union_exactly_against_shapely():
+    rng = np.random.default_rng(7)
+    frames = []
+    for _ in range(40):
+        a = _fork(rng.uniform(400, 900), rng.uniform(80, 400))
+        b = [p + rng.normal(0, 25, p.shape) for p in _fork(rng.uniform(400, 900))]
+        frames.append((a, b[::-1] if rng.random() < 0.5 else b))
+    widths = [150.0, 300.0, 500.0]
+    res = frame_areas(frames, widths, (1280, 720), 150)
+    for i, (a, b) in enumerate(frames):
+        for j, w in enumerate(widths):
+            ra, rb, ri = shapely_areas(a, b, PathShape((1280, 720), 150, w))
+            assert res.area_a[i, j] == pytest.approx(ra, abs=1e-6)
+            assert res.area_b[i, j] == pytest.approx(rb, abs=1e-6)
+            assert res.inter[i, j] == pytest.approx(ri, abs=1e-6)
+
+
+def test_paths_are_paired_by_the_overlap_of_their_polygons():
+    from tuilabel.core.agreement import PathMatch, match_paths
+
+    shape = PathShape((1280, 720), 150, 300.0)
+    a = _fork()
+    far = np.array([[80.0, 719.0], [60.0, 400.0]])  # only B saw a trail at the left edge
+    b = [a[1] + [12, 0], far, a[0] + [-20, 5]]  # in another order
+    got = match_paths(a, b, shape)
+
+    def iou_by_integration(p, q):  # the exact integrator, not polygons
+        r = frame_areas([([p], [q])], [300.0], (1280, 720), 150)
+        return float(r.inter[0, 0] / (r.area_a[0, 0] + r.area_b[0, 0] - r.inter[0, 0]))
+
+    assert [(m.a, m.b) for m in got] == [(0, 2), (1, 0), (None, 1)]
+    assert got[0].iou == pytest.approx(iou_by_integration(a[0], b[2]), abs=1e-9)
+    assert got[1].iou == pytest.approx(iou_by_integration(a[1], b[0]), abs=1e-9)
+    assert got[2] == PathMatch(None, 1, 0.0)
+    # The pairing is the best in total, not the first good one: the stem is shared, so
+    # A's left path overlaps B's right one too, but less.
+    assert iou_by_integration(a[0], b[0]) > 0
+    assert match_paths([], b, shape) == [PathMatch(None, j, 0.0) for j in range(3)]
+
+
+def test_agree_and_sweep_per_path_on_two_path_files(tmp_path, capsys):
+    la, lb = Labels(), Labels()
+    for f in range(4):
+        a = _fork(640.0 + 5 * f)
+        la.set(f, _frame(a))
+        lb.set(f, _frame([p + [15, 0] for p in a[::-1]]))  # B drew them the other way round
+    lb.set(4, _frame(_fork()[:1]))  # A left frame 4 unlabeled
+    fa, fb = tmp_path / "walk.ann.labels.csv", tmp_path / "walk.bob.labels.csv"
+    write_labels(fa, la)
+    write_labels(fb, lb)
+    pf = tmp_path / "pf.csv"
+    assert main(["agree", str(fa), str(fb), "--per-path", "--per-frame", str(pf)]) == 0
+    out = capsys.readouterr().out
+    rows = (tmp_path / "pf.paths.csv").read_text().splitlines()
+    assert rows[0] == "video,frame,path_a,path_b,iou"
+    assert rows[1].startswith("walk,0,0,1,") and rows[2].startswith("walk,0,1,0,")
+    assert rows[-1] == "walk,4,,0,0.000000"
+    shape = PathShape((1280, 720), 150, 300.0)
+    ious = [float(r.split(",")[4]) for r in rows[1:-1]]
+    for r, v in zip(rows[1:-1], ious, strict=True):
+        f, i, j = (int(x) for x in r.split(",")[1:4])
+        ra, rb, ri = shapely_areas([la[f].paths[i].xy], [lb[f].paths[j].xy], shape)
+        assert v == pytest.approx(ri / (ra + rb - ri), abs=1e-6)
+    assert (
+        f"per path: mean IoU {np.mean(ious):.4f} over 8 paired path(s); unpaired: 0 of "
+        "A's, 1 of B's" in out
+    )
+    table = tmp_path / "s.csv"
+    assert (
+        main(["sweep", str(fa), str(fb), "--widths", "100:500:100", "--per-path", "-o", str(table)])
+        == 0
+    )
+    lines = table.read_text().splitlines()
+    assert lines[0] == "width,iou,path_iou" and len(lines) == 6
+    xs, ys = read_table(table)  # the knee reads it still
+    assert list(xs) == [100, 200, 300, 400, 500]
+    assert float(lines[3].split(",")[2]) == pytest.approx(np.mean(ious), abs=1e-4)

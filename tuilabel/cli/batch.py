@@ -41,6 +41,12 @@ def _pair_arguments(p: argparse.ArgumentParser) -> None:
         help="frame size when the video is not found (1280x720)",
     )
     p.add_argument("--empty", choices=("zero", "skip"), default="zero")
+    p.add_argument(
+        "--per-path",
+        action="store_true",
+        help="also the IoU of each path with its partner (paths paired by the overlap of "
+        "their polygons); the frame's score stays that of the union of its paths",
+    )
 
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:
@@ -120,14 +126,19 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
 def cmd_agree(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from ..tools.agree import agree_all, per_frame_csv, total_iou
+    from ..tools.agree import agree_all, path_summary, per_frame_csv, per_path_csv, total_iou
     from ..tools.pairs import pair_label_files
 
     pairs, unpaired = pair_label_files(Path(args.a), Path(args.b))
-    check_outputs([args.per_frame], _pair_inputs(pairs, args))
+    paths_out = None
+    if args.per_path and args.per_frame:
+        paths_out = args.per_frame.with_name(args.per_frame.stem + ".paths.csv")
+    check_outputs([args.per_frame, paths_out], _pair_inputs(pairs, args))
     for u in unpaired:
         print(f"unpaired: {u}")
-    results = agree_all(pairs, [args.width], args.size, args.horizon, args.empty)
+    results = agree_all(
+        pairs, [args.width], args.size, args.horizon, args.empty, per_path=args.per_path
+    )
     _notes(results)
     for r in results:
         with np.errstate(invalid="ignore"):
@@ -136,16 +147,31 @@ def cmd_agree(args: argparse.Namespace) -> int:
             f"{r.key}: mean IoU {mean:.4f} over {int(np.sum(~np.isnan(r.iou[:, 0])))} "
             f"frames ({r.size_wh[0]}x{r.size_wh[1]}, horizon {r.horizon:g})"
         )
+        if args.per_path:
+            print(f"{r.key}: per path: {_path_words(r.path_iou())}")
     overall = total_iou(results)
     print(
         f"all: mean IoU {overall[0]:.4f} over "
         f"{sum(int(np.sum(~np.isnan(r.iou[:, 0]))) for r in results)} frames, "
         f"{len(results)} video(s)"
     )
+    if args.per_path:
+        every = [m for r in results for _, m in (r.per_path or [[]])[0]]
+        print(f"all: per path: {_path_words(path_summary(every))}")
     if args.per_frame:
         write_output(args.per_frame, per_frame_csv(results), _pair_inputs(pairs, args))
         print(f"wrote {args.per_frame}")
+    if paths_out is not None:
+        write_output(paths_out, per_path_csv(results), _pair_inputs(pairs, args))
+        print(f"wrote {paths_out}")
     return 0
+
+
+def _path_words(summary: tuple[float, int, int, int]) -> str:
+    mean, n, lone_a, lone_b = summary
+    return (
+        f"mean IoU {mean:.4f} over {n} paired path(s); unpaired: {lone_a} of A's, {lone_b} of B's"
+    )
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -157,6 +183,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         plot_png,
         table_csv,
         total_iou,
+        total_path_iou,
     )
     from ..tools.pairs import pair_label_files
 
@@ -168,18 +195,26 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     for u in unpaired:
         print(f"unpaired: {u}")
     results = agree_all(
-        pairs, widths, args.size, args.horizon, args.empty, progress=Progress("videos", 20)
+        pairs,
+        widths,
+        args.size,
+        args.horizon,
+        args.empty,
+        progress=Progress("videos", 20),
+        per_path=args.per_path,
     )
     _notes(results)
     ious = total_iou(results)
-    print("max width  IoU")
-    for w, i in zip(widths, ious, strict=True):
-        print(f"{w:9g}  {i:.4f}")
+    path_ious = total_path_iou(results) if args.per_path else None
+    print("max width  IoU" + ("     per path" if path_ious is not None else ""))
+    for k, (w, i) in enumerate(zip(widths, ious, strict=True)):
+        extra = f"   {path_ious[k]:.4f}" if path_ious is not None else ""
+        print(f"{w:9g}  {i:.4f}{extra}")
     knee = find_knee(widths, ious) if len(widths) >= 3 else None
     print(f"knee: width {knee[0]:g}, IoU {knee[1]:.4f}" if knee else "knee: none found")
     print(ascii_curve(widths, ious, knee))
     if args.out:
-        write_output(args.out, table_csv(widths, ious), _pair_inputs(pairs, args))
+        write_output(args.out, table_csv(widths, ious, path_ious), _pair_inputs(pairs, args))
         print(f"wrote {args.out}")
     if args.plot:
         plot_png(args.plot, widths, ious, knee)

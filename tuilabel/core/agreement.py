@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from .geometry import PathShape, frame_polygon
+from .geometry import PathShape, frame_polygon, path_polygon
 
 Paths = Sequence[np.ndarray]  # the (N, 2) centre lines of one frame
 
@@ -395,3 +395,64 @@ def _clipped(s0, dy, g0, g1, xa0, xa1, xb0, xb1, cova, covb, mw, w_img):
         (integrate(len_b) * covb).sum(1),
         (integrate(len_i) * (cova & covb)).sum(1),
     )
+
+
+# --------------------------------------------------------------------------- per path
+
+
+@dataclass(frozen=True)
+class PathMatch:
+    """One of A's paths of a frame paired with one of B's (an index None: unpaired)."""
+
+    a: int | None
+    b: int | None
+    iou: float  # 0 for an unpaired path
+
+
+#: Above this many paths on one side, pairing is greedy (best overlap first), not exhaustive.
+EXHAUSTIVE_PATHS = 6
+
+
+def match_paths(a: Paths, b: Paths, shape: PathShape) -> list[PathMatch]:
+    """A's and B's paths of one frame paired by the overlap of their polygons: the one-to-one
+    pairing with the largest total IoU, pairs that do not overlap left unpaired (each such
+    path scores 0). In A's order, then B's unpaired paths."""
+    from itertools import permutations
+
+    pa = [path_polygon(np.asarray(p, float).reshape(-1, 2), shape) for p in a]
+    pb = [path_polygon(np.asarray(q, float).reshape(-1, 2), shape) for q in b]
+    iou = np.zeros((len(pa), len(pb)))
+    for i, x in enumerate(pa):
+        for j, y in enumerate(pb):
+            if x.is_empty or y.is_empty:
+                continue
+            inter = shapely.intersection(x, y).area
+            if inter > 0:
+                iou[i, j] = inter / (x.area + y.area - inter)
+    pairs: dict[int, int] = {}
+    if len(pa) and len(pb):
+        if max(len(pa), len(pb)) <= EXHAUSTIVE_PATHS:
+            best = -1.0
+            if len(pa) <= len(pb):
+                for perm in permutations(range(len(pb)), len(pa)):
+                    total = iou[np.arange(len(pa)), perm].sum()
+                    if total > best:
+                        best, pairs = total, dict(enumerate(perm))
+            else:
+                for perm in permutations(range(len(pa)), len(pb)):
+                    total = iou[perm, np.arange(len(pb))].sum()
+                    if total > best:
+                        best, pairs = total, {i: j for j, i in enumerate(perm)}
+        else:
+            order = np.dstack(np.unravel_index(np.argsort(-iou, axis=None), iou.shape))[0]
+            for i, j in order:
+                if i not in pairs and j not in pairs.values():
+                    pairs[int(i)] = int(j)
+        pairs = {i: j for i, j in pairs.items() if iou[i, j] > 0}
+    out = [
+        PathMatch(i, pairs.get(i), float(iou[i, pairs[i]]) if i in pairs else 0.0)
+        for i in range(len(pa))
+    ]
+    taken = set(pairs.values())
+    out += [PathMatch(None, j, 0.0) for j in range(len(pb)) if j not in taken]
+    return out

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.agreement import frame_areas
+from ..core.agreement import PathMatch, frame_areas, match_paths
 from ..core.errors import TuilabelError
 from ..core.geometry import REF_SIZE_WH, PathShape
 from ..core.labels import Labels, csv_rows, read_text_file
@@ -32,6 +32,23 @@ class VideoAgreement:
     inter: np.ndarray
     iou: np.ndarray  # (F, W), NaN where skipped
     notes: list[str] = field(default_factory=list)  # for the user: journals read, healed
+    #: With per_path: for each width, every frame's pairing of A's paths with B's
+    #: (frame, PathMatch), frames where only one annotator labeled included.
+    per_path: list[list[tuple[int, PathMatch]]] | None = None
+
+    def path_iou(self, width_idx: int = 0) -> tuple[float, int, int, int]:
+        """(mean IoU over the paired paths, pairs, A's and B's unpaired paths)."""
+        assert self.per_path is not None
+        return path_summary([m for _, m in self.per_path[width_idx]])
+
+
+def path_summary(matches: Sequence[PathMatch]) -> tuple[float, int, int, int]:
+    """(mean IoU over the paired paths, pairs, A's and B's unpaired paths)."""
+    paired = [m.iou for m in matches if m.a is not None and m.b is not None]
+    mean = float(np.mean(paired)) if paired else float("nan")
+    lone_a = sum(1 for m in matches if m.b is None)
+    lone_b = sum(1 for m in matches if m.a is None)
+    return mean, len(paired), lone_a, lone_b
 
 
 def _frames(la: Labels, lb: Labels) -> list[int]:
@@ -58,6 +75,7 @@ def agree_pair(
     size: tuple[int, int] | None = None,
     horizon: float | None = None,
     empty: str = "zero",
+    per_path: bool = False,
 ) -> VideoAgreement:
     la, lb, size_wh, hz, notes = load_pair(pair, size, horizon)
     # A width of None: the thesis's 300 px at 1280 wide, scaled to this video.
@@ -72,6 +90,16 @@ def agree_pair(
         for f in frames
     ]
     areas = frame_areas(data, widths, size_wh, hz)
+    matches = None
+    if per_path:
+        matches = [
+            [
+                (f, m)
+                for f, (a, b) in zip(frames, data, strict=True)
+                for m in match_paths(a, b, PathShape(size_wh, hz, w))
+            ]
+            for w in widths
+        ]
     return VideoAgreement(
         pair.key,
         size_wh,
@@ -82,6 +110,7 @@ def agree_pair(
         areas.inter,
         areas.iou(empty),
         notes,
+        matches,
     )
 
 
@@ -92,10 +121,11 @@ def agree_all(
     horizon=None,
     empty: str = "zero",
     progress: Callable[[int, int], None] | None = None,
+    per_path: bool = False,
 ) -> list[VideoAgreement]:
     out = []
     for i, p in enumerate(pairs):
-        out.append(agree_pair(p, widths, size, horizon, empty))
+        out.append(agree_pair(p, widths, size, horizon, empty, per_path))
         if progress is not None:
             progress(i + 1, len(pairs))
     return out
@@ -108,6 +138,36 @@ def total_iou(results: list[VideoAgreement]) -> np.ndarray:
     allf = np.concatenate([r.iou for r in results], axis=0)
     with np.errstate(invalid="ignore"):
         return np.nanmean(allf, axis=0) if len(allf) else np.full(allf.shape[1], np.nan)
+
+
+def total_path_iou(results: list[VideoAgreement]) -> np.ndarray:
+    """Mean IoU over the paired paths of all frames of all videos, per width."""
+    if not results:
+        return np.array([])
+    n = len(results[0].per_path or [])
+    return np.array(
+        [path_summary([m for r in results for _, m in (r.per_path or [])[w]])[0] for w in range(n)]
+    )
+
+
+def per_path_csv(results: list[VideoAgreement], width_idx: int = 0) -> str:
+    """One row per frame and path: ``video,frame,path_a,path_b,iou`` (a path index empty
+    where that annotator's path was paired with none of the other's)."""
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(["video", "frame", "path_a", "path_b", "iou"])
+    for r in results:
+        for f, m in (r.per_path or [[]])[width_idx]:
+            w.writerow(
+                [
+                    r.key,
+                    int(f),
+                    "" if m.a is None else m.a,
+                    "" if m.b is None else m.b,
+                    f"{m.iou:.6f}",
+                ]
+            )
+    return out.getvalue()
 
 
 def per_frame_csv(results: list[VideoAgreement], width_idx: int = 0) -> str:
@@ -218,8 +278,14 @@ def find_knee(widths: np.ndarray, ious: np.ndarray) -> tuple[float, float] | Non
     return float(k.knee), float(ious[list(widths).index(k.knee)])
 
 
-def table_csv(widths: np.ndarray, ious: np.ndarray) -> str:
-    return "width,iou\n" + "".join(f"{w:g},{i:.4f}\n" for w, i in zip(widths, ious, strict=True))
+def table_csv(widths: np.ndarray, ious: np.ndarray, path_ious: np.ndarray | None = None) -> str:
+    """``width,iou`` rows; with ``path_ious`` a third column, ``path_iou`` (the mean IoU of
+    the paired paths)."""
+    if path_ious is None:
+        rows = (f"{w:g},{i:.4f}\n" for w, i in zip(widths, ious, strict=True))
+        return "width,iou\n" + "".join(rows)
+    rows = (f"{w:g},{i:.4f},{p:.4f}\n" for w, i, p in zip(widths, ious, path_ious, strict=True))
+    return "width,iou,path_iou\n" + "".join(rows)
 
 
 def ascii_curve(
