@@ -514,3 +514,50 @@ def test_agree_and_sweep_per_path_on_two_path_files(tmp_path, capsys):
     xs, ys = read_table(table)  # the knee reads it still
     assert list(xs) == [100, 200, 300, 400, 500]
     assert float(lines[3].split(",")[2]) == pytest.approx(np.mean(ious), abs=1e-4)
+
+
+def test_export_instances_hold_each_path_index_plus_one(tmp_path, capsys):
+    from conftest import noise_frames, write_video
+
+    vids = tmp_path / "videos"
+    vids.mkdir()
+    write_video(vids / "fork.mp4", noise_frames(6))
+    left = np.array([[160.0, 239], [150, 160], [90, 100]])
+    right = np.array([[160.0, 239], [170, 160], [240, 105]])
+    lab = Labels()
+    lab.set(1, _frame([left, right]))
+    lab.set(4, _frame([right]))
+    write_labels(vids / "fork.ann.labels.csv", lab)
+    out = tmp_path / "ds"
+    assert main(["export", str(vids), str(vids), "-o", str(out), "--instances"]) == 0
+    rows = (out / "manifest.csv").read_text().splitlines()
+    assert rows[0] == "video,frame,image,mask,mask_area,instances" and len(rows) == 3
+    shape = PathShape.for_size((320, 240))
+    for row, lines in zip(rows[1:], ([left, right], [right]), strict=True):
+        _, _, _, mask, area, inst = row.split(",")
+        got = np.array(Image.open(out / inst))
+        assert got.dtype == np.uint8
+        union = cv2.imread(str(out / mask), cv2.IMREAD_GRAYSCALE) > 0
+        # Each path rasterised on its own; where they overlap the lower index is kept.
+        expect = np.zeros_like(got)
+        for idx in range(len(lines) - 1, -1, -1):
+            expect[rasterize([lines[idx]], shape) > 0] = idx + 1
+        assert np.array_equal(got, expect)
+        assert np.array_equal(got > 0, union) and int(area) == union.sum()
+    assert set(np.unique(np.array(Image.open(out / rows[1].split(",")[5])))) == {0, 1, 2}
+    assert (
+        main(
+            [
+                "export",
+                str(vids),
+                str(vids),
+                "-o",
+                str(tmp_path / "c"),
+                "--instances",
+                "--format",
+                "coco",
+            ]
+        )
+        == 2
+    )
+    assert "--instances is for --format masks" in capsys.readouterr().err

@@ -108,6 +108,12 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster (tuilabel[dask])")
     p.add_argument("--annotator", help="whose label files, when LABELS holds several")
     p.add_argument(
+        "--instances",
+        action="store_true",
+        help="masks: also DATASET/instances/VIDEO/FRAME.png, each path's index + 1 (lower "
+        "index where paths overlap), and an instances column in manifest.csv",
+    )
+    p.add_argument(
         "--format",
         choices=("masks", "coco", "yolo", "cvat"),
         default="masks",
@@ -254,7 +260,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     check_outputs([args.out], [args.videos, args.labels])
     jobs = plan(
         args.videos, args.labels, args.out, args.width, args.image_format, args.annotator,
-        args.format,
+        args.format, args.instances,
     )  # fmt: skip
     made = run_export(jobs, args.workers, args.scheduler, progress=Progress("videos", 2))
     if args.format == "masks":

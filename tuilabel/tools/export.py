@@ -7,6 +7,12 @@
       masks/VIDEO/000123.png      1-bit PNG: 255 inside the path polygon, 0 outside
       manifest.csv                video,frame,image,mask,mask_area  (paths relative)
 
+and with ``--instances`` a second mask per frame, and a sixth manifest column::
+
+      instances/VIDEO/000123.png  8-bit PNG: each path's index + 1 inside its polygon, 0
+                                  outside (where two paths overlap, the lower index)
+      manifest.csv                ...,instances
+
 ``coco``: the images, and ``annotations.json`` (COCO instances, a path's mask as RLE);
 ``yolo``: the images, ``labels/VIDEO/000123.txt`` (Ultralytics segmentation) and
 ``data.yaml``; ``cvat``: ``annotations/VIDEO.xml`` (CVAT for video 1.1 polyline tracks of
@@ -43,6 +49,7 @@ from . import formats
 from .pairs import annotator_of, label_files, video_key
 
 MANIFEST_COLUMNS = ("video", "frame", "image", "mask", "mask_area")
+INSTANCES_COLUMN = "instances"
 FORMATS = ("masks", "coco", "yolo", "cvat")
 
 
@@ -54,6 +61,7 @@ class Job:
     width: float | None
     image_format: str
     fmt: str = "masks"
+    instances: bool = False
 
 
 def plan(
@@ -64,10 +72,16 @@ def plan(
     image_format: str,
     annotator: str | None = None,
     fmt: str = "masks",
+    instances: bool = False,
 ) -> list[Job]:
     """One job per (video, label file)."""
     if fmt not in FORMATS:
         raise TuilabelError(f"--format {show(fmt)}: expected one of {', '.join(FORMATS)}")
+    if instances and fmt != "masks":
+        raise TuilabelError(
+            f"--instances is for --format masks; --format {fmt} already keeps each path "
+            "apart" + ("" if fmt != "cvat" else " (one track per path)")
+        )
     videos, labels = Path(videos), Path(labels)
     if not videos.exists():
         raise TuilabelError(f"{videos}: no such video or folder")
@@ -77,7 +91,7 @@ def plan(
         if labels.is_dir():
             cands = [f for f in label_files(labels) if video_key(f) == videos.stem]
             labels = _pick(videos.stem, cands, annotator, labels)
-        return [Job(str(videos), str(labels), str(out), width, image_format, fmt)]
+        return [Job(str(videos), str(labels), str(out), width, image_format, fmt, instances)]
     if labels.is_file():
         raise TuilabelError(f"{labels} is one label file: give one video, not the folder {videos}")
     by_key: dict[str, list[Path]] = {}
@@ -90,7 +104,7 @@ def plan(
             cands = [c for c in cands if annotator_of(c) == annotator]
         if cands:
             f = _pick(v.stem, cands, annotator, labels)
-            jobs.append(Job(str(v), str(f), str(out), width, image_format, fmt))
+            jobs.append(Job(str(v), str(f), str(out), width, image_format, fmt, instances))
     if not jobs:
         raise TuilabelError(f"{labels}: no label file matches a video in {videos}")
     return jobs
@@ -132,6 +146,7 @@ def export_video(job: Job) -> VideoExport:
     out = Path(job.out)
     key = Path(job.video).stem
     img_dir, mask_dir, txt_dir = out / "images" / key, out / "masks" / key, out / "labels" / key
+    inst_dir = out / "instances" / key
     result = VideoExport()
     with open_frames(job.video) as src:
         size = src.info.size_wh
@@ -149,6 +164,8 @@ def export_video(job: Job) -> VideoExport:
         img_dir.mkdir(parents=True, exist_ok=True)
         if job.fmt == "masks":
             mask_dir.mkdir(parents=True, exist_ok=True)
+            if job.instances:
+                inst_dir.mkdir(parents=True, exist_ok=True)
         if job.fmt == "yolo":
             txt_dir.mkdir(parents=True, exist_ok=True)
         for f in sorted(labels.frames):
@@ -173,8 +190,27 @@ def export_video(job: Job) -> VideoExport:
             mask = rasterize([p.xy for p in labels[f].paths], shape) > 0
             if not mask_path.exists():
                 _write_atomic(mask_path, lambda p, m=mask: Image.fromarray(m).save(p, "PNG"))
-            result.rows.append((key, f, image, str(mask_path.relative_to(out)), int(mask.sum())))
+            row = (key, f, image, str(mask_path.relative_to(out)), int(mask.sum()))
+            if job.instances:
+                inst_path = inst_dir / f"{f:06d}.png"
+                if not inst_path.exists():
+                    inst = instance_mask(labels[f], shape)
+                    _write_atomic(inst_path, lambda p, m=inst: Image.fromarray(m).save(p, "PNG"))
+                row += (str(inst_path.relative_to(out)),)
+            result.rows.append(row)
     return result
+
+
+def instance_mask(label, shape: PathShape) -> np.ndarray:
+    """uint8: each path's index + 1 inside its polygon, 0 outside; where paths overlap, the
+    lower index (path 0 is the one a person drew first). At most 255 paths."""
+    if len(label.paths) > 255:
+        raise TuilabelError(f"{len(label.paths)} paths in one frame: an 8-bit mask holds 255")
+    out = np.zeros(shape.size_wh[::-1], np.uint8)
+    masks = formats.path_masks(label, shape)
+    for idx in range(len(masks) - 1, -1, -1):
+        out[masks[idx]] = idx + 1
+    return out
 
 
 def _imwrite(path: Path, frame: np.ndarray, params) -> None:
@@ -249,7 +285,7 @@ def run_export(
     rows = sorted(r for part in results for r in part.rows)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(MANIFEST_COLUMNS)
+    w.writerow(MANIFEST_COLUMNS + ((INSTANCES_COLUMN,) if jobs[0].instances else ()))
     w.writerows(rows)
     manifest = out / "manifest.csv"
     atomic_write_text(manifest, buf.getvalue())
