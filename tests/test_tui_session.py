@@ -209,3 +209,49 @@ def test_a_track_that_keeps_points_in_the_frame_says_so(session):
     run = propagate(session.source, req.start, req.label, 30, TrackConfig.robust())
     session.apply_track(run)
     assert "left the frame by a side" in session.last_message
+
+
+def test_two_paths_is_ticked_when_a_frame_first_holds_two_paths_and_may_be_unticked(
+    session, tmp_path
+):
+    _place(session, [(100, 230), (110, 150)])
+    assert "two_paths" not in session.schema_row.issues
+    session.path_idx = 1  # a second path on the same frame
+    _place(session, [(220, 230), (230, 150)])
+    assert "two_paths" in session.schema_row.issues
+    assert "frame 0 has two paths: issue two_paths ticked" in session.last_message
+    session.toggle_issue("two_paths", False)  # the annotator disagrees: their call
+    session.frame = 5
+    session.path_idx = 0
+    _place(session, [(100, 230), (110, 150)])
+    session.path_idx = 1
+    _place(session, [(220, 230), (230, 150)])
+    assert "two_paths" not in session.schema_row.issues
+    session.save()
+    assert "two_paths" not in read_schema(tmp_path / "schema.csv")[0].issues
+
+
+def test_a_video_first_opened_with_two_path_labels_gets_two_paths(tmp_path):
+    from tuilabel.core.labels import Labels, PathLabel, write_labels
+
+    lab = Labels()
+    lab.set(
+        3,
+        FrameLabel(
+            (
+                PathLabel.from_xy([(100, 230), (110, 150)]),
+                PathLabel.from_xy([(220, 230), (230, 150)], [5, 6]),
+            )
+        ),
+    )
+    write_labels(tmp_path / "v.a.labels.csv", lab)  # e.g. imported from CVAT
+    src = ArrayFrames(noise_frames(10, size_wh=(320, 240)))
+    store = LabelStore(tmp_path / "v.a.labels.csv", (320, 240))
+    store.lock()
+    try:
+        s = Session(src, store, "a", "v.mp4", tmp_path / "schema.csv", Settings())
+        assert "two_paths" in s.schema_row.issues
+        s.save()
+        assert "two_paths" in read_schema(tmp_path / "schema.csv")[0].issues
+    finally:
+        store.close()

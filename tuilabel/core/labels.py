@@ -150,6 +150,11 @@ class Labels:
     def keyframes(self) -> list[int]:
         return sorted(i for i, f in self.frames.items() if f.is_keyframe)
 
+    def first_with_several_paths(self) -> int | None:
+        """The first frame holding two paths or more (with points): the schema's two_paths."""
+        several = [i for i, f in self.frames.items() if sum(1 for p in f.paths if len(p)) >= 2]
+        return min(several) if several else None
+
     def previous_keyframe(self, idx: int) -> int | None:
         """The nearest keyframe strictly before ``idx``."""
         before = [i for i, f in self.frames.items() if i < idx and f.is_keyframe]

@@ -45,6 +45,7 @@ ISSUES = {
     "narrow_path": "Narrow path",
     "two_paths": "Two paths",
 }
+TWO_PATHS = "two_paths"  # ticked for the annotator when a frame holds two paths
 SCHEMA_NAME = "schema.csv"
 MAX_FRAMES = MAX_FRAME + 1
 #: Active time of one video is at most this (ten years: a larger number is a broken file).

@@ -24,7 +24,15 @@ from ..core.frames import FrameSource, VideoInfo
 from ..core.geometry import PathShape, extend_line, nearest_segment
 from ..core.labels import MAX_POINTS, FrameLabel, Labels, PathLabel, copy_previous
 from ..core.lk import TrackConfig
-from ..core.schema import ISSUES, SchemaRow, find_row, read_schema, schema_path, update_schema
+from ..core.schema import (
+    ISSUES,
+    TWO_PATHS,
+    SchemaRow,
+    find_row,
+    read_schema,
+    schema_path,
+    update_schema,
+)
 from ..core.store import LabelStore
 from ..core.track import BlendResult, StopEvent, TrackGeometry, TrackRun
 
@@ -151,6 +159,13 @@ class Session:
         self.schema_row = row or SchemaRow(
             self.annotator, self.video_name, self.source.info.frame_count
         )
+        # The issue two_paths is ticked for the annotator when a frame holds two paths: on a
+        # video's first opening if its labels have one (an import), and when an edit makes
+        # the first one. Unticked by them, it stays so (it is their call, not ours).
+        several = self.labels.first_with_several_paths()
+        self._several_paths_seen = several is not None
+        if several is not None and row is None:
+            self.schema_row = self.schema_row.with_issue(TWO_PATHS, True)
         self.timer = ActiveTimer(self.settings.idle_seconds, self.schema_row.active_seconds)
         self.shape = PathShape.for_size((w, h), max_width=self.settings.max_width)
         self.geom = TrackGeometry.for_size((w, h), config=self.config)
@@ -195,6 +210,19 @@ class Session:
             return
         before = {f: self.labels.get(f) for f in changes}
         self.store.commit(changes)
+        if not self._several_paths_seen:
+            several = [
+                f for f, lab in changes.items()
+                if lab is not None and sum(1 for p in lab.paths if len(p)) >= 2
+            ]  # fmt: skip
+            if several:
+                self._several_paths_seen = True
+                if TWO_PATHS not in self.schema_row.issues:
+                    self.schema_row = self.schema_row.with_issue(TWO_PATHS, True)
+                    self.last_message = (
+                        f"frame {min(several)} has two paths: issue {TWO_PATHS} ticked "
+                        "(the issues panel unticks it)"
+                    )
         step = UndoStep(what, {f: (before[f], changes[f]) for f in changes}, merge_key)
         top = self.undo_stack[-1] if self.undo_stack else None
         if merge_key is not None and top is not None and top.merge_key == merge_key:
