@@ -260,6 +260,36 @@ def test_same_height_stop_names_the_second_point():
     assert run.stop.point == 1 and run.stop.pid == 1
 
 
+def test_a_distant_path_may_run_sideways_until_it_comes_down_to_the_bottom():
+    """A trail seen across a clearing: its line starts mid-frame and runs sideways, the first
+    two points at one height. Not the bottom rule's business while it is distant; once the
+    walker's motion brings its first point down to the bottom it is an ordinary path, and
+    the thesis's rule stops it there, as it would have stopped an ordinary path at once."""
+    frames = ArrayFrames(noise_frames(40, size_wh=(320, 240), drift=(0.0, 2.0)))
+    geom = TrackGeometry.for_size((320, 240))
+    sideways = [(120, 212), (200, 212), (230, 150)]
+    run = propagate(frames, 0, FrameLabel.single(sideways), 30, CFG, geom)
+    assert run.stop is not None and run.stop.reason == SAME_HEIGHT
+    # 2 px a frame: the first point passes the bottom margin (y_max 228.5) at frame 9.
+    assert run.stop.frame == 9 and sorted(run.frames) == list(range(1, 9))
+    assert all(len(lab.paths[0]) == 3 for lab in run.frames.values())
+    # The same line starting on the bottom is an ordinary path: stopped at once.
+    ordinary = [(120, geom.y_max), (200, geom.y_max), (230, 150)]
+    run = propagate(frames, 0, FrameLabel.single(ordinary), 30, CFG, geom)
+    assert run.stop is not None and run.stop.reason == SAME_HEIGHT and run.stop.frame == 1
+
+
+def test_boundary_rules_leave_a_distant_path_level_but_not_one_at_the_bottom():
+    geom = TrackGeometry.for_size((320, 240))
+    level = np.array([(120.0, 150.0), (200.0, 150.0), (230.0, 120.0)])
+    ok = np.ones(3, bool)
+    assert not apply_boundary_rules(level, (0, 1, 2), ok, geom, CFG, distant=True).same_height
+    assert apply_boundary_rules(level, (0, 1, 2), ok, geom, CFG).same_height
+    down = level + [0, geom.y_max - 150 + 3]  # its first point past the bottom margin
+    res = apply_boundary_rules(down, (0, 1, 2), ok, geom, CFG, distant=True)
+    assert res.points_xy[0, 1] == pytest.approx(geom.y_max) and res.same_height
+
+
 def test_points_rising_past_the_horizon_are_dropped():
     frames = noise_frames(60, size_wh=(320, 240), drift=(0.0, -3.0))
     geom = TrackGeometry.for_size((320, 240))

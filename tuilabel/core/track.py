@@ -160,6 +160,7 @@ def apply_boundary_rules(
     config: TrackConfig,
     fb_error: np.ndarray | None = None,
     anchored: bool = False,
+    distant: bool = False,
 ) -> RuleResult:
     """Apply the thesis's rules to one path's freshly tracked points.
 
@@ -168,7 +169,11 @@ def apply_boundary_rules(
     margin is clamped along its segment. Those three cases are recovered even where LK lost
     the point (it left the view as expected). Any other point that LK lost, or whose
     forward–backward error exceeds the threshold, is reported in ``failed``. An ``anchored``
-    path's first point is slid to the bottom row from above as well as from below.
+    path's first point is slid to the bottom row from above as well as from below. A
+    ``distant`` path (one that starts above the bottom margin: a trail across a clearing, a
+    branch seen far off) has no first point held at the bottom, so the rule of the first two
+    points at the same height (eq. 2.4) is not for it: it may run sideways; once its first
+    point comes down past the bottom margin it is an ordinary path (see :func:`propagate`).
     """
     xy = np.asarray(points_xy, dtype=float).reshape(-1, 2).copy()
     ids_t = tuple(ids)
@@ -240,6 +245,8 @@ def apply_boundary_rules(
         else:
             failed.append((int(pos[i]), FB_ERROR, f"{fb[i]:.2f} px > {config.fb_threshold:g}"))
     same = len(xy) >= 2 and xy[1, 1] >= xy[0, 1] - config.min_separation
+    if distant and not (len(xy) and xy[0, 1] >= geom.y_max):
+        same = False
     if same and config.bottom_rule == "drop" and len(xy) >= 3 and not failed:
         # The second point has come down to the bottom: it becomes the first.
         xy, ids_t = xy[1:].copy(), ids_t[1:]
@@ -334,6 +341,8 @@ def propagate(
         config.anchor_bottom and len(xy) >= 2 and xy[0, 1] >= geom.y_max - ANCHOR_TOLERANCE
         for xy, _ in paths
     ]
+    # A path that does not start at the bottom is a distant one, until it comes down to it.
+    distant = [len(xy) > 0 and xy[0, 1] < geom.y_max - ANCHOR_TOLERANCE for xy, _ in paths]
     # The last step's points (path, pid), their displacement (the predicted LK start) and
     # the patches cut around them in the last frame; ``velocity`` seeds the first step.
     last_keys: tuple[tuple[int, int], ...] = ()
@@ -429,7 +438,7 @@ def propagate(
                 sl = slice(at, at + len(xy))
                 at += len(xy)
                 res = apply_boundary_rules(
-                    nxt[sl], ids, ok[sl], geom, config, fb[sl], anchored[p_idx]
+                    nxt[sl], ids, ok[sl], geom, config, fb[sl], anchored[p_idx], distant[p_idx]
                 )
                 r_xy, r_ids = res.points_xy, res.ids
                 for pid, what in res.changes:
@@ -479,6 +488,10 @@ def propagate(
                 if len(r_xy) == 0:
                     stop = StopEvent(f, NO_POINTS, p_idx)
                     break
+                if distant[p_idx] and r_xy[0, 1] >= geom.y_max - ANCHOR_TOLERANCE:
+                    # Come down to the bottom: an ordinary path from here on.
+                    distant[p_idx] = False
+                    anchored[p_idx] = config.anchor_bottom and len(r_xy) >= 2
                 new_paths.append((r_xy, r_ids))
             if stop is not None:
                 run.stop = stop
