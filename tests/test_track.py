@@ -9,7 +9,14 @@ from conftest import known_motion_frames, known_positions, noise_frames, trail_p
 import tuilabel.core.track as track_mod
 from tuilabel.core.errors import FrameDecodeError, TrackingError
 from tuilabel.core.frames import ArrayFrames
-from tuilabel.core.labels import FrameLabel, Labels, PathLabel, unreadable_rows
+from tuilabel.core.labels import (
+    FrameLabel,
+    Labels,
+    PathLabel,
+    read_labels,
+    unreadable_rows,
+    write_labels,
+)
 from tuilabel.core.lk import TrackConfig
 from tuilabel.core.track import (
     BY_ARC,
@@ -755,3 +762,62 @@ def test_local_offsets_without_ridge_are_weighted_least_squares(monkeypatch):
         a = np.c_[(src[idx] - p) / scale, np.ones(len(idx))]
         coef, *_ = np.linalg.lstsq(a * w[:, None], resid[idx] * w[:, None], rcond=None)
         assert g == pytest.approx(coef[2], abs=1e-9)
+
+
+def _half_blanked(blank_from: int, side: str):
+    """Drifting texture whose right (or left) part goes blank from frame ``blank_from``."""
+    frames = noise_frames(20, size_wh=(320, 240), drift=(0.0, 1.0))
+    for f in frames[blank_from:]:
+        if side == "right":
+            f[:, 190:] = 128
+        else:
+            f[:, :130] = 128
+    return ArrayFrames(frames)
+
+
+def _two_paths():
+    left = PathLabel.from_xy([(80, 225), (85, 170), (90, 120)], [0, 1, 2])
+    right = PathLabel.from_xy([(250, 225), (245, 170), (240, 120)], [0, 1, 2])
+    return FrameLabel((left, right))
+
+
+@pytest.mark.parametrize("lost", [1, 0])
+def test_a_path_lost_ends_there_while_the_others_go_on(lost, tmp_path):
+    """Path ``lost`` runs onto a blank patch at frame 6: it ends there, listed as a stop of
+    its own; the other is tracked on in its place (path numbers are identities), and the
+    file written reads back the same."""
+    src = _half_blanked(6, "right" if lost == 1 else "left")
+    geom = TrackGeometry.for_size((320, 240))
+    run = propagate(src, 0, _two_paths(), 12, CFG, geom)
+    assert run.stop is None and sorted(run.frames) == list(range(1, 13))
+    assert [(s.frame, s.path) for s in run.path_stops] == [(6, lost)]
+    assert run.path_stops[0].reason in (LOST, FB_ERROR)
+    other = 1 - lost
+    for f in range(1, 6):
+        assert [len(p) for p in run.frames[f].paths] == [3, 3]
+    for f in range(6, 13):
+        paths = run.frames[f].paths
+        assert len(paths[other]) == 3 and (lost == 1 and len(paths) == 1 or len(paths[0]) == 0)
+    labels = Labels(dict(run.frames))
+    write_labels(tmp_path / "l.csv", labels)
+    back = read_labels(tmp_path / "l.csv")  # numbers written to 0.001 px
+    assert sorted(back.frames) == sorted(labels.frames)
+    for f, lab in labels.frames.items():
+        assert [(p.ids, p.source) for p in back[f].paths] == [(p.ids, p.source) for p in lab.paths]
+        for p, q in zip(back[f].paths, lab.paths, strict=True):
+            assert np.allclose(p.xy.reshape(-1, 2), q.xy.reshape(-1, 2), atol=6e-4)
+    assert back[10].paths[other].ids == (0, 1, 2)
+    # The only path lost: the run stops there, as ever.
+    alone = FrameLabel((_two_paths().paths[lost],))
+    one = propagate(src, 0, alone, 12, CFG, geom)
+    assert one.stop is not None and one.stop.frame == 6 and one.path_stops == []
+
+
+def test_a_label_file_keeps_path_numbers_where_a_frame_lacks_path_0(tmp_path):
+    text = "frame,path,point,x,y,source,pid\n3,1,0,100,230,manual,0\n3,1,1,110,150,manual,1\n"
+    (tmp_path / "l.csv").write_text(text)
+    lab = read_labels(tmp_path / "l.csv")
+    assert len(lab[3].paths) == 2 and len(lab[3].paths[0]) == 0
+    assert lab[3].paths[1].points == ((100.0, 230.0), (110.0, 150.0))
+    write_labels(tmp_path / "again.csv", lab)
+    assert (tmp_path / "again.csv").read_text() == text

@@ -8,6 +8,7 @@ from conftest import noise_frames
 
 from tuilabel.core.frames import ArrayFrames
 from tuilabel.core.labels import FrameLabel, read_labels
+from tuilabel.core.lk import TrackConfig
 from tuilabel.core.schema import read_schema
 from tuilabel.core.store import LabelStore
 from tuilabel.core.track import propagate
@@ -253,5 +254,35 @@ def test_a_video_first_opened_with_two_path_labels_gets_two_paths(tmp_path):
         assert "two_paths" in s.schema_row.issues
         s.save()
         assert "two_paths" in read_schema(tmp_path / "schema.csv")[0].issues
+    finally:
+        store.close()
+
+
+def test_a_path_that_ends_while_the_other_goes_on_is_a_stop_for_n(tmp_path):
+    frames = noise_frames(20, size_wh=(320, 240), drift=(0.0, 1.0))
+    for f in frames[6:]:
+        f[:, 190:] = 128  # the right path runs onto a blank patch at frame 6
+    store = LabelStore(tmp_path / "v.a.labels.csv", (320, 240))
+    store.lock()
+    try:
+        s = Session(
+            ArrayFrames(frames),
+            store,
+            "a",
+            "v.mp4",
+            tmp_path / "schema.csv",
+            Settings(),
+            config=TrackConfig(),
+        )
+        _place(s, [(80, 225), (85, 170), (90, 120)])
+        s.path_idx = 1
+        _place(s, [(250, 225), (245, 170), (240, 120)])
+        req = s.track_request()
+        s.apply_track(propagate(s.source, 0, req.label, 12, s.config, s.geom))
+        assert "path ended at frame 6 path 1" in s.last_message
+        assert 6 in s.stops and s.stops[6].path == 1
+        assert s.frame == 12 and len(s.labels[12].paths) == 1  # path 0 tracked on
+        s.save()
+        assert len(read_labels(tmp_path / "v.a.labels.csv")[3].paths) == 2
     finally:
         store.close()

@@ -213,7 +213,8 @@ def _track(args, src, store, n_frames: int, cfg) -> int:
             )  # fmt: skip
             edits = dict(run.frames)
             _print_adjustments(run, "forward")
-            stops = [run.stop] if run.stop is not None else []
+            # A path that ended while the others went on is listed as a stop of its own.
+            stops = run.path_stops + ([run.stop] if run.stop is not None else [])
             cancelled = run.stop is not None and run.stop.reason == CANCELLED
             summary = f"tracked {len(edits)} frame(s) from {start}" + (
                 f" to {max(edits)}" if edits else ""

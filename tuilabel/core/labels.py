@@ -460,7 +460,10 @@ def parse_labels(
         del by_frame[f]
     labels = Labels()
     for f, paths in by_frame.items():
-        labels.frames[f] = FrameLabel(tuple(paths[p] for p in sorted(paths)))
+        # Path numbers are identities across frames: a frame without path 0 but with path 1
+        # (path 0 lost there, or not yet drawn) keeps path 1 in its place, after an empty one.
+        empty = PathLabel((), (), "tracked")
+        labels.frames[f] = FrameLabel(tuple(paths.get(p, empty) for p in range(max(paths) + 1)))
     return labels
 
 

@@ -276,6 +276,9 @@ class TrackRun:
     dropped: list[tuple[int, int, int, str]] = field(default_factory=list)
     #: First points stopped at the frame's side by the boundary rules: (frame, path, pid).
     held: list[tuple[int, int, int]] = field(default_factory=list)
+    #: Paths that ended while others went on (lost, same height, no points left): each
+    #: path's stop, in frame order; the frames after it hold that path empty (its place kept).
+    path_stops: list[StopEvent] = field(default_factory=list)
     #: Each point's last frame-to-frame motion, keyed (path, pid): pass it to the next
     #: propagate() that continues from ``last_frame`` so that it starts predicted.
     velocity: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)
@@ -404,8 +407,9 @@ def propagate(
                         min(MAX_SKIP, total - step),
                         stop_set,
                     )
-                    if found is None:
-                        run.stop = StopEvent(f, LOST, 0, 0, paths[0][1][0], gs.detail)
+                    if found is None:  # the ground is lost: every path with it
+                        p0 = next(i for i, (xy_, _) in enumerate(paths) if len(xy_))
+                        run.stop = StopEvent(f, LOST, p0, 0, paths[p0][1][0], gs.detail)
                         break
                     skip, next_pyr, gs = found
                     ground = gs.state
@@ -414,13 +418,10 @@ def propagate(
                         mid_xy = all_xy + t * (gs.next_xy - all_xy)
                         at_ = 0
                         mids = []
-                        for (xy_, ids_), w_ in zip(paths, widths, strict=True):
-                            part = mid_xy[at_ : at_ + len(xy_)]
+                        for xy_, ids_ in paths:
+                            mids.append((mid_xy[at_ : at_ + len(xy_)], ids_))
                             at_ += len(xy_)
-                            mids.append(
-                                PathLabel(tuple(map(tuple, part.tolist())), ids_, "tracked", w_)
-                            )
-                        run.frames[f + direction * s_] = FrameLabel(tuple(mids))
+                        run.frames[f + direction * s_] = _tracked_frame(mids, widths)
                     step += skip
                     f = start + direction * step
                     if vel is not None:
@@ -433,10 +434,14 @@ def propagate(
                 nxt, ok, fb = lk.next_xy, lk.ok, lk.fb_error
             new_paths = []
             at = 0
-            stop = None
+            ended: list[StopEvent] = []  # paths that end at this frame
             for p_idx, (xy, ids) in enumerate(paths):
                 sl = slice(at, at + len(xy))
                 at += len(xy)
+                if len(xy) == 0:  # ended earlier (or empty at the start): keeps its place
+                    new_paths.append((xy, ids))
+                    continue
+                end = None
                 res = apply_boundary_rules(
                     nxt[sl], ids, ok[sl], geom, config, fb[sl], anchored[p_idx], distant[p_idx]
                 )
@@ -456,46 +461,53 @@ def propagate(
                         r_ids = tuple(i for i, k in zip(r_ids, keep_mask, strict=True) if k)
                     else:
                         pos, reason, detail = res.failed[0]
-                        stop = StopEvent(f, reason, p_idx, pos, ids[pos], detail)
-                        break
-                if res.same_height and not drop_lost:
-                    stop = StopEvent(f, SAME_HEIGHT, p_idx, 1, r_ids[1])
-                    break
-                if (
-                    drop_lost
-                    and anchored[p_idx]
-                    and len(r_xy) >= 2
-                    and r_xy[0, 1] - r_xy[1, 1] > ANCHOR_MAX_SPAN * geom.size_wh[1]
-                ):
-                    # Tracked backwards, the ground near the bottom was behind the camera at the
-                    # keyframe: the anchor is only an extrapolation along an ever longer first
-                    # segment. Past this span it is dropped (a blend keeps the forward track's).
-                    run.dropped.append((f, p_idx, r_ids[0], "anchor"))
-                    r_xy, r_ids = r_xy[1:], r_ids[1:]
-                    anchored[p_idx] = False
-                inside = inside_frame(r_xy, geom.size_wh)
-                if not inside.all():
-                    # Whatever the rules made of it, a point the reader would refuse is not kept.
-                    run.dropped.extend(
-                        (f, p_idx, pid, OUTSIDE)
-                        for pid, k in zip(r_ids, inside, strict=True)
-                        if not k
-                    )
-                    r_xy, r_ids = (
-                        r_xy[inside],
-                        tuple(i for i, k in zip(r_ids, inside, strict=True) if k),
-                    )
-                if len(r_xy) == 0:
-                    stop = StopEvent(f, NO_POINTS, p_idx)
-                    break
+                        end = StopEvent(f, reason, p_idx, pos, ids[pos], detail)
+                if end is None and res.same_height and not drop_lost:
+                    end = StopEvent(f, SAME_HEIGHT, p_idx, 1, r_ids[1])
+                if end is None:
+                    if (
+                        drop_lost
+                        and anchored[p_idx]
+                        and len(r_xy) >= 2
+                        and r_xy[0, 1] - r_xy[1, 1] > ANCHOR_MAX_SPAN * geom.size_wh[1]
+                    ):
+                        # Tracked backwards, the ground near the bottom was behind the camera
+                        # at the keyframe: the anchor is only an extrapolation along an ever
+                        # longer first segment. Past this span it is dropped (a blend keeps
+                        # the forward track's).
+                        run.dropped.append((f, p_idx, r_ids[0], "anchor"))
+                        r_xy, r_ids = r_xy[1:], r_ids[1:]
+                        anchored[p_idx] = False
+                    inside = inside_frame(r_xy, geom.size_wh)
+                    if not inside.all():
+                        # Whatever the rules made of it, a point the reader would refuse is
+                        # not kept.
+                        run.dropped.extend(
+                            (f, p_idx, pid, OUTSIDE)
+                            for pid, k in zip(r_ids, inside, strict=True)
+                            if not k
+                        )
+                        r_xy, r_ids = (
+                            r_xy[inside],
+                            tuple(i for i, k in zip(r_ids, inside, strict=True) if k),
+                        )
+                    if len(r_xy) == 0:
+                        end = StopEvent(f, NO_POINTS, p_idx)
+                if end is not None:
+                    # This path ends here; the others go on (their frame is labeled).
+                    ended.append(end)
+                    new_paths.append((np.zeros((0, 2)), ()))
+                    continue
                 if distant[p_idx] and r_xy[0, 1] >= geom.y_max - ANCHOR_TOLERANCE:
                     # Come down to the bottom: an ordinary path from here on.
                     distant[p_idx] = False
                     anchored[p_idx] = config.anchor_bottom and len(r_xy) >= 2
                 new_paths.append((r_xy, r_ids))
-            if stop is not None:
-                run.stop = stop
+            if not any(len(xy) for xy, _ in new_paths):
+                run.stop = ended[0]  # nothing left to track
+                run.path_stops.extend(ended[1:])
                 break
+            run.path_stops.extend(ended)
             paths = new_paths
             last_keys, last_vel, velocity = keys, nxt - all_xy, None
             carried = lk.next_patches if lk is not None else None
@@ -504,12 +516,7 @@ def propagate(
                 if lk is not None and lk.pred_error is not None
                 else np.inf
             )
-            run.frames[f] = FrameLabel(
-                tuple(
-                    PathLabel(tuple(map(tuple, xy.tolist())), ids, "tracked", w)
-                    for (xy, ids), w in zip(paths, widths, strict=True)
-                )
-            )
+            run.frames[f] = _tracked_frame(paths, widths)
             prev_pyr = next_pyr
     finally:
         frames.close()
@@ -518,6 +525,18 @@ def propagate(
     if last_vel is not None:
         run.velocity = dict(zip(last_keys, last_vel, strict=True))
     return run
+
+
+def _tracked_frame(paths, widths) -> FrameLabel:
+    """A tracked frame's label: each path in its place (an ended one empty, so that the
+    paths after it keep their numbers), none trailing empty."""
+    out = [
+        PathLabel(tuple(map(tuple, xy.tolist())), ids, "tracked", w)
+        for (xy, ids), w in zip(paths, widths, strict=True)
+    ]
+    while out and len(out[-1]) == 0:
+        out.pop()
+    return FrameLabel(tuple(out))
 
 
 ANCHOR_TOLERANCE = 2.0  # px above the bottom row where a first point counts as on it
@@ -696,8 +715,8 @@ def blend_tracks(
         n = max(len(fl.paths) if fl else 0, len(bl.paths) if bl else 0)
         paths = []
         for p in range(n):
-            fp = fl.paths[p] if fl and p < len(fl.paths) else None
-            bp = bl.paths[p] if bl and p < len(bl.paths) else None
+            fp = fl.paths[p] if fl and p < len(fl.paths) and len(fl.paths[p]) else None
+            bp = bl.paths[p] if bl and p < len(bl.paths) and len(bl.paths[p]) else None
             mode_p = by_id[p] if by_id is not None and p < len(by_id) else None
             s = j if since is None or since.get(p) is None else since[p]
             if f <= s and fp is not None:
@@ -706,8 +725,11 @@ def blend_tracks(
             merged, mode = blend_path(fp, bp, wf, wb, mode_p)
             if how is not None and mode:
                 how[mode] = how.get(mode, 0) + 1
-            if merged is not None and len(merged):
-                paths.append(merged)
+            # A path neither track carried here keeps its place, empty (the numbers of the
+            # paths after it are their identities).
+            paths.append(merged if merged is not None else PathLabel((), (), "tracked"))
+        while paths and len(paths[-1]) == 0:
+            paths.pop()
         out[f] = FrameLabel(tuple(paths)) if paths else None
     return out
 

@@ -67,6 +67,8 @@ def coco_annotations(label: FrameLabel, shape: PathShape) -> list[dict]:
     """One COCO annotation (without ids) per path of a frame."""
     out = []
     for p_idx, m in enumerate(path_masks(label, shape)):
+        if len(label.paths[p_idx]) == 0:
+            continue  # a path that ended before this frame: nothing of it here
         area = int(m.sum())
         if area:
             ys, xs = np.nonzero(m)

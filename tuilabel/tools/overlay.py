@@ -23,8 +23,8 @@ def draw_frame(
     frame: np.ndarray, k: int, shape: PathShape, a: Labels, b: Labels | None
 ) -> np.ndarray:
     out = frame.astype(np.float32)
-    pa = [p.xy for p in a.frames[k].paths] if k in a else []
-    pb = [p.xy for p in b.frames[k].paths] if b is not None and k in b else []
+    pa = [p.xy for p in a.frames[k].paths if len(p)] if k in a else []
+    pb = [p.xy for p in b.frames[k].paths if len(p)] if b is not None and k in b else []
     ma = rasterize(pa, shape) > 0 if pa else np.zeros(frame.shape[:2], bool)
     mb = rasterize(pb, shape) > 0 if pb else np.zeros(frame.shape[:2], bool)
     for mask, colour in ((ma & ~mb, RED), (mb & ~ma, BLUE), (ma & mb, MIX)):

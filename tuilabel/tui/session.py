@@ -475,6 +475,8 @@ class Session:
         for f in list(self.stops):
             if run.start < f <= run.start + self.settings.track_frames:
                 del self.stops[f]
+        for stop in run.path_stops:  # a path that ended while the others went on
+            self.stops.setdefault(stop.frame, stop)
         if run.stop is not None and run.stop.reason not in ("cancelled", "end_of_video"):
             self.stops[run.stop.frame] = run.stop
             self.last_message = "tracking stopped: " + run.stop.describe()
@@ -482,6 +484,10 @@ class Session:
             self.last_message = f"tracking cancelled after {len(changes)} frames"
         else:
             self.last_message = f"tracked {len(changes)} frames"
+        if run.path_stops:
+            self.last_message += "; " + "; ".join(
+                "path ended at " + stop.describe() for stop in run.path_stops
+            )
         kept_in = _kept_in_frame(run)
         if kept_in:
             self.last_message += f"; {kept_in}"
