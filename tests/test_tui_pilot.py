@@ -288,3 +288,46 @@ async def test_review_plays_the_last_track_and_stops_at_its_end(video):
             waited += 0.1
         assert screen._play_timer is None and s.frame == end  # stopped at the run's end
         await pilot.press("q")
+
+
+async def test_two_paths_made_switched_tracked_deleted_and_saved(video, tmp_path):
+    """'+' starts a second path at the cursor, 's' switches, '[' ']' set the active path's
+    width, 't' tracks both, 'D' deletes the active one on a frame, 'u' brings it back; the
+    file saved holds both paths in their places, and the schema ticks two_paths."""
+    app = make_app(video, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        screen = app.screen
+        s = app.session
+        await _place_three(pilot)  # path 0, up the middle
+        await pilot.press(*"llllllll", "plus")  # path 1 starts right of it
+        assert s.path_idx == 1 and len(s.labels[0].paths) == 2
+        await pilot.press(*"kkkkk", "space", *"kkkkkk", "space")
+        assert [len(p) for p in s.labels[0].paths] == [3, 3]
+        assert "path 1 of 2" in str(screen.query_one("StatusBar").render())
+        await pilot.press("right_square_bracket")  # the active path, path 1, wider
+        assert s.labels[0].paths[1].width is not None and s.labels[0].paths[0].width is None
+        await pilot.press("s")
+        assert s.path_idx == 0
+        await pilot.press("s")
+        assert s.path_idx == 1
+        await pilot.press("t")
+        await wait_idle(pilot, screen)
+        end = s.frame
+        assert end > 5
+        assert all(len([p for p in s.labels[f].paths if len(p)]) == 2 for f in range(1, end))
+        assert s.labels[end].paths[1].width == s.labels[0].paths[1].width  # goes on with it
+        await pilot.press("D")  # path 1 deleted on this frame
+        assert [len(p) for p in s.labels[end].paths] == [3]
+        await pilot.press("u")
+        assert [len(p) for p in s.labels[end].paths] == [3, 3]
+        assert s.path_idx == 0  # the deletion left path 0 active
+        await pilot.press("D")  # path 0 goes: path 1 keeps its place
+        assert len(s.labels[end].paths[0]) == 0 and len(s.labels[end].paths[1]) == 3
+        assert "two_paths" in s.schema_row.issues
+        await pilot.press("q")
+        await pilot.pause()
+    saved = read_labels(tmp_path / "trail.tester.labels.csv")
+    assert [len(p) for p in saved[0].paths] == [3, 3]
+    assert len(saved[end].paths[0]) == 0 and saved[end].paths[1].ids == saved[0].paths[1].ids
+    row = read_schema(tmp_path / "schema.csv")[0]
+    assert "two_paths" in row.issues

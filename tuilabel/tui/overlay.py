@@ -7,7 +7,7 @@ needs no separate text layer. Pure numpy/OpenCV: no UI here.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -15,7 +15,23 @@ import numpy as np
 from ..core.geometry import PathShape, rasterize
 
 TINT = np.array([255, 64, 160], np.float32)  # RGB, magenta: rare in forests
-LINE = (255, 255, 255)
+#: Each path's line colour, by path number (RGB): the first white, as ever.
+PATH_COLOURS = (
+    (255, 255, 255),
+    (90, 230, 255),
+    (255, 170, 60),
+    (150, 255, 110),
+    (255, 120, 200),
+    (200, 160, 255),
+    (255, 255, 120),
+    (120, 255, 220),
+)
+
+
+def path_colour(p_idx: int) -> tuple[int, int, int]:
+    return PATH_COLOURS[p_idx % len(PATH_COLOURS)]
+
+
 POINT = (255, 220, 0)
 SELECTED = (0, 255, 255)
 CURSOR = (255, 40, 40)
@@ -103,12 +119,21 @@ def draw_labels(
     shape: PathShape,
     selected: tuple[int, int] | None = None,
     active_path: int = 0,
+    widths: list[float | None] | None = None,
 ) -> None:
-    """Tint, centre lines, numbered points and the horizon, drawn into ``img`` in place."""
+    """Tint, centre lines, numbered points and the horizon, drawn into ``img`` in place.
+
+    Every path's polygon (at its own width, where ``widths`` gives one) is tinted once, as
+    their union; each line in its own colour (:data:`PATH_COLOURS`); the active path's
+    points numbered."""
     iw, ih = fit.image_wh
     ox, oy = fit.offset
     if paths_xy:
-        mask = rasterize(paths_xy, shape, out_wh=(iw, ih)) > 0
+        mask = np.zeros((ih, iw), bool)
+        for k, pts in enumerate(paths_xy):
+            w = widths[k] if widths is not None and k < len(widths) else None
+            own = shape if not w else replace(shape, max_width=float(w))
+            mask |= rasterize([pts], own, out_wh=(iw, ih)) > 0
         region = img[oy : oy + ih, ox : ox + iw]
         sel = region[mask].astype(np.float32)
         region[mask] = (sel * 0.6 + TINT * 0.4).astype(np.uint8)
@@ -120,10 +145,10 @@ def draw_labels(
         v = fit.to_view(pts)
         vi = np.round(v).astype(np.int32)
         for a, b in zip(vi[:-1], vi[1:], strict=True):
-            cv2.line(img, tuple(int(c) for c in a), tuple(int(c) for c in b), LINE, 1)
+            cv2.line(img, tuple(int(c) for c in a), tuple(int(c) for c in b), path_colour(p_idx), 1)
         for i, (x, y) in enumerate(vi):
             is_sel = selected == (p_idx, i)
-            colour = SELECTED if is_sel else POINT
+            colour = SELECTED if is_sel else (POINT if p_idx == active_path else path_colour(p_idx))
             cv2.circle(img, (int(x), int(y)), 2 if is_sel else 1, colour, -1)
             if p_idx == active_path:
                 draw_digit(img, str(i), int(x) + 3, int(y) - 6, colour)
@@ -181,7 +206,7 @@ def loupe_image(
             continue
         v = np.round(to_loupe(pts)).astype(int)
         for a, b in zip(v[:-1], v[1:], strict=True):
-            cv2.line(big, tuple(int(c) for c in a), tuple(int(c) for c in b), LINE, 1)
+            cv2.line(big, tuple(int(c) for c in a), tuple(int(c) for c in b), path_colour(p_idx), 1)
         for i, (x, y) in enumerate(v):
             colour = SELECTED if selected == (p_idx, i) else POINT
             cv2.circle(big, (int(x), int(y)), 2, colour, -1)

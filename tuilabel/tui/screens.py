@@ -128,7 +128,8 @@ class LabelScreen(Screen):
         text = (
             f" frame {s.frame}/{n - 1} {_fmt_stamp(t)} [{src}] | labeled "
             f"{s.labeled_fraction():.0%} | keyframes {len(s.labels.keyframes())} | {state} | "
-            f"width {s.shape.max_width:.0f} | blend {'on' if s.settings.blend else 'off'} | "
+            f"{_path_words(s)}width {_width(s):.0f} | "
+            f"blend {'on' if s.settings.blend else 'off'} | "
             f"{s.annotator} {_fmt_time(s.timer.total)}"
         )
         flags = s.hints.get(s.frame)
@@ -143,6 +144,14 @@ class LabelScreen(Screen):
             f"cursor {s.cursor[0]:.1f}, {s.cursor[1]:.1f}",
             "",
         ]
+        numbers = s.path_numbers()
+        if len(numbers) > 1 or s.path_idx:
+            lines.insert(
+                2,
+                "paths "
+                + " ".join(f"[b]{i}[/b]" if i == s.path_idx else str(i) for i in numbers)
+                + ("" if s.path_idx in numbers else f" (active {s.path_idx}: empty here)"),
+            )
         if path:
             for i, (x, y) in enumerate(path.points):
                 mark = ">" if s.grabbed == i else " "
@@ -237,6 +246,15 @@ class LabelScreen(Screen):
     def action_copy_previous(self) -> None:
         self._edit(self.session.copy_previous)
 
+    def action_new_path(self) -> None:
+        self._edit(self.session.new_path)
+
+    def action_switch_path(self, step: int) -> None:
+        self._edit(lambda: self.session.switch_path(step))
+
+    def action_delete_path(self) -> None:
+        self._edit(self.session.delete_path)
+
     def action_undo(self) -> None:
         self._edit(self.session.undo)
 
@@ -244,9 +262,7 @@ class LabelScreen(Screen):
         self._edit(self.session.redo)
 
     def action_width(self, sign: int) -> None:
-        self._key()
-        self.session.change_width(sign)
-        self.refresh_all()
+        self._edit(lambda: self.session.change_width(sign))
 
     def action_toggle_blend(self) -> None:
         self._key()
@@ -583,6 +599,20 @@ class VideoEntry:
     @property
     def finished(self) -> bool:
         return self.frames > 0 and self.labeled >= 1.0
+
+
+def _path_words(s) -> str:
+    """``path 1/2 | `` in the status line when a frame has several paths (or the active one is
+    not the first)."""
+    numbers = s.path_numbers()
+    if len(numbers) <= 1 and s.path_idx == 0:
+        return ""
+    return f"path {s.path_idx} of {len(numbers)} | "
+
+
+def _width(s) -> float:
+    path = s.current_path()
+    return path.width if path is not None and path.width else s.shape.max_width
 
 
 def middle_cut(name: str, width: int) -> str:

@@ -39,6 +39,9 @@ from ..core.track import BlendResult, StopEvent, TrackGeometry, TrackRun
 ANNOTATOR_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
 
 
+MAX_PATHS = 8  # paths one labeler frame holds (each has its own colour)
+
+
 def default_annotator() -> str:
     try:
         name = getpass.getuser()
@@ -242,9 +245,65 @@ class Session:
             paths[self.path_idx] = PathLabel((), ())
         else:
             paths[self.path_idx] = replace(new, source="manual")
-        paths = [p for p in paths if len(p)]
+        self._set_paths(paths, what, merge_key)
+
+    def _set_paths(self, paths: list[PathLabel], what: str, merge_key: object = None) -> None:
+        """Commit this frame's paths: each in its place (path numbers are identities across
+        frames, so an emptied path keeps its place while one after it has points)."""
+        while paths and len(paths[-1]) == 0:
+            paths.pop()
         self._apply({self.frame: FrameLabel(tuple(paths)) if paths else None}, what, merge_key)
         self.pending_blend = self.frame if paths else None
+
+    # ------------------------------------------------------------------ several paths
+
+    def path_numbers(self) -> list[int]:
+        """The paths with points on this frame (their numbers)."""
+        lab = self.current()
+        return [i for i, p in enumerate(lab.paths) if len(p)] if lab else []
+
+    def new_path(self) -> bool:
+        """Start a new path on this frame, its first point at the cursor. It takes a number
+        no frame has used, so it is not mistaken for another path tracked elsewhere."""
+        used = max((len(f.paths) for f in self.labels.frames.values()), default=0)
+        if used >= MAX_PATHS:
+            self.last_message = f"at most {MAX_PATHS} paths"
+            return False
+        self.path_idx = used
+        self.grabbed = None
+        self.add_point()
+        self.last_message = f"path {self.path_idx} started (s switches paths)"
+        return True
+
+    def switch_path(self, step: int = 1) -> bool:
+        """Make the next (or previous) path of this frame the active one."""
+        have = self.path_numbers()
+        if not have or have == [self.path_idx]:
+            self.last_message = "no other path on this frame (+ starts one)"
+            return False
+        later = [i for i in have if (i - self.path_idx) * step > 0]
+        self.path_idx = (min(later) if step > 0 else max(later)) if later else (
+            have[0] if step > 0 else have[-1]
+        )  # fmt: skip
+        self.grabbed = None
+        self.last_message = f"path {self.path_idx} active"
+        return True
+
+    def delete_path(self) -> bool:
+        """Delete the active path from this frame (its points elsewhere stay)."""
+        lab = self.current()
+        if lab is None or self.path_idx >= len(lab.paths) or len(lab.paths[self.path_idx]) == 0:
+            self.last_message = "no active path on this frame to delete"
+            return False
+        gone = self.path_idx
+        paths = list(lab.paths)
+        paths[gone] = PathLabel((), ())
+        self._set_paths(paths, f"delete path {gone}")
+        rest = self.path_numbers()
+        self.path_idx = rest[0] if rest else 0
+        self.grabbed = None
+        self.last_message = f"path {gone} deleted on this frame (u undoes)"
+        return True
 
     def _new_point_id(self, ids) -> int:
         """An id no frame of this path has used (a reused one would mix points in blends)."""
@@ -363,6 +422,18 @@ class Session:
         return True
 
     def change_width(self, sign: int) -> None:
+        """Narrower or wider: the active path's own width on this frame (it goes on with the
+        path when tracked) when the frame has several paths or this one has its own width;
+        else the width every path is drawn with."""
+        path = self.current_path()
+        if path is not None and len(path) and (len(self.path_numbers()) > 1 or path.width):
+            w = max(10.0, (path.width or self.shape.max_width) + sign * self.settings.width_step)
+            lab = self.current()
+            paths = list(lab.paths)
+            paths[self.path_idx] = replace(path, width=w, source="manual")
+            self._set_paths(paths, f"path {self.path_idx} width", ("width", self.frame))
+            self.last_message = f"path {self.path_idx} width {w:.0f}"
+            return
         w = max(10.0, self.shape.max_width + sign * self.settings.width_step)
         self.shape = replace(self.shape, max_width=w)
         self.settings.max_width = w

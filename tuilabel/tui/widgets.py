@@ -112,7 +112,8 @@ class FrameView(PixelWidget):
             lab = s.current()
             paths = [p.xy for p in lab.paths] if lab else []
             sel = (s.path_idx, s.grabbed) if s.grabbed is not None else None
-            draw_labels(img, fit, paths, s.shape, sel, s.path_idx)
+            widths = [p.width for p in lab.paths] if lab else None
+            draw_labels(img, fit, paths, s.shape, sel, s.path_idx, widths)
         self._base = img
         keys = pack_keys(img)
         self._strips = strips_from_keys(keys, self.style_cache)
