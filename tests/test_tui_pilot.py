@@ -303,7 +303,7 @@ async def test_two_paths_made_switched_tracked_deleted_and_saved(video, tmp_path
         assert s.path_idx == 1 and len(s.labels[0].paths) == 2
         await pilot.press(*"kkkkk", "space", *"kkkkkk", "space")
         assert [len(p) for p in s.labels[0].paths] == [3, 3]
-        assert "path 1 of 2" in str(screen.query_one("StatusBar").render())
+        assert "path 1 (2 on frame)" in str(screen.query_one("StatusBar").render())
         await pilot.press("right_square_bracket")  # the active path, path 1, wider
         assert s.labels[0].paths[1].width is not None and s.labels[0].paths[0].width is None
         await pilot.press("s")
