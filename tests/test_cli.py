@@ -156,3 +156,50 @@ def test_track_uses_the_labelers_tracker_unless_told(labeled, capsys):
     assert track_config(parse([*base, "--tracker", "points"])) == TrackConfig()
     assert track_config(parse([*base, "--thesis"])) == TrackConfig.thesis()
     assert track_config(parse([*base, "--tracker", "thesis", "--thesis"])) == TrackConfig.thesis()
+
+
+def test_a_two_path_file_goes_through_every_command(tmp_path, noise_video, capsys):
+    """A fork, and a frame where path 0 has ended and path 1 goes on: track, agree, sweep,
+    overlay, export (every format), CVAT import: each reads it, and each file written
+    reads back with both paths in their places."""
+    from tuilabel.core.labels import PathLabel
+
+    left = [(100.0, 230.0), (105.0, 170.0), (90.0, 120.0)]
+    right = [(120.0, 230.0), (150.0, 170.0), (200.0, 125.0)]
+    lab = Labels(
+        {
+            0: FrameLabel((PathLabel.from_xy(left), PathLabel.from_xy(right, [0, 1, 2]))),
+            20: FrameLabel((PathLabel((), ()), PathLabel.from_xy(right, [0, 1, 2]))),
+        }
+    )
+    a = tmp_path / "drift.ann.labels.csv"
+    write_labels(a, lab)
+    argv = ["track", str(noise_video), "--labels", str(a), "--from", "0", "--frames", "10"]
+    assert main(argv) == 0
+    got = read_labels(a)
+    assert all(len(got[f].paths) == 2 for f in range(11))
+    assert len(got[20].paths) == 2 and len(got[20].paths[0]) == 0
+    b = tmp_path / "drift.bob.labels.csv"
+    write_labels(b, got)
+    capsys.readouterr()
+    assert main(["agree", str(a), str(b), "--per-path"]) == 0
+    out = capsys.readouterr().out
+    assert "mean IoU 1.0000 over 12 frames" in out
+    assert "per path: mean IoU 1.0000 over 23 paired path(s); unpaired: 0 of A's, 0 of B's" in out
+    assert main(["sweep", str(a), str(b), "--widths", "100:300:100", "--per-path"]) == 0
+    assert main(["overlay", str(noise_video), str(a), str(b), "-o", str(tmp_path / "o.mp4")]) == 0
+    for fmt in ("masks", "coco", "yolo", "cvat"):
+        extra = ["--instances"] if fmt == "masks" else []
+        out_dir = tmp_path / f"ds-{fmt}"
+        argv = ["export", str(noise_video), str(a), "-o", str(out_dir), "--format", fmt]
+        assert main(argv + extra) == 0
+    assert (tmp_path / "ds-masks" / "instances" / "drift" / "000020.png").exists()
+    xml = tmp_path / "ds-cvat" / "annotations" / "drift.xml"
+    back = tmp_path / "back.labels.csv"
+    assert main(["import", str(xml), "-o", str(back), "--video", str(noise_video)]) == 0
+    again = read_labels(back)
+    assert sorted(again.frames) == sorted(got.frames)
+    for f in got.frames:
+        assert [p.ids for p in again[f].paths] == [p.ids for p in got[f].paths]
+        for p, q in zip(again[f].paths, got[f].paths, strict=True):
+            assert np.allclose(p.xy.reshape(-1, 2), q.xy.reshape(-1, 2), atol=1e-3)

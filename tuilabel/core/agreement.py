@@ -419,8 +419,11 @@ def match_paths(a: Paths, b: Paths, shape: PathShape) -> list[PathMatch]:
     path scores 0). In A's order, then B's unpaired paths."""
     from itertools import permutations
 
-    pa = [path_polygon(np.asarray(p, float).reshape(-1, 2), shape) for p in a]
-    pb = [path_polygon(np.asarray(q, float).reshape(-1, 2), shape) for q in b]
+    # Path numbers are kept; a path with no points here (ended before this frame) is none.
+    ia = [i for i, p in enumerate(a) if len(p)]
+    ib = [j for j, q in enumerate(b) if len(q)]
+    pa = [path_polygon(np.asarray(a[i], float).reshape(-1, 2), shape) for i in ia]
+    pb = [path_polygon(np.asarray(b[j], float).reshape(-1, 2), shape) for j in ib]
     iou = np.zeros((len(pa), len(pb)))
     for i, x in enumerate(pa):
         for j, y in enumerate(pb):
@@ -450,9 +453,11 @@ def match_paths(a: Paths, b: Paths, shape: PathShape) -> list[PathMatch]:
                     pairs[int(i)] = int(j)
         pairs = {i: j for i, j in pairs.items() if iou[i, j] > 0}
     out = [
-        PathMatch(i, pairs.get(i), float(iou[i, pairs[i]]) if i in pairs else 0.0)
+        PathMatch(ia[i], ib[pairs[i]], float(iou[i, pairs[i]]))
+        if i in pairs
+        else PathMatch(ia[i], None, 0.0)
         for i in range(len(pa))
     ]
     taken = set(pairs.values())
-    out += [PathMatch(None, j, 0.0) for j in range(len(pb)) if j not in taken]
+    out += [PathMatch(None, ib[j], 0.0) for j in range(len(pb)) if j not in taken]
     return out

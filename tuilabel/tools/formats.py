@@ -352,7 +352,14 @@ def read_cvat(
                 continue
             frames.setdefault(f, []).append((order, _path(shape, name, img_size, result)))
     for f, paths in frames.items():
-        result.labels.frames[f] = FrameLabel(tuple(p for _, p in sorted(paths, key=lambda t: t[0])))
+        ordered = sorted(paths, key=lambda t: t[0])
+        if result.mode == "video":
+            # Track i is path i in every frame (path numbers are identities): a frame where
+            # track 0 is outside keeps track 1 as path 1, after an empty path.
+            at = dict(ordered)
+            empty = PathLabel((), (), "tracked")
+            ordered = [(i, at.get(i, empty)) for i in range(max(at) + 1)]
+        result.labels.frames[f] = FrameLabel(tuple(p for _, p in ordered))
     return result
 
 

@@ -602,8 +602,8 @@ class VideoEntry:
 
 
 def _path_words(s) -> str:
-    """``path 1 (2 on frame) | `` in the status line when a frame has several paths (or the active one is
-    not the first)."""
+    """``path 1 (2 on frame) | `` in the status line when a frame has several paths (or the
+    active one is not the first)."""
     numbers = s.path_numbers()
     if len(numbers) <= 1 and s.path_idx == 0:
         return ""
