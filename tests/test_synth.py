@@ -113,3 +113,50 @@ def test_synth_rejects_bad_duration(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "argument --seconds: value '0': expected a number in (0, 3600]" in err
     assert not list(tmp_path.iterdir())
+
+
+def test_a_fork_walk_has_a_branch_seen_far_off_first_then_from_the_bottom(tmp_path):
+    spec = WalkSpec(seconds=4.0, size_wh=(640, 360), seed=4, fork=True)
+    walk = TrailWalk(spec)
+    on_band = total = 0
+    distant = from_bottom = 0
+    for k in range(0, spec.n_frames, 6):
+        _, mask = walk.render(k)
+        main_line, branch = walk.truth_line(k), walk.branch_line(k)
+        assert main_line is not None
+        if branch is None:
+            continue
+        if branch[0, 1] < 359 - 1:
+            distant += 1  # its first point is the fork, on the trail's centre line
+            from tuilabel.core.geometry import project_to_polyline
+
+            assert project_to_polyline(branch[:1], main_line).distance[0] < 3.0
+        else:
+            from_bottom += 1
+        for x, y in branch[:-1]:
+            total += 1
+            on_band += mask[int(round(y)), int(round(min(x, 639)))] > 0
+    assert distant >= 5 and from_bottom >= 3  # seen in the distance, then from the bottom
+    assert on_band / total > 0.95
+    # Without --fork: no branch.
+    plain = TrailWalk(WalkSpec(seconds=4.0, size_wh=(640, 360), seed=4))
+    assert plain.branch_line(30) is None
+    assert (
+        main(
+            [
+                "synth",
+                "-o",
+                str(tmp_path),
+                "--seconds",
+                "2",
+                "--size",
+                "320x180",
+                "--fork",
+                "--name",
+                "f",
+            ]
+        )
+        == 0
+    )
+    truth = read_labels(tmp_path / "f.truth.csv", (320, 180))
+    assert max(len(f.paths) for f in truth.frames.values()) == 2

@@ -31,6 +31,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--obstacles", action="store_true", help="trunks at the trail's edge and logs across it"
     )
+    p.add_argument(
+        "--fork",
+        action="store_true",
+        help="a second trail branches off: truth path 1 where it is in view (first seen in "
+        "the distance, its fork reaches the bottom halfway through)",
+    )
     p.add_argument("--name", type=file_stem, help="file name stem (default walk-SEED)")
     p.add_argument(
         "--bitrate",
@@ -54,6 +60,7 @@ def cmd_synth(args: argparse.Namespace) -> int:
         args.glare,
         args.blur,
         args.obstacles,
+        args.fork,
     )
     t0 = time.monotonic()
     files = write_walk(

@@ -31,6 +31,8 @@ HFOV_DEG = 66.0
 FAR = 45.0  # m: the farthest ground rendered (all haze there)
 HAZE_FROM = 18.0  # m: the haze starts
 TRUTH_FAR = 25.0  # m: where the truth line ends: beyond, the trail fades into the haze
+FORK_AHEAD = 2.5  # m: the fork reaches the bottom of the view about halfway through a walk
+FORK_SPREAD = 0.45  # the branch leaves the trail at atan(0.45), ~24 degrees
 
 
 @dataclass(frozen=True)
@@ -45,6 +47,9 @@ class WalkSpec:
     glare: bool = False
     blur: bool = False
     obstacles: bool = False
+    #: A second trail branches off ahead: seen in the distance first, its fork comes down
+    #: to the bottom of the view halfway through the walk, then it leaves by a side.
+    fork: bool = False
 
     @property
     def n_frames(self) -> int:
@@ -155,6 +160,23 @@ class TrailWalk:
             x = x + amp * (np.sin(2 * np.pi * z / length + phase) - math.sin(phase))
         return x
 
+    @property
+    def fork_z(self) -> float:
+        """Where (m along the walk) the branch leaves the trail: the camera is over it
+        halfway through the walk."""
+        return WALK_SPEED * self.spec.seconds / 2 + FORK_AHEAD
+
+    @property
+    def fork_side(self) -> float:
+        return 1.0 if self.spec.seed % 2 == 0 else -1.0
+
+    def branch_x(self, z: np.ndarray | float) -> np.ndarray:
+        """Lateral position (m) of the branch's centre line at ``z`` (from the fork on: it
+        leaves the trail at FORK_ANGLE, bending away a little more as it goes)."""
+        z = np.asarray(z, float)
+        d = np.maximum(z - self.fork_z, 0.0)
+        return self.trail_x(z) + self.fork_side * (FORK_SPREAD * d + 0.01 * d**2)
+
     def trail_slope(self, z: float) -> float:
         return float(
             sum(
@@ -188,7 +210,11 @@ class TrailWalk:
         xs = -self.x_half + (np.arange(tw) + 0.5) * TEXEL
         centre = self.trail_x(zs)[:, None]
         ragged = 0.12 * (_noise(r, (th, tw), [(24, 1.0)]) - 0.5)
-        dist = np.abs(xs[None, :] - centre) + ragged
+        dist = np.abs(xs[None, :] - centre)
+        if self.spec.fork:
+            branch = np.abs(xs[None, :] - self.branch_x(zs)[:, None])
+            dist = np.where((zs >= self.fork_z)[:, None], np.minimum(dist, branch), dist)
+        dist = dist + ragged
         band = np.clip((TRAIL_HALF_WIDTH - dist) / 0.12, 0, 1)[..., None]
         earth = _noise(r, (th, tw), [(8, 0.5), (2, 0.3), (1, 0.2)])
         trail_col = np.stack([70 + 60 * earth, 100 + 70 * earth, 125 + 80 * earth], -1)
@@ -241,6 +267,8 @@ class TrailWalk:
         zs = r.uniform(0, self.z_end, n)
         xs = r.uniform(-self.x_half, self.x_half, n)
         keep = np.abs(xs - self.trail_x(zs)) > 1.3
+        if self.spec.fork:  # no trunk on the branch either
+            keep &= (zs < self.fork_z - 1.0) | (np.abs(xs - self.branch_x(zs)) > 1.3)
         trees = [(x, z) for x, z in zip(xs[keep], zs[keep], strict=True)]
         if self.spec.obstacles:
             # Trunks right at the trail's edge: as the camera passes, they cross the path.
@@ -474,18 +502,39 @@ class TrailWalk:
         """The trail centre in frame ``k``: up to ``n_points`` (x, y) from the bottom row to
         where the trail reaches the horizon row, leaves the view, or fades into the haze
         (TRUTH_FAR); None if not in view."""
-        w, h = self.spec.size_wh
         pose = self.pose(k)
         zs = pose.z + np.arange(0.3, TRUTH_FAR, 0.05)
-        pts = np.column_stack([self.trail_x(zs), np.zeros_like(zs), zs])
+        return self._line_in_view(pose, self.trail_x(zs), zs, n_points, distant=False)
+
+    def branch_line(self, k: int, n_points: int = 10) -> np.ndarray | None:
+        """The branch's centre in frame ``k`` (a fork walk): from the fork, or from the
+        bottom row once the fork is behind it, up as :meth:`truth_line`; None if not in view.
+        Before the fork comes down to the bottom this is a distant path: its first point is
+        the fork, on the trail's line."""
+        if not self.spec.fork:
+            return None
+        pose = self.pose(k)
+        zs = np.arange(max(pose.z + 0.3, self.fork_z), pose.z + TRUTH_FAR, 0.05)
+        if len(zs) < 2:
+            return None
+        return self._line_in_view(pose, self.branch_x(zs), zs, n_points, distant=True)
+
+    def _line_in_view(self, pose, xs, zs, n_points: int, distant: bool) -> np.ndarray | None:
+        w, h = self.spec.size_wh
+        pts = np.column_stack([xs, np.zeros_like(zs), zs])
         img, depth = self.project(pose, pts)
         ok = depth > 0.1
         img = img[ok]
-        # From the bottom row up: start where the line enters the image at the bottom.
+        if len(img) < 2:
+            return None
+        # From the bottom row up: start where the line enters the image at the bottom (or,
+        # a distant line, at its own first point when that is in view already).
         below = img[:, 1] > h - 1
         if below.all():
             return None
         i0 = int(np.argmax(~below))
+        if distant and i0 == 0 and not 0 <= img[0, 0] <= w - 1:
+            return None
         line = [img[i0]]
         if i0 > 0:  # interpolate the crossing of the bottom row
             a, b = img[i0 - 1], img[i0]

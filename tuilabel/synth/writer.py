@@ -34,8 +34,13 @@ def truth_labels(walk: TrailWalk) -> Labels:
     labels = Labels()
     for k in range(walk.spec.n_frames):
         line = walk.truth_line(k)
-        if line is not None:
-            labels.set(k, FrameLabel((PathLabel.from_xy(line, source="truth"),)))
+        if line is None:
+            continue
+        paths = [PathLabel.from_xy(line, source="truth")]
+        branch = walk.branch_line(k)  # a fork walk: the branch as path 1 where in view
+        if branch is not None:
+            paths.append(PathLabel.from_xy(branch, source="truth"))
+        labels.set(k, FrameLabel(tuple(paths)))
     return labels
 
 
