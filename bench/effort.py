@@ -3,8 +3,9 @@
     python bench/effort.py [--seconds 10] [--seeds 0 1 2] [--size 1280x720] [--tiny]
     python bench/effort.py --real [--walks ../shared/data/walks] [--seeds 0 1 2]
 
-Renders trail walks (``tuilabel.synth``) for several seeds, plain and with the thesis's
-troubles (curves, glare, motion blur, obstacles), and lets the simulated annotator
+Renders trail walks (``tuilabel.synth``) for several seeds, plain, with the thesis's
+troubles (curves, glare, motion blur, obstacles), and with a fork (two paths: the annotator
+labels both, the branch first as a distant path), and lets the simulated annotator
 (``tuilabel.synth.annotator``) label each through the same core calls the labeler's keys make,
 once per tracker configuration:
 
@@ -54,6 +55,7 @@ CONFIGS = {"thesis": TrackConfig.thesis(), "points": TrackConfig(), "ours": Trac
 TROUBLES = {
     "plain": {},
     "troubles": {"curves": True, "glare": True, "blur": True, "obstacles": True},
+    "fork": {"fork": True},  # a second trail branches off: two paths to label
 }
 
 
@@ -66,7 +68,7 @@ def run(seconds: float, seeds: list[int], size: tuple[int, int]) -> list[dict]:
                 files = write_walk(spec, tmp, f"w{seed}-{trouble}")
                 truth = read_labels(files.truth)
                 walk = TrailWalk(spec)
-                dense = walk.dense_truth()
+                dense = walk.dense_paths() if spec.fork else walk.dense_truth()
                 with open_frames(files.video) as src:
                     rows += label_with_each_tracker(src, truth, dense, trouble, seed)
     return rows

@@ -24,7 +24,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.frames import FrameSource
-from ..core.geometry import PathShape, extend_line, path_polygon, project_to_polyline
+from ..core.geometry import (
+    PathShape,
+    extend_line,
+    frame_polygon,
+    project_to_polyline,
+)
 from ..core.labels import MAX_POINTS, FrameLabel, Labels, PathLabel
 from ..core.lk import TrackConfig
 from ..core.track import backward_blend, propagate
@@ -260,28 +265,42 @@ class SimulatedAnnotator:
         return labels, effort
 
     def _needs_fix(self, label: FrameLabel | None, truth: FrameLabel | None, f: int) -> bool:
-        """Drifted past the tolerance, too few points, or stopping well short of the trail's
-        far end: what makes a person correct a frame."""
+        """Any path drifted past the tolerance, with too few points, or stopping well short
+        of the trail's far end; a trail in view with no path on it, or a path on none:
+        what makes a person correct a frame."""
         if truth is None:
             return False
-        if label is None or len(label.paths[0]) < self.habits.min_points:
-            return True
-        if self._drift(label, truth, f) > self.habits.tolerance_px:
-            return True
-        return _short_of_end(label.paths[0].xy, self._line(f, truth)) > self.habits.coverage_px
+        drawn = _paths(label)
+        for p, t in enumerate(truth.paths):
+            if len(t) == 0:
+                continue
+            path = drawn.get(p)
+            if path is None or len(path) < self.habits.min_points:
+                return True
+            if self._drift_path(path.xy, self._line(f, truth, p)) > self.habits.tolerance_px:
+                return True
+            if _short_of_end(path.xy, self._line(f, truth, p)) > self.habits.coverage_px:
+                return True
+        return any(p >= len(truth.paths) or len(truth.paths[p]) == 0 for p in drawn)
 
-    def _line(self, f: int, truth: FrameLabel) -> np.ndarray:
+    def _line(self, f: int, truth: FrameLabel, p: int = 0) -> np.ndarray:
         dense = self.dense.get(f)
-        return dense if dense is not None else truth.paths[0].xy
+        if isinstance(dense, list | tuple):  # several paths: one dense line each
+            dense = dense[p] if p < len(dense) else None
+        elif p > 0:
+            dense = None
+        return dense if dense is not None else truth.paths[p].xy
 
     def _drift(self, label: FrameLabel | None, truth: FrameLabel | None, f: int = -1) -> float:
-        """How far the drawn line is off the trail: its points from the trail, and the trail
-        (over the stretch the line spans) from the line, so a chord cutting a bend counts
-        (while they would still insert a point)."""
+        """How far the drawn line (path 0) is off the trail; see :meth:`_drift_path`."""
         if label is None or truth is None:
             return math.inf if truth is not None else 0.0
-        line = self._line(f, truth)
-        xy = label.paths[0].xy
+        return self._drift_path(label.paths[0].xy, self._line(f, truth))
+
+    def _drift_path(self, xy: np.ndarray, line: np.ndarray) -> float:
+        """How far a drawn line is off the trail: its points from the trail, and the trail
+        (over the stretch the line spans) from the line, so a chord cutting a bend counts
+        (while they would still insert a point)."""
         off = float(distance_to_polyline(xy, line).max())
         if 2 <= len(xy) < self.cap:  # a chord they could mend by inserting a point
             off = max(off, float(_chord_errors(xy, line).max()))
@@ -298,27 +317,64 @@ class SimulatedAnnotator:
         respace: bool = False,
         copied: bool = False,
     ) -> None:
-        line = self._line(f, truth[f])
+        """Label frame ``f``: every trail in view (path p on truth path p). Path 0 as ever;
+        another path, tracked here already, is switched to ('s') and mended; one not yet
+        drawn is started ('+') with the cursor where its trail starts (its fork, or the
+        bottom row); a path on no trail any more is deleted ('s', 'D')."""
+        t = truth[f]
         effort.keyframes += 1
         effort.keyframe_frames.append(f)
         keys = _Keys(self.cursor, effort, size)
         start_cursor = keys.cursor.copy()
-        if previous is None or not previous.paths:
-            pts, ids, old = np.zeros((0, 2)), [], None
-        else:
-            if copied:
-                keys.press("c")  # the tracked frame before, copied onto this one
-            old = previous.paths[0]
-            # A full path that stops short of the trail's end is spread out along it again.
-            full = len(old) >= self.cap and _short_of_end(old.xy, line) > self.habits.coverage_px
-            pts, ids = self._mend(old, line, keys, effort, respace or full)
-        pts, ids = self._extend(pts, ids, line, labels, keys, effort, size)
-        pts, ids = self._insert(pts, ids, line, labels, keys, effort)
-        if keys.grabbed is not None:
-            keys.press("enter")  # release the point
+        before = _paths(previous)
+        if before and copied:
+            keys.press("c")  # the tracked frame before, copied onto this one
+        out: list[PathLabel] = []
+        first: tuple[PathLabel | None, np.ndarray] | None = None
+        for p, tp in enumerate(t.paths):
+            if len(tp) == 0:
+                out.append(PathLabel((), ()))
+                continue
+            line = self._line(f, t, p)
+            old = before.get(p)
+            keys.grabbed = None
+            if old is not None:
+                if p > 0:
+                    keys.press("s")  # the next path becomes the active one
+                # A full path that stops short of the trail's end is spread out along it.
+                full = (
+                    len(old) >= self.cap and _short_of_end(old.xy, line) > self.habits.coverage_px
+                )
+                pts, ids = self._mend(old, line, keys, effort, respace or full)
+            elif p == 0:
+                pts, ids = np.zeros((0, 2)), []
+            else:
+                # '+': a new path, its first point at the cursor, moved to where it starts.
+                start = line[0] + (self.rng.normal(0, self.habits.noise_px), 0.0)
+                keys.move(_clip(start, size))
+                keys.press("plus")
+                pts, ids = keys.cursor[None].copy(), [labels.next_point_id(p)]
+                keys.grabbed = None
+                effort.points_placed += 1
+            pts, ids = self._extend(pts, ids, line, labels, keys, effort, size, p)
+            pts, ids = self._insert(pts, ids, line, labels, keys, effort, p)
+            if keys.grabbed is not None:
+                keys.press("enter")  # release the point
+            out.append(PathLabel.from_xy(pts, ids, "manual"))
+            if p == 0:
+                first = (old, pts)
+        for p in before:
+            if p >= len(t.paths) or len(t.paths[p]) == 0:
+                keys.press("s")  # to the path that is on no trail now, and delete it
+                keys.press("D")
+        while out and len(out[-1]) == 0:
+            out.pop()
         self.cursor = keys.cursor
-        labels.set(f, FrameLabel((PathLabel.from_xy(pts, ids, "manual"),)))
-        self.edits.append(KeyframeEdit(f, old, start_cursor, tuple(keys.log), pts.copy()))
+        labels.set(f, FrameLabel(tuple(out)))
+        if len(t.paths) == 1 and first is not None:  # the labeler replays these (one path)
+            self.edits.append(
+                KeyframeEdit(f, first[0], start_cursor, tuple(keys.log), first[1].copy())
+            )
 
     def _target(self, at: np.ndarray, line: np.ndarray, cell: int) -> np.ndarray:
         """Where a person puts a point that is at ``at``: on the trail, by the cheaper of a
@@ -356,11 +412,11 @@ class SimulatedAnnotator:
             effort.points_moved += 1
         return pts, ids
 
-    def _insert(self, pts, ids, line, labels: Labels, keys: _Keys, effort: Effort):
+    def _insert(self, pts, ids, line, labels: Labels, keys: _Keys, effort: Effort, path: int = 0):
         """Where a segment cuts a bend (or too few points are left), tab to its first point,
         insert one midway ('m') and nudge it onto the trail; worst segment first."""
         ids = list(ids)
-        nxt = max(labels.next_point_id(0), max(ids, default=-1) + 1)
+        nxt = max(labels.next_point_id(path), max(ids, default=-1) + 1)
         while 2 <= len(pts) < self.cap:
             err = _chord_errors(pts, line, per_segment=True)
             i = int(np.argmax(err))
@@ -375,7 +431,9 @@ class SimulatedAnnotator:
             effort.points_placed += 1
         return pts, ids
 
-    def _extend(self, pts, ids, line, labels: Labels, keys: _Keys, effort: Effort, size):
+    def _extend(
+        self, pts, ids, line, labels: Labels, keys: _Keys, effort: Effort, size, path: int = 0
+    ):
         """Add points at the far end with the extend key until the path reaches the trail's
         end: each lands where the line probably goes on and is nudged onto the trail; the
         first point of an empty frame starts on the bottom row below the cursor."""
@@ -385,7 +443,7 @@ class SimulatedAnnotator:
         total = float(_arc(line)[-1])
         pts = np.asarray(pts, float).reshape(-1, 2)
         ids = list(ids)
-        nxt = max(labels.next_point_id(0), max(ids, default=-1) + 1)
+        nxt = max(labels.next_point_id(path), max(ids, default=-1) + 1)
         while len(pts) < self.cap:
             if len(pts):
                 if _short_of_end(pts, line) <= reach:
@@ -496,6 +554,11 @@ def _short_of_end(pts: np.ndarray, line: np.ndarray) -> float:
     return float(_arc(line)[-1] - project_to_polyline(np.asarray(pts)[-1:], line).arc[0])
 
 
+def _paths(label: FrameLabel | None) -> dict[int, PathLabel]:
+    """A frame's paths with points, by number."""
+    return {p: q for p, q in enumerate(label.paths) if len(q)} if label is not None else {}
+
+
 def _point_at_row(line: np.ndarray, y: float) -> np.ndarray | None:
     """The first point of ``line`` (from its bottom) on row ``y``, if it crosses it."""
     ys = line[:, 1]
@@ -508,23 +571,32 @@ def _point_at_row(line: np.ndarray, y: float) -> np.ndarray | None:
 
 
 def compare_with_truth(
-    labels: Labels, truth: Labels, size_wh, dense: dict[int, np.ndarray] | None = None
+    labels: Labels, truth: Labels, size_wh, dense: dict[int, object] | None = None
 ) -> dict[str, float]:
-    """Point error (distance of labeled points to the true line) and mean IoU of polygons."""
+    """Point error (distance of each path's labeled points to its true line) and mean IoU of
+    the frames' polygons (the union of their paths, as ``tuilabel agree`` scores them).
+    ``dense``: frame -> the true line, or a list of them (one per path)."""
     shape = PathShape.for_size(size_wh)
     errs, ious = [], []
     dense = dense or {}
     for f, t in truth.frames.items():
         lab = labels.get(f)
-        line = dense.get(f, t.paths[0].xy)
-        tp = path_polygon(line, shape)
+        d = dense.get(f)
+        lines = []
+        for p, tp in enumerate(t.paths):
+            dl = d[p] if isinstance(d, list | tuple) and p < len(d) else (d if p == 0 else None)
+            lines.append(dl if dl is not None else tp.xy)
+        tpoly = frame_polygon([ln for ln, tp in zip(lines, t.paths, strict=True) if len(tp)], shape)
         if lab is None:
             ious.append(0.0)
             continue
-        errs.append(distance_to_polyline(lab.paths[0].xy, line))
-        lp = path_polygon(lab.paths[0].xy, shape)
-        union = tp.union(lp).area
-        ious.append(tp.intersection(lp).area / union if union > 0 else 0.0)
+        drawn = _paths(lab)
+        for p, line in enumerate(lines):
+            if p in drawn:
+                errs.append(distance_to_polyline(drawn[p].xy, line))
+        lpoly = frame_polygon([q.xy for q in drawn.values()], shape)
+        union = tpoly.union(lpoly).area
+        ious.append(tpoly.intersection(lpoly).area / union if union > 0 else 0.0)
     e = np.concatenate(errs) if errs else np.array([np.nan])
     return {
         "mean_error_px": float(np.mean(e)),

@@ -29,6 +29,11 @@ ANNOTATORS = {
     "bob": Habits(seed=2, points=6, noise_px=4.0, tolerance_px=14.0, track_frames=45),
 }
 ISSUES = {"alice": ("curves", "glare"), "bob": ("glare",)}
+#: A second, smaller clip with a fork (two paths), labeled by alice.
+FORK_NAME = "fork"
+FORK_SPEC = WalkSpec(seconds=4.0, fps=30.0, size_wh=(640, 360), seed=8, fork=True)
+FORK_BITRATE = 4_000_000
+FORK_ISSUES = ("two_paths",)
 #: Simulated active time: a keystroke every 0.35 s, plus 3 s to look at each keyframe.
 SECONDS_PER_KEY = 0.35
 SECONDS_PER_KEYFRAME = 3.0
@@ -41,32 +46,47 @@ def label_file(folder: Path, video_stem: str, annotator: str) -> Path:
 
 def make_sample(out_dir: str | Path = "sample_data", labels_only: bool = False) -> list[Path]:
     out = Path(out_dir)
-    files = walk_files(out, NAME) if labels_only else write_walk(SPEC, out, NAME, bitrate=BITRATE)
-    truth = read_labels(files.truth)
-    walk = TrailWalk(SPEC)
-    dense = walk.dense_truth()
-    rows = []
-    written = [files.video, files.truth, files.camera]
-    with open_frames(files.video) as src:
-        for who, habits in ANNOTATORS.items():
-            annotator = SimulatedAnnotator(habits, TrackConfig.robust(), dense)
-            labels, effort = annotator.label(src, truth)
-            path = label_file(out, NAME, who)
-            write_labels(path, labels)
-            written.append(path)
-            seconds = effort.keystrokes * SECONDS_PER_KEY + effort.keyframes * SECONDS_PER_KEYFRAME
-            rows.append(
-                SchemaRow(
-                    who,
-                    files.video.name,
-                    src.info.frame_count,
-                    len(labels),
-                    len(labels.keyframes()),
-                    round(seconds, 1),
-                    ISSUES[who],
-                    "simulated annotator (tuilabel.synth.annotator)",
+    written: list[Path] = []
+    rows: list[SchemaRow] = []
+    clips = (
+        (NAME, SPEC, BITRATE, ANNOTATORS, ISSUES),
+        (
+            FORK_NAME,
+            FORK_SPEC,
+            FORK_BITRATE,
+            {"alice": ANNOTATORS["alice"]},
+            {"alice": FORK_ISSUES},
+        ),
+    )
+    for name, spec, bitrate, annotators, issues in clips:
+        files = (
+            walk_files(out, name) if labels_only else write_walk(spec, out, name, bitrate=bitrate)
+        )
+        truth = read_labels(files.truth)
+        walk = TrailWalk(spec)
+        dense = walk.dense_paths() if spec.fork else walk.dense_truth()
+        written += [files.video, files.truth, files.camera]
+        with open_frames(files.video) as src:
+            for who, habits in annotators.items():
+                annotator = SimulatedAnnotator(habits, TrackConfig.robust(), dense)
+                labels, effort = annotator.label(src, truth)
+                path = label_file(out, name, who)
+                write_labels(path, labels)
+                written.append(path)
+                keys_time = effort.keystrokes * SECONDS_PER_KEY
+                seconds = keys_time + effort.keyframes * SECONDS_PER_KEYFRAME
+                rows.append(
+                    SchemaRow(
+                        who,
+                        files.video.name,
+                        src.info.frame_count,
+                        len(labels),
+                        len(labels.keyframes()),
+                        round(seconds, 1),
+                        issues[who],
+                        "simulated annotator (tuilabel.synth.annotator)",
+                    )
                 )
-            )
     write_schema(schema_path(out), rows)
     written.append(schema_path(out))
     return written

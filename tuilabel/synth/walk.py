@@ -564,3 +564,12 @@ class TrailWalk:
             if line is not None:
                 out[k] = line
         return out
+
+    def dense_paths(self, n_points: int = 400) -> dict[int, list[np.ndarray]]:
+        """:meth:`dense_truth` with the branch of a fork walk: frame -> [trail, branch]
+        (the branch where it is in view)."""
+        out = {}
+        for k, line in self.dense_truth(n_points).items():
+            branch = self.branch_line(k, n_points=n_points)
+            out[k] = [line] if branch is None else [line, branch]
+        return out
