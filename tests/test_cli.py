@@ -187,6 +187,7 @@ def test_a_two_path_file_goes_through_every_command(tmp_path, noise_video, capsy
     assert "mean IoU 1.0000 over 12 frames" in out
     assert "per path: mean IoU 1.0000 over 23 paired path(s); unpaired: 0 of A's, 0 of B's" in out
     assert main(["sweep", str(a), str(b), "--widths", "100:300:100", "--per-path"]) == 0
+    assert "knee: none found" in capsys.readouterr().out  # IoU 1 at every width: flat
     assert main(["overlay", str(noise_video), str(a), str(b), "-o", str(tmp_path / "o.mp4")]) == 0
     for fmt in ("masks", "coco", "yolo", "cvat"):
         extra = ["--instances"] if fmt == "masks" else []

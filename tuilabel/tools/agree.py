@@ -272,6 +272,8 @@ def find_knee(widths: np.ndarray, ious: np.ndarray) -> tuple[float, float] | Non
     """The knee of an increasing, concave curve (kneed, as the thesis did)."""
     from kneed import KneeLocator
 
+    if np.ptp(np.asarray(ious, float)) == 0:
+        return None  # a flat curve has no knee (kneed would divide by its zero range)
     k = KneeLocator(list(widths), list(ious), curve="concave", direction="increasing")
     if k.knee is None:
         return None
