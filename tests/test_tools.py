@@ -561,3 +561,24 @@ def test_export_instances_hold_each_path_index_plus_one(tmp_path, capsys):
         == 2
     )
     assert "--instances is for --format masks" in capsys.readouterr().err
+
+
+def test_export_draws_each_path_at_its_own_width_unless_width_is_given(tmp_path):
+    from conftest import noise_frames, write_video
+
+    vids = tmp_path / "videos"
+    vids.mkdir()
+    write_video(vids / "fork.mp4", noise_frames(3, size_wh=(320, 240)))
+    left = np.array([[100.0, 239], [90, 120]])
+    right = np.array([[220.0, 239], [240, 120]])
+    lab = Labels({0: FrameLabel((PathLabel.from_xy(left), PathLabel.from_xy(right, width=40)))})
+    write_labels(vids / "fork.ann.labels.csv", lab)
+    shape = PathShape.for_size((320, 240))
+    for extra, right_width in (([], 40.0), (["--width", "90"], 90.0)):
+        out = tmp_path / f"ds{len(extra)}"
+        assert main(["export", str(vids), str(vids), "-o", str(out), "--instances", *extra]) == 0
+        inst = np.array(Image.open(out / "instances" / "fork" / "000000.png"))
+        left_shape = shape if not extra else PathShape((320, 240), shape.horizon, 90.0)
+        right_shape = PathShape((320, 240), shape.horizon, right_width)
+        assert np.array_equal(inst == 1, rasterize([left], left_shape) > 0)
+        assert np.array_equal(inst == 2, (rasterize([right], right_shape) > 0) & (inst != 1))

@@ -41,7 +41,7 @@ from PIL import Image
 
 from ..core.errors import TuilabelError
 from ..core.frames import VIDEO_SUFFIXES, open_frames
-from ..core.geometry import PathShape, rasterize
+from ..core.geometry import PathShape
 from ..core.labels import atomic_write_text
 from ..core.store import load_labels
 from ..core.values import show
@@ -158,6 +158,7 @@ def export_video(job: Job) -> VideoExport:
                 f"({src.info.frame_count} frames)"
             )
         shape = PathShape.for_size(size, max_width=job.width)
+        own = job.width is None  # no --width: each path at its own width, where it has one
         if job.fmt == "cvat":  # the labels themselves: no frame is decoded
             result.cvat = (key, formats.cvat_video_xml(labels, key, src.info.frame_count, size))
             return result
@@ -178,36 +179,38 @@ def export_video(job: Job) -> VideoExport:
             if job.fmt == "coco":
                 info = {"file_name": image, "width": size[0], "height": size[1]}
                 info.update(video=key, frame=f)
-                result.coco.append((info, formats.coco_annotations(labels[f], shape)))
+                result.coco.append((info, formats.coco_annotations(labels[f], shape, own)))
                 continue
             if job.fmt == "yolo":
                 txt = txt_dir / f"{f:06d}.txt"
                 if not txt.exists():
-                    text = "".join(ln + "\n" for ln in formats.yolo_lines(labels[f], shape))
+                    lines = formats.yolo_lines(labels[f], shape, own_widths=own)
+                    text = "".join(ln + "\n" for ln in lines)
                     _write_atomic(txt, lambda p, t=text: p.write_text(t))
                 continue
             mask_path = mask_dir / f"{f:06d}.png"
-            mask = rasterize([p.xy for p in labels[f].paths], shape) > 0
+            masks = formats.path_masks(labels[f], shape, own)
+            mask = np.logical_or.reduce(masks) if masks else np.zeros(size[::-1], bool)
             if not mask_path.exists():
                 _write_atomic(mask_path, lambda p, m=mask: Image.fromarray(m).save(p, "PNG"))
             row = (key, f, image, str(mask_path.relative_to(out)), int(mask.sum()))
             if job.instances:
                 inst_path = inst_dir / f"{f:06d}.png"
                 if not inst_path.exists():
-                    inst = instance_mask(labels[f], shape)
+                    inst = instance_mask(labels[f], shape, own)
                     _write_atomic(inst_path, lambda p, m=inst: Image.fromarray(m).save(p, "PNG"))
                 row += (str(inst_path.relative_to(out)),)
             result.rows.append(row)
     return result
 
 
-def instance_mask(label, shape: PathShape) -> np.ndarray:
+def instance_mask(label, shape: PathShape, own_widths: bool = True) -> np.ndarray:
     """uint8: each path's index + 1 inside its polygon, 0 outside; where paths overlap, the
     lower index (path 0 is the one a person drew first). At most 255 paths."""
     if len(label.paths) > 255:
         raise TuilabelError(f"{len(label.paths)} paths in one frame: an 8-bit mask holds 255")
     out = np.zeros(shape.size_wh[::-1], np.uint8)
-    masks = formats.path_masks(label, shape)
+    masks = formats.path_masks(label, shape, own_widths)
     for idx in range(len(masks) - 1, -1, -1):
         out[masks[idx]] = idx + 1
     return out

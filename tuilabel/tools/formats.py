@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 import xml.parsers.expat
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from xml.sax.saxutils import escape
 
@@ -58,15 +58,23 @@ def coco_rle(mask: np.ndarray) -> dict:
     return {"size": [int(mask.shape[0]), int(mask.shape[1])], "counts": counts}
 
 
-def path_masks(label: FrameLabel, shape: PathShape) -> list[np.ndarray]:
+def own_shape(p, shape: PathShape, own_widths: bool = True) -> PathShape:
+    """The shape path ``p`` is drawn with: at its own width where it has one (set in the
+    labeler with '[' ']' on a frame of several paths) and ``own_widths``, else ``shape``'s."""
+    if own_widths and p.width:
+        return replace(shape, max_width=float(p.width))
+    return shape
+
+
+def path_masks(label: FrameLabel, shape: PathShape, own_widths: bool = True) -> list[np.ndarray]:
     """Each path's own mask (the frame's mask is their union)."""
-    return [rasterize([p.xy], shape) > 0 for p in label.paths]
+    return [rasterize([p.xy], own_shape(p, shape, own_widths)) > 0 for p in label.paths]
 
 
-def coco_annotations(label: FrameLabel, shape: PathShape) -> list[dict]:
+def coco_annotations(label: FrameLabel, shape: PathShape, own_widths: bool = True) -> list[dict]:
     """One COCO annotation (without ids) per path of a frame."""
     out = []
-    for p_idx, m in enumerate(path_masks(label, shape)):
+    for p_idx, m in enumerate(path_masks(label, shape, own_widths)):
         if len(label.paths[p_idx]) == 0:
             continue  # a path that ended before this frame: nothing of it here
         area = int(m.sum())
@@ -109,13 +117,15 @@ def coco_document(images: list[dict], per_image: list[list[dict]]) -> dict:
 # --------------------------------------------------------------------------- YOLO
 
 
-def yolo_lines(label: FrameLabel, shape: PathShape, tolerance: float = 0.5) -> list[str]:
+def yolo_lines(
+    label: FrameLabel, shape: PathShape, tolerance: float = 0.5, own_widths: bool = True
+) -> list[str]:
     """Ultralytics segmentation lines: ``0 x1 y1 x2 y2 …`` normalised, one per polygon of
     each path (a path clipped into pieces by the frame gives several)."""
     w, h = shape.size_wh
     lines = []
     for p in label.paths:
-        poly = path_polygon(p.xy, shape)
+        poly = path_polygon(p.xy, own_shape(p, shape, own_widths))
         parts = poly.geoms if isinstance(poly, MultiPolygon) else [poly]
         for part in parts:
             if not isinstance(part, Polygon) or part.is_empty or part.area <= 0:
