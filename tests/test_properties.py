@@ -259,6 +259,10 @@ operations = st.one_of(
     st.tuples(st.just("track")),
     st.tuples(st.just("undo")),
     st.tuples(st.just("redo")),
+    st.tuples(st.just("new_path"), inside_x, inside_y),  # several paths, distant ones too
+    st.tuples(st.just("switch_path"), st.sampled_from([1, -1])),
+    st.tuples(st.just("delete_path")),
+    st.tuples(st.just("width"), st.sampled_from([1, -1])),
 )
 
 
@@ -303,6 +307,11 @@ def test_any_labeling_sequence_leaves_files_our_reader_reads(ops, motion, tracke
                 s.add_point()
             elif name == "move":
                 s.move(*args)
+            elif name == "new_path":
+                s.cursor = np.array(args, float)
+                s.new_path()
+            elif name == "width":
+                s.change_width(*args)
             elif name == "goto":
                 blend_if_due()
                 s.goto(args[0])
@@ -318,7 +327,8 @@ def test_any_labeling_sequence_leaves_files_our_reader_reads(ops, motion, tracke
             else:
                 getattr(s, {"extend": "extend_point", "insert": "insert_point", "grab": "grab",
                             "delete": "delete_point", "copy": "copy_previous", "undo": "undo",
-                            "redo": "redo"}[name])(*args)  # fmt: skip
+                            "redo": "redo", "switch_path": "switch_path",
+                            "delete_path": "delete_path"}[name])(*args)  # fmt: skip
             # The journal, replayed as a crash would leave it, reads back into what we hold.
             replayed, _ = load_labels(path, SEQ_SIZE)
             assert _same_labels(replayed, s.labels, atol=6e-4)

@@ -98,19 +98,23 @@ class FrameLabel:
 
     @property
     def is_keyframe(self) -> bool:
-        """True when a person placed (or copied) the points of any path here."""
-        return any(p.source in KEYFRAME_SOURCES for p in self.paths)
+        """True when a person placed (or copied) the points of any path here (an empty path,
+        holding an ended path's place, has no source of its own)."""
+        return any(p.source in KEYFRAME_SOURCES for p in self.paths if len(p))
 
     @property
     def source(self) -> str:
-        """The frame's source: a keyframe source if any path has one, else the first path's."""
-        for p in self.paths:
+        """The frame's source: a keyframe source if any path has one, else the first path's
+        (paths with points)."""
+        full = [p for p in self.paths if len(p)]
+        for p in full:
             if p.source in KEYFRAME_SOURCES:
                 return p.source
-        return self.paths[0].source if self.paths else "manual"
+        return full[0].source if full else "manual"
 
     def with_source(self, source: str) -> FrameLabel:
-        return FrameLabel(tuple(p.with_source(source) for p in self.paths))
+        """Every path with points marked ``source`` (an empty one, a place, is left as is)."""
+        return FrameLabel(tuple(p.with_source(source) if len(p) else p for p in self.paths))
 
     def __len__(self) -> int:
         return len(self.paths)

@@ -35,6 +35,7 @@ from .labels import (
     BadRow,
     FrameLabel,
     Labels,
+    PathLabel,
     RowError,
     assemble_path,
     atomic_write_text,
@@ -122,8 +123,10 @@ def frame_from_json(
                 p.get("width"), size_wh,
             )  # fmt: skip
             rows.append((i, x, y, source, ident, width))
-        if rows:
-            paths.append(assemble_path(rows))
+        # An empty path keeps its place: the paths after it keep their numbers.
+        paths.append(assemble_path(rows) if rows else PathLabel((), (), "tracked"))
+    while paths and len(paths[-1]) == 0:
+        paths.pop()
     return f, FrameLabel(tuple(paths)) if paths else None
 
 

@@ -333,7 +333,7 @@ class SimulatedAnnotator:
         first: tuple[PathLabel | None, np.ndarray] | None = None
         for p, tp in enumerate(t.paths):
             if len(tp) == 0:
-                out.append(PathLabel((), ()))
+                out.append(PathLabel((), (), "tracked"))
                 continue
             line = self._line(f, t, p)
             old = before.get(p)

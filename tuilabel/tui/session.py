@@ -40,6 +40,7 @@ ANNOTATOR_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
 
 
 MAX_PATHS = 8  # paths one labeler frame holds (each has its own colour)
+EMPTY = PathLabel((), (), "tracked")  # an ended or deleted path's place (as the reader makes)
 
 
 def default_annotator() -> str:
@@ -240,9 +241,9 @@ class Session:
         lab = self.current()
         paths = list(lab.paths) if lab else []
         while len(paths) <= self.path_idx:
-            paths.append(PathLabel((), ()))
+            paths.append(EMPTY)
         if new is None or len(new) == 0:
-            paths[self.path_idx] = PathLabel((), ())
+            paths[self.path_idx] = EMPTY
         else:
             paths[self.path_idx] = replace(new, source="manual")
         self._set_paths(paths, what, merge_key)
@@ -296,8 +297,9 @@ class Session:
             self.last_message = "no active path on this frame to delete"
             return False
         gone = self.path_idx
-        paths = list(lab.paths)
-        paths[gone] = PathLabel((), ())
+        # An edit of the frame, as any: the paths left are the person's now (a keyframe).
+        paths = [replace(p, source="manual") if len(p) else p for p in lab.paths]
+        paths[gone] = EMPTY
         self._set_paths(paths, f"delete path {gone}")
         rest = self.path_numbers()
         self.path_idx = rest[0] if rest else 0
