@@ -137,8 +137,9 @@ def test_empty_folder(tmp_path):
         open_frames(tmp_path)
 
 
-def test_truncated_video_reports_the_failing_frame(tmp_path):
-    # An AVI keeps its index at the end; cut it and frames past the cut fail one by one.
+def _cut_avi(tmp_path):
+    """A 60-frame MJPG AVI cut in half. An AVI keeps its index at the end: frames past the
+    cut fail one by one."""
     path = tmp_path / "cut.avi"
     writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30, (160, 120))
     for f in noise_frames(60, size_wh=(160, 120)):
@@ -146,6 +147,11 @@ def test_truncated_video_reports_the_failing_frame(tmp_path):
     writer.release()
     data = path.read_bytes()
     path.write_bytes(data[: len(data) // 2])
+    return path
+
+
+def test_truncated_video_reports_the_failing_frame(tmp_path):
+    path = _cut_avi(tmp_path)
     try:
         src = open_frames(path)
     except FrameSourceError as e:  # some builds refuse the cut file outright: also clear
@@ -192,12 +198,7 @@ def test_read_ahead_gives_the_frames_asked_for_whatever_was_announced(noise_vide
 
 
 def test_read_ahead_reports_a_frame_that_fails_to_decode_when_it_is_asked_for(tmp_path):
-    path = tmp_path / "cut.avi"
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30, (160, 120))
-    for f in noise_frames(60, size_wh=(160, 120)):
-        writer.write(f)
-    writer.release()
-    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    path = _cut_avi(tmp_path)
     try:
         src = open_frames(path, cache_bytes=0)
     except FrameSourceError:
