@@ -246,18 +246,8 @@ def lk_track(
             prev_m, next_m = pyr_prev[level], pyr_next[level]
             base_p = base_q = np.zeros((n, 2))
         else:
-            if old_p is not None and old_p.centres.get(level) is not None:
-                pc, prev_m = old_p.centres[level], old_p.mosaics[level]
-                stale |= (np.abs(p - pc) > reach).any(axis=1)
-            else:
-                pc = np.rint(p).astype(np.int64)
-                prev_m = pyr_prev.mosaic(level, pc, r)
-            if old_q is not None and old_q.centres.get(level) is not None:
-                qc, next_m = old_q.centres[level], old_q.mosaics[level]
-                stale |= (np.abs(q - qc) > reach).any(axis=1)
-            else:
-                qc = np.rint(q).astype(np.int64)
-                next_m = pyr_next.mosaic(level, qc, r)
+            pc, prev_m = _patches(pyr_prev, old_p, level, p, r, reach, stale)
+            qc, next_m = _patches(pyr_next, old_q, level, q, r, reach, stale)
             base_p = offsets + r - pc
             base_q = offsets + r - qc
         used_prev.centres[level], used_prev.mosaics[level] = pc, prev_m
@@ -287,14 +277,32 @@ def lk_track(
         else:
             disp *= 2.0
     next_xy = pts + disp
-    w, h = pyr_next.size_wh
     inside = (
         (next_xy[:, 0] >= 0)
-        & (next_xy[:, 0] <= w - 1)
+        & (next_xy[:, 0] <= w0 - 1)
         & (next_xy[:, 1] >= 0)
-        & (next_xy[:, 1] <= h - 1)
+        & (next_xy[:, 1] <= h0 - 1)
     )
     return next_xy, ok & inside, stale, (used_prev, used_next)
+
+
+def _patches(
+    pyr: Pyramid,
+    old: Patches | None,
+    level: int,
+    at: np.ndarray,
+    r: int,
+    reach: int,
+    stale: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The patch centres and mosaic of ``level`` for points ``at``: those of ``old`` where it
+    has them (marking in ``stale``, in place, points too far from their patch), else cut."""
+    if old is not None and old.centres.get(level) is not None:
+        centres = old.centres[level]
+        stale |= (np.abs(at - centres) > reach).any(axis=1)
+        return centres, old.mosaics[level]
+    centres = np.rint(at).astype(np.int64)
+    return centres, pyr.mosaic(level, centres, r)
 
 
 @dataclass
