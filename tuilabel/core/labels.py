@@ -86,6 +86,11 @@ class PathLabel:
         return replace(self, source=source)
 
 
+#: A path's place in a frame where it has no points (it ended, or was deleted, while a path
+#: after it goes on): path numbers are identities across frames. It carries no source.
+EMPTY_PATH = PathLabel((), (), "tracked")
+
+
 @dataclass(frozen=True)
 class FrameLabel:
     """The paths of one frame."""
@@ -96,17 +101,31 @@ class FrameLabel:
     def single(cls, points_xy, ids=None, source: str = "manual") -> FrameLabel:
         return cls((PathLabel.from_xy(points_xy, ids, source),))
 
+    @classmethod
+    def placed(cls, paths: Iterable[PathLabel | None]) -> FrameLabel | None:
+        """Paths by number (None or empty: :data:`EMPTY_PATH` keeps the place), none trailing
+        empty; None when no path has points (the frame is unlabeled)."""
+        out = [EMPTY_PATH if p is None or len(p) == 0 else p for p in paths]
+        while out and len(out[-1]) == 0:
+            out.pop()
+        return cls(tuple(out)) if out else None
+
+    @property
+    def drawn(self) -> dict[int, PathLabel]:
+        """The paths with points, by number."""
+        return {i: p for i, p in enumerate(self.paths) if len(p)}
+
     @property
     def is_keyframe(self) -> bool:
         """True when a person placed (or copied) the points of any path here (an empty path,
         holding an ended path's place, has no source of its own)."""
-        return any(p.source in KEYFRAME_SOURCES for p in self.paths if len(p))
+        return any(p.source in KEYFRAME_SOURCES for p in self.drawn.values())
 
     @property
     def source(self) -> str:
         """The frame's source: a keyframe source if any path has one, else the first path's
         (paths with points)."""
-        full = [p for p in self.paths if len(p)]
+        full = list(self.drawn.values())
         for p in full:
             if p.source in KEYFRAME_SOURCES:
                 return p.source
@@ -156,7 +175,7 @@ class Labels:
 
     def first_with_several_paths(self) -> int | None:
         """The first frame holding two paths or more (with points): the schema's two_paths."""
-        several = [i for i, f in self.frames.items() if sum(1 for p in f.paths if len(p)) >= 2]
+        several = [i for i, f in self.frames.items() if len(f.drawn) >= 2]
         return min(several) if several else None
 
     def previous_keyframe(self, idx: int) -> int | None:
@@ -466,8 +485,7 @@ def parse_labels(
     for f, paths in by_frame.items():
         # Path numbers are identities across frames: a frame without path 0 but with path 1
         # (path 0 lost there, or not yet drawn) keeps path 1 in its place, after an empty one.
-        empty = PathLabel((), (), "tracked")
-        labels.frames[f] = FrameLabel(tuple(paths.get(p, empty) for p in range(max(paths) + 1)))
+        labels.frames[f] = FrameLabel.placed(paths.get(p) for p in range(max(paths) + 1))
     return labels
 
 

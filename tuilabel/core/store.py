@@ -35,7 +35,6 @@ from .labels import (
     BadRow,
     FrameLabel,
     Labels,
-    PathLabel,
     RowError,
     assemble_path,
     atomic_write_text,
@@ -124,10 +123,8 @@ def frame_from_json(
             )  # fmt: skip
             rows.append((i, x, y, source, ident, width))
         # An empty path keeps its place: the paths after it keep their numbers.
-        paths.append(assemble_path(rows) if rows else PathLabel((), (), "tracked"))
-    while paths and len(paths[-1]) == 0:
-        paths.pop()
-    return f, FrameLabel(tuple(paths)) if paths else None
+        paths.append(assemble_path(rows) if rows else None)
+    return f, FrameLabel.placed(paths)
 
 
 @dataclass

@@ -529,14 +529,13 @@ def propagate(
 
 def _tracked_frame(paths, widths) -> FrameLabel:
     """A tracked frame's label: each path in its place (an ended one empty, so that the
-    paths after it keep their numbers), none trailing empty."""
-    out = [
+    paths after it keep their numbers). Some path always has points here."""
+    label = FrameLabel.placed(
         PathLabel(tuple(map(tuple, xy.tolist())), ids, "tracked", w)
         for (xy, ids), w in zip(paths, widths, strict=True)
-    ]
-    while out and len(out[-1]) == 0:
-        out.pop()
-    return FrameLabel(tuple(out))
+    )
+    assert label is not None
+    return label
 
 
 ANCHOR_TOLERANCE = 2.0  # px above the bottom row where a first point counts as on it
@@ -725,12 +724,8 @@ def blend_tracks(
             merged, mode = blend_path(fp, bp, wf, wb, mode_p)
             if how is not None and mode:
                 how[mode] = how.get(mode, 0) + 1
-            # A path neither track carried here keeps its place, empty (the numbers of the
-            # paths after it are their identities).
-            paths.append(merged if merged is not None else PathLabel((), (), "tracked"))
-        while paths and len(paths[-1]) == 0:
-            paths.pop()
-        out[f] = FrameLabel(tuple(paths)) if paths else None
+            paths.append(merged)  # None: neither track carried it here; its place is kept
+        out[f] = FrameLabel.placed(paths)
     return out
 
 

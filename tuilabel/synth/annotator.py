@@ -30,7 +30,7 @@ from ..core.geometry import (
     frame_polygon,
     project_to_polyline,
 )
-from ..core.labels import MAX_POINTS, FrameLabel, Labels, PathLabel
+from ..core.labels import EMPTY_PATH, MAX_POINTS, FrameLabel, Labels, PathLabel
 from ..core.lk import TrackConfig
 from ..core.track import backward_blend, propagate
 
@@ -270,7 +270,7 @@ class SimulatedAnnotator:
         what makes a person correct a frame."""
         if truth is None:
             return False
-        drawn = _paths(label)
+        drawn = label.drawn if label is not None else {}
         for p, t in enumerate(truth.paths):
             if len(t) == 0:
                 continue
@@ -284,12 +284,7 @@ class SimulatedAnnotator:
         return any(p >= len(truth.paths) or len(truth.paths[p]) == 0 for p in drawn)
 
     def _line(self, f: int, truth: FrameLabel, p: int = 0) -> np.ndarray:
-        dense = self.dense.get(f)
-        if isinstance(dense, list | tuple):  # several paths: one dense line each
-            dense = dense[p] if p < len(dense) else None
-        elif p > 0:
-            dense = None
-        return dense if dense is not None else truth.paths[p].xy
+        return _true_line(self.dense.get(f), truth, p)
 
     def _drift(self, label: FrameLabel | None, truth: FrameLabel | None, f: int = -1) -> float:
         """How far the drawn line (path 0) is off the trail; see :meth:`_drift_path`."""
@@ -326,14 +321,14 @@ class SimulatedAnnotator:
         effort.keyframe_frames.append(f)
         keys = _Keys(self.cursor, effort, size)
         start_cursor = keys.cursor.copy()
-        before = _paths(previous)
+        before = previous.drawn if previous is not None else {}
         if before and copied:
             keys.press("c")  # the tracked frame before, copied onto this one
         out: list[PathLabel] = []
         first: tuple[PathLabel | None, np.ndarray] | None = None
         for p, tp in enumerate(t.paths):
             if len(tp) == 0:
-                out.append(PathLabel((), (), "tracked"))
+                out.append(EMPTY_PATH)
                 continue
             line = self._line(f, t, p)
             old = before.get(p)
@@ -367,10 +362,8 @@ class SimulatedAnnotator:
             if p >= len(t.paths) or len(t.paths[p]) == 0:
                 keys.press("s")  # to the path that is on no trail now, and delete it
                 keys.press("D")
-        while out and len(out[-1]) == 0:
-            out.pop()
         self.cursor = keys.cursor
-        labels.set(f, FrameLabel(tuple(out)))
+        labels.set(f, FrameLabel.placed(out))
         if len(t.paths) == 1 and first is not None:  # the labeler replays these (one path)
             self.edits.append(
                 KeyframeEdit(f, first[0], start_cursor, tuple(keys.log), first[1].copy())
@@ -554,11 +547,6 @@ def _short_of_end(pts: np.ndarray, line: np.ndarray) -> float:
     return float(_arc(line)[-1] - project_to_polyline(np.asarray(pts)[-1:], line).arc[0])
 
 
-def _paths(label: FrameLabel | None) -> dict[int, PathLabel]:
-    """A frame's paths with points, by number."""
-    return {p: q for p, q in enumerate(label.paths) if len(q)} if label is not None else {}
-
-
 def _point_at_row(line: np.ndarray, y: float) -> np.ndarray | None:
     """The first point of ``line`` (from its bottom) on row ``y``, if it crosses it."""
     ys = line[:, 1]
@@ -568,6 +556,16 @@ def _point_at_row(line: np.ndarray, y: float) -> np.ndarray | None:
             t = (y - y0) / (y1 - y0)
             return line[j] + t * (line[j + 1] - line[j])
     return None
+
+
+def _true_line(dense, truth: FrameLabel, p: int) -> np.ndarray:
+    """Path ``p``'s true line in a frame: its dense line where given (``dense``: one line,
+    path 0's, or a list with one per path), else the truth file's points."""
+    if isinstance(dense, list | tuple):
+        dense = dense[p] if p < len(dense) else None
+    elif p > 0:
+        dense = None
+    return dense if dense is not None else truth.paths[p].xy
 
 
 def compare_with_truth(
@@ -582,15 +580,12 @@ def compare_with_truth(
     for f, t in truth.frames.items():
         lab = labels.get(f)
         d = dense.get(f)
-        lines = []
-        for p, tp in enumerate(t.paths):
-            dl = d[p] if isinstance(d, list | tuple) and p < len(d) else (d if p == 0 else None)
-            lines.append(dl if dl is not None else tp.xy)
+        lines = [_true_line(d, t, p) for p in range(len(t.paths))]
         tpoly = frame_polygon([ln for ln, tp in zip(lines, t.paths, strict=True) if len(tp)], shape)
         if lab is None:
             ious.append(0.0)
             continue
-        drawn = _paths(lab)
+        drawn = lab.drawn
         for p, line in enumerate(lines):
             if p in drawn:
                 errs.append(distance_to_polyline(drawn[p].xy, line))

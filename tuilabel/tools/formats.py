@@ -367,9 +367,8 @@ def read_cvat(
             # Track i is path i in every frame (path numbers are identities): a frame where
             # track 0 is outside keeps track 1 as path 1, after an empty path.
             at = dict(ordered)
-            empty = PathLabel((), (), "tracked")
-            ordered = [(i, at.get(i, empty)) for i in range(max(at) + 1)]
-        result.labels.frames[f] = FrameLabel(tuple(p for _, p in ordered))
+            ordered = [(i, at.get(i)) for i in range(max(at) + 1)]
+        result.labels.frames[f] = FrameLabel.placed(p for _, p in ordered)
     return result
 
 

@@ -22,7 +22,7 @@ import numpy as np
 from ..core.errors import TuilabelError
 from ..core.frames import FrameSource, VideoInfo
 from ..core.geometry import PathShape, extend_line, nearest_segment
-from ..core.labels import MAX_POINTS, FrameLabel, Labels, PathLabel, copy_previous
+from ..core.labels import EMPTY_PATH, MAX_POINTS, FrameLabel, Labels, PathLabel, copy_previous
 from ..core.lk import TrackConfig
 from ..core.schema import (
     ISSUES,
@@ -40,7 +40,6 @@ ANNOTATOR_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
 
 
 MAX_PATHS = 8  # paths one labeler frame holds (each has its own colour)
-EMPTY = PathLabel((), (), "tracked")  # an ended or deleted path's place (as the reader makes)
 
 
 def default_annotator() -> str:
@@ -215,10 +214,7 @@ class Session:
         before = {f: self.labels.get(f) for f in changes}
         self.store.commit(changes)
         if not self._several_paths_seen:
-            several = [
-                f for f, lab in changes.items()
-                if lab is not None and sum(1 for p in lab.paths if len(p)) >= 2
-            ]  # fmt: skip
+            several = [f for f, lab in changes.items() if lab is not None and len(lab.drawn) >= 2]
             if several:
                 self._several_paths_seen = True
                 if TWO_PATHS not in self.schema_row.issues:
@@ -241,9 +237,9 @@ class Session:
         lab = self.current()
         paths = list(lab.paths) if lab else []
         while len(paths) <= self.path_idx:
-            paths.append(EMPTY)
+            paths.append(EMPTY_PATH)
         if new is None or len(new) == 0:
-            paths[self.path_idx] = EMPTY
+            paths[self.path_idx] = EMPTY_PATH
         else:
             paths[self.path_idx] = replace(new, source="manual")
         self._set_paths(paths, what, merge_key)
@@ -251,17 +247,16 @@ class Session:
     def _set_paths(self, paths: list[PathLabel], what: str, merge_key: object = None) -> None:
         """Commit this frame's paths: each in its place (path numbers are identities across
         frames, so an emptied path keeps its place while one after it has points)."""
-        while paths and len(paths[-1]) == 0:
-            paths.pop()
-        self._apply({self.frame: FrameLabel(tuple(paths)) if paths else None}, what, merge_key)
-        self.pending_blend = self.frame if paths else None
+        label = FrameLabel.placed(paths)
+        self._apply({self.frame: label}, what, merge_key)
+        self.pending_blend = self.frame if label is not None else None
 
     # ------------------------------------------------------------------ several paths
 
     def path_numbers(self) -> list[int]:
         """The paths with points on this frame (their numbers)."""
         lab = self.current()
-        return [i for i, p in enumerate(lab.paths) if len(p)] if lab else []
+        return list(lab.drawn) if lab else []
 
     def new_path(self) -> bool:
         """Start a new path on this frame, its first point at the cursor. It takes a number
@@ -299,7 +294,7 @@ class Session:
         gone = self.path_idx
         # An edit of the frame, as any: the paths left are the person's now (a keyframe).
         paths = [replace(p, source="manual") if len(p) else p for p in lab.paths]
-        paths[gone] = EMPTY
+        paths[gone] = EMPTY_PATH
         self._set_paths(paths, f"delete path {gone}")
         rest = self.path_numbers()
         self.path_idx = rest[0] if rest else 0
