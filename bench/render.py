@@ -1,15 +1,21 @@
 """Labeler drawing speed, end to end: the real command in a pseudo-terminal.
 
-    python bench/render.py [--steps 120] [--video sample_data/trail.mp4]
+    python bench/render.py [--steps 120] [--video sample_data/trail.mp4] [--only halfblock|sixel]
 
-For each terminal size (160x45 and 240x67 cells) it starts ``tuilabel label`` in a pty of that
-size (TERM=xterm-256color, COLORTERM=truecolor), answers Textual's query for synchronized
-output, places a path, then presses ``.`` (next frame) and ``l`` (cursor right) --steps times
-each. A key's time runs from writing it to the pty until the end of the screen update it
-caused (the synchronized-update end sequence), so it covers key parsing, our rendering,
-Textual's compositor and the escape codes; bytes are what the app wrote for that update.
-Prints median and p90 per key. Targets: a frame step under 50 ms median at 160x45 and under
-120 ms at 240x67; a cursor move under 17 ms.
+Half blocks: for each terminal size (160x45 and 240x67 cells) it starts ``tuilabel label
+--render halfblock`` in a pty of that size (TERM=xterm-256color, COLORTERM=truecolor).
+Sixel: ``tuilabel label`` (``--render auto``) in a pty that answers the probe as xterm started
+as a VT340 does (DA1 with 4, 256 colour registers; replies recorded from xterm 397), with
+8x16-pixel cells and a size whose frame view holds a 640x360 picture.
+
+It answers Textual's query for synchronized output, places a path, then presses ``.`` (next
+frame) and ``l`` (cursor right) --steps times each. A key's time runs from writing it to the
+pty until the end of the screen update it caused (the synchronized-update end sequence, which
+comes after the sixel image in the same update), so it covers key parsing, our rendering and
+encoding, Textual's compositor and the escape codes; bytes are what the app wrote for that
+update. Prints median and p90 per key. Targets (issue 10): half blocks, a frame step under
+40 ms median at 160x45 and under 90 ms at 240x67; sixel at 640x360, a frame step under 60 ms,
+a cursor move under 25 ms, at most 160 KiB per frame.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ import argparse
 import fcntl
 import os
 import pty
+import re
 import select
 import shutil
 import statistics
@@ -35,11 +42,24 @@ SYNC_QUERY = b"\x1b[?2026$p"
 SYNC_REPLY = b"\x1b[?2026;2$y"  # "mode known, reset": the app may use it
 
 
+DA1_QUERY = b"\x1b[c"
+XTERM_SIXEL = b"\x1b[?1;0;256S\x1b[?2;0;1000;1000S\x1b[?63;1;2;4;6;9;15;16;22;28c"
+
+
 class Pty:
-    def __init__(self, cmd: list[str], size: tuple[int, int], cwd: Path) -> None:
+    def __init__(
+        self,
+        cmd: list[str],
+        size: tuple[int, int],
+        cwd: Path,
+        cell_px: tuple[int, int] = (0, 0),
+        reply: bytes = b"",
+    ) -> None:
         master, slave = pty.openpty()
         cols, rows = size
-        fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", rows, cols, 0, 0))
+        px = struct.pack("HHHH", rows, cols, cols * cell_px[0], rows * cell_px[1])
+        fcntl.ioctl(slave, termios.TIOCSWINSZ, px)
+        self.reply = reply
         env = {**os.environ, "TERM": "xterm-256color", "COLORTERM": "truecolor"}
         self.proc = subprocess.Popen(
             cmd, stdin=slave, stdout=slave, stderr=slave, cwd=cwd, env=env, start_new_session=True
@@ -57,6 +77,8 @@ class Pty:
             return b""
         if SYNC_QUERY in data:
             os.write(self.fd, SYNC_REPLY)
+        if self.reply and DA1_QUERY in data:
+            os.write(self.fd, self.reply)
         return data
 
     def drain(self, quiet: float = 0.3, limit: float = 30.0) -> bytes:
@@ -102,11 +124,21 @@ def pct(xs: list[float], q: float) -> float:
     return xs[min(len(xs) - 1, int(round(q * (len(xs) - 1))))]
 
 
-def measure(video: Path, size: tuple[int, int], steps: int) -> dict[str, tuple]:
+def measure(
+    video: Path, size: tuple[int, int], steps: int, sixel: bool = False
+) -> dict[str, tuple]:
     cmd = [sys.executable, "-m", "tuilabel", "label", str(video), "--annotator", "bench"]
-    term = Pty(cmd, size, video.parent)
+    if sixel:
+        term = Pty(cmd, size, video.parent, CELL_PX, XTERM_SIXEL)
+    else:
+        term = Pty(cmd + ["--render", "halfblock"], size, video.parent)
     try:
-        term.drain(quiet=1.0)
+        start = term.drain(quiet=1.0)
+        if sixel:
+            m = re.search(rb'\x1bP0;1;0q"1;1;(\d+);(\d+)', start)
+            if not m:
+                raise RuntimeError("the app drew no sixel picture: did the probe fail?")
+            print(f"sixel picture {int(m.group(1))}x{int(m.group(2))} pixels")
         for k in b"  kkkk kkkk ":  # three points: the overlay is drawn on every frame
             term.key(bytes([k]))
         term.drain()
@@ -126,21 +158,36 @@ def measure(video: Path, size: tuple[int, int], steps: int) -> dict[str, tuple]:
         term.close()
 
 
+CELL_PX = (8, 16)
+#: Terminal size for the sixel run: the frame view is 80x23 cells = 640x368 pixels.
+SIXEL_SIZE = (114, 25)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, default=120)
     ap.add_argument("--video", type=Path, default=ROOT / "sample_data" / "trail.mp4")
+    ap.add_argument("--only", choices=("halfblock", "sixel"))
     args = ap.parse_args()
-    for size, target in (((160, 45), 50), ((240, 67), 120)):
+    runs = []
+    if args.only in (None, "halfblock"):
+        runs += [
+            ("half blocks", (160, 45), False, 40, 17),
+            ("half blocks", (240, 67), False, 90, 17),
+        ]
+    if args.only in (None, "sixel"):
+        runs += [("sixel", SIXEL_SIZE, True, 60, 25)]
+    for label, size, sixel, step_goal, move_goal in runs:
         with tempfile.TemporaryDirectory() as tmp:
             video = Path(tmp) / args.video.name
             shutil.copy(args.video, video)
-            res = measure(video, size, args.steps)
+            res = measure(video, size, args.steps, sixel)
         for name, (med, p90, nbytes) in res.items():
-            goal = target if name == "frame step" else 17
+            goal = step_goal if name == "frame step" else move_goal
             print(
-                f"{size[0]}x{size[1]} {name:11s}: median {med:6.1f} ms, p90 {p90:6.1f} ms "
-                f"(target < {goal} ms median); {nbytes / 1024:6.1f} KiB written per update"
+                f"{label} {size[0]}x{size[1]} {name:11s}: median {med:6.1f} ms, p90 "
+                f"{p90:6.1f} ms (target < {goal} ms median); {nbytes / 1024:6.1f} KiB written "
+                "per update"
             )
 
 

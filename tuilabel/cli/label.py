@@ -28,7 +28,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--render",
         choices=("auto", "halfblock", "sixel", "kitty"),
         default="auto",
-        help="how frames are drawn (default auto: half-block cells, everywhere)",
+        help="how frames are drawn: auto (default) asks the terminal and uses sixel or kitty "
+        "graphics where it has them, half blocks elsewhere (always inside tmux)",
     )
     p.add_argument(
         "--config",
@@ -64,11 +65,6 @@ def cmd_label(args: argparse.Namespace) -> int:
     from ..tui.keymap import load_config
     from ..tui.session import check_annotator, default_annotator
 
-    if args.render in ("sixel", "kitty"):
-        raise TuilabelError(
-            f"--render {args.render}: graphics protocols are not built into this version; "
-            "--render halfblock works in every terminal, tmux and SSH"
-        )
     if not Path(args.path).exists():
         raise TuilabelError(f"{args.path}: no such video, image folder or folder of videos")
     config = load_config(args.config)
@@ -76,6 +72,9 @@ def cmd_label(args: argparse.Namespace) -> int:
         os.environ["COLORTERM"] = "truecolor"
     annotator = check_annotator(args.annotator or default_annotator())
     from ..tui.app import make_app
+    from ..tui.probe import probe, require_terminal
+
+    require_terminal(args.render)
 
     def build(set_aside: bool):
         track = TrackConfig.named(args.tracker)
@@ -90,6 +89,7 @@ def cmd_label(args: argparse.Namespace) -> int:
                 "beside it, add --drop-bad-rows"
             ) from None
         app = build(True)
+    app.use_renderer(probe(args.render))  # bad files are told before the terminal is asked
     app.run()
     if app.exit_error:
         print(f"tuilabel: error: {app.exit_error}", file=sys.stderr)

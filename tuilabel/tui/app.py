@@ -9,6 +9,7 @@ import signal
 from dataclasses import replace
 from pathlib import Path
 
+from textual._compositor import ChopsUpdate
 from textual.app import App
 
 from ..core.errors import TuilabelError
@@ -16,8 +17,10 @@ from ..core.frames import VIDEO_SUFFIXES, open_frames
 from ..core.labels import read_labels
 from ..core.lk import TrackConfig
 from ..core.schema import find_row, read_schema, schema_path
+from .graphics import Graphics
 from .halfblock import StyleCache
 from .keymap import Config
+from .probe import Choice
 from .screens import LabelScreen, VideoEntry, VideoListScreen
 from .session import Session, Settings, default_label_path, open_session
 
@@ -37,8 +40,15 @@ class LabelerApp(App):
         keymap: dict[str, str] | None = None,
         config: TrackConfig | None = None,
         set_aside: bool = False,
+        render: Choice | None = None,
     ) -> None:
         super().__init__()
+        self.render_choice = Choice("halfblock", "")
+        #: Pictures beside the text in sixel and kitty terminals (None: half blocks).
+        self.graphics: Graphics | None = None
+        self._last_update: object = None
+        if render is not None:
+            self.use_renderer(render)
         self.path = Path(path)
         self.annotator = annotator
         self.labels_path = labels
@@ -81,6 +91,58 @@ class LabelerApp(App):
         else:
             self._show_session()
         gc.freeze()  # start-up objects (textures, caches) need no more GC scans
+
+    # ------------------------------------------------------------------ graphics
+
+    def use_renderer(self, choice: Choice) -> None:
+        """Draw frames as ``choice`` says (before the app runs)."""
+        self.render_choice = choice
+        self.graphics = None
+        if choice.renderer != "halfblock":
+            if choice.cell_wh is None:
+                raise ValueError(f"{choice.renderer} needs the cell size in pixels")
+            self.graphics = Graphics(choice.renderer, choice.cell_wh, choice.max_wh)
+
+    def _display(self, screen, renderable) -> None:
+        self._last_update = renderable
+        super()._display(screen, renderable)
+
+    def _end_update(self) -> None:
+        # Inside the synchronized update that wrote the text: the pictures it erased, and
+        # those queued since, go in the same write.
+        if self.graphics is not None and self._driver is not None:
+            update, self._last_update = self._last_update, None
+            self._pictures_after(update)
+            if self.graphics.pending:
+                self._driver.write(self.graphics.take().decode("ascii"))
+        super()._end_update()
+
+    def _pictures_after(self, update: object) -> None:
+        g = self.graphics
+        assert g is not None
+        if not isinstance(self.screen, LabelScreen):
+            g.hide()
+            return
+        g.unhide()
+        if update is None or g.renderer != "sixel":
+            return
+        spans = update.spans if isinstance(update, ChopsUpdate) else None
+        for widget in (self.screen.view, self.screen.query_one("#loupe")):
+            if widget.text_written(spans):
+                widget.show_picture()  # fixed palette: quick; the finer one when still
+
+    def flush_graphics(self) -> None:
+        """Pictures queued that no text update has carried: written in a sync of their own."""
+        g = self.graphics
+        if g is None or not g.pending or self._driver is None or not self._running:
+            return
+        if not isinstance(self.screen, LabelScreen):
+            g.hide()
+        self._begin_update()
+        self._driver.write(g.take().decode("ascii"))
+        self._last_update = None
+        super()._end_update()
+        self._driver.flush()
 
     # ------------------------------------------------------------------ sessions
 
@@ -227,6 +289,7 @@ def make_app(
     config: Config | None = None,
     track: TrackConfig | None = None,
     set_aside: bool = False,
+    render: Choice | None = None,
 ) -> LabelerApp:
     """The app factory: the CLI and the tests build the labeler the same way."""
     settings = Settings()
@@ -236,5 +299,12 @@ def make_app(
         for k, v in config.settings.items():
             setattr(settings, k, v)
     return LabelerApp(
-        Path(path), annotator, Path(labels) if labels else None, settings, keymap, track, set_aside
+        Path(path),
+        annotator,
+        Path(labels) if labels else None,
+        settings,
+        keymap,
+        track,
+        set_aside,
+        render,
     )

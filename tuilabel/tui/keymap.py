@@ -219,6 +219,7 @@ SETTING_RANGES: dict[str, tuple[float, float, bool]] = {
     "idle_seconds": (1, 86_400, False),
     "max_width": (10, 100_000, False),
     "width_step": (1, 10_000, False),
+    "fine_palette_seconds": (0, 3_600, False),
 }
 
 

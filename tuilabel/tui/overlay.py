@@ -87,7 +87,8 @@ class Fit:
         return np.stack([xy[..., 0] * sx + ox, xy[..., 1] * sy + oy], axis=-1)
 
 
-def draw_digit(img: np.ndarray, text: str, x: int, y: int, colour) -> None:
+def draw_digit(img: np.ndarray, text: str, x: int, y: int, colour, px: int = 1) -> None:
+    """``text``'s digits in the 3x5 font, each font pixel ``px`` x ``px`` image pixels."""
     h, w = img.shape[:2]
     for ci, ch in enumerate(text):
         rows = _DIGITS.get(ch)
@@ -96,9 +97,10 @@ def draw_digit(img: np.ndarray, text: str, x: int, y: int, colour) -> None:
         for ry, bits in enumerate(rows):
             for rx in range(3):
                 if bits & (4 >> rx):
-                    px, py = x + ci * 4 + rx, y + ry
-                    if 0 <= px < w and 0 <= py < h:
-                        img[py, px] = colour
+                    x0, y0 = x + (ci * 4 + rx) * px, y + ry * px
+                    x1, y1 = min(w, x0 + px), min(h, y0 + px)
+                    if x1 > max(0, x0) and y1 > max(0, y0):
+                        img[max(0, y0) : y1, max(0, x0) : x1] = colour
 
 
 def frame_image(frame_bgr: np.ndarray, fit: Fit) -> np.ndarray:
@@ -120,12 +122,14 @@ def draw_labels(
     selected: tuple[int, int] | None = None,
     active_path: int = 0,
     widths: list[float | None] | None = None,
+    px: int = 1,
 ) -> None:
     """Tint, centre lines, numbered points and the horizon, drawn into ``img`` in place.
 
     Every path's polygon (at its own width, where ``widths`` gives one) is tinted once, as
     their union; each line in its own colour (:data:`PATH_COLOURS`); the active path's
-    points numbered."""
+    points numbered. ``px`` scales lines, dots and digits (graphics modes draw at the
+    terminal's pixels, several per half-block pixel)."""
     iw, ih = fit.image_wh
     ox, oy = fit.offset
     if paths_xy:
@@ -138,39 +142,44 @@ def draw_labels(
         sel = region[mask].astype(np.float32)
         region[mask] = (sel * 0.6 + TINT * 0.4).astype(np.uint8)
     hy = int(round(fit.to_view(np.array([0.0, shape.horizon]))[1]))
-    img[hy, ox : ox + iw : 3] = HORIZON
+    img[hy : hy + px, ox : ox + iw : 3 * px] = HORIZON
     for p_idx, pts in enumerate(paths_xy):
         if len(pts) == 0:
             continue
         v = fit.to_view(pts)
         vi = np.round(v).astype(np.int32)
         for a, b in zip(vi[:-1], vi[1:], strict=True):
-            cv2.line(img, tuple(int(c) for c in a), tuple(int(c) for c in b), path_colour(p_idx), 1)
+            cv2.line(
+                img, tuple(int(c) for c in a), tuple(int(c) for c in b), path_colour(p_idx), px
+            )
         for i, (x, y) in enumerate(vi):
             is_sel = selected == (p_idx, i)
             colour = SELECTED if is_sel else (POINT if p_idx == active_path else path_colour(p_idx))
-            cv2.circle(img, (int(x), int(y)), 2 if is_sel else 1, colour, -1)
+            cv2.circle(img, (int(x), int(y)), (2 if is_sel else 1) * px, colour, -1)
             if p_idx == active_path:
-                draw_digit(img, str(i), int(x) + 3, int(y) - 6, colour)
+                draw_digit(img, str(i), int(x) + 3 * px, int(y) - 6 * px, colour, px)
 
 
 def draw_cursor(
-    img: np.ndarray, fit: Fit, cursor_xy: np.ndarray, y_offset: int = 0
+    img: np.ndarray, fit: Fit, cursor_xy: np.ndarray, y_offset: int = 0, px: int = 1
 ) -> tuple[int, int]:
     """A small cross at the cursor, into ``img`` (view rows from ``y_offset`` on); returns
-    the view rows it spans (first, last)."""
+    the view rows it spans (first, last). ``px`` scales its arms (not its centre pixel, which
+    stays on the cursor's exact view pixel)."""
     x, y = np.round(fit.to_view(np.asarray(cursor_xy, float))).astype(int)
     y -= y_offset
     h, w = img.shape[:2]
-    for dx in (-3, -2, 2, 3):
+    arm = (-3 * px, -2 * px + (px > 1), 2 * px - (px > 1), 3 * px)
+    lo, hi = arm[0], arm[-1]
+    for dx in [d for d in range(lo, hi + 1) if d <= arm[1] or d >= arm[2]]:
         if 0 <= x + dx < w and 0 <= y < h:
             img[y, x + dx] = CURSOR
-    for dy in (-3, -2, 2, 3):
+    for dy in [d for d in range(lo, hi + 1) if d <= arm[1] or d >= arm[2]]:
         if 0 <= x < w and 0 <= y + dy < h:
             img[y + dy, x] = CURSOR
     if 0 <= x < w and 0 <= y < h:
         img[y, x] = CURSOR
-    return y_offset + y - 3, y_offset + y + 3
+    return y_offset + y - hi, y_offset + y + hi
 
 
 def loupe_image(

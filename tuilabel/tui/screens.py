@@ -66,11 +66,12 @@ class LabelScreen(Screen):
         self._goto: str | None = None  # digits typed after 'g', while going to a frame
 
     def compose(self) -> ComposeResult:
-        self.view = FrameView(self.session, self.style_cache, id="frame")
+        g = self.app.graphics
+        self.view = FrameView(self.session, self.style_cache, g, id="frame")
         with Horizontal():
             yield self.view
             with Vertical(id="side"):
-                yield Loupe(self.session, self.view, self.style_cache, id="loupe")
+                yield Loupe(self.session, self.view, self.style_cache, g, id="loupe")
                 yield Static(id="info")
         yield ProgressBar(total=100, show_eta=False, id="progress")
         yield StatusBar(id="status")
@@ -113,7 +114,11 @@ class LabelScreen(Screen):
             self.view.move_cursor()
         else:
             self.view.invalidate()
-        self.query_one(Loupe).refresh()
+        loupe = self.query_one(Loupe)
+        if loupe.graphics is not None:
+            loupe.show_picture()
+        else:
+            loupe.refresh()
         self.update_status()
 
     def update_status(self) -> None:
@@ -130,7 +135,7 @@ class LabelScreen(Screen):
             f"{s.labeled_fraction():.0%} | keyframes {len(s.labels.keyframes())} | {state} | "
             f"{_path_words(s)}width {_width(s):.0f} | "
             f"blend {'on' if s.settings.blend else 'off'} | "
-            f"{s.annotator} {_fmt_time(s.timer.total)}"
+            f"{s.annotator} {_fmt_time(s.timer.total)} | {self.app.render_choice.label}"
         )
         flags = s.hints.get(s.frame)
         if flags:
@@ -181,7 +186,9 @@ class LabelScreen(Screen):
         return True
 
     def _coarse(self) -> float:
-        return max(1.0, round(1.0 / self.view.fit().scale))
+        """One cell's width in source pixels (in graphics modes too, where the view has
+        several pixels per cell): the arrow keys' step."""
+        return max(1.0, round(self.view.cell_px / self.view.fit().scale))
 
     def _leave_frame(self) -> None:
         k = self.session.take_blend()

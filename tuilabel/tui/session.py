@@ -77,6 +77,9 @@ class Settings:
     max_width: float | None = None  # source px; None: the thesis's 300 at 1280 wide, scaled
     width_step: float = 25.0  # source px per [ or ] press
     truecolor: bool = False
+    #: Sixel: the frame is sent again with its own (finer) palette once it has been still
+    #: this long; 0: never (the fixed palette only, ~2.7x fewer bytes: slow links).
+    fine_palette_seconds: float = 0.4
 
 
 class ActiveTimer:

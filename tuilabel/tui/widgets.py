@@ -12,11 +12,15 @@ from textual.widget import Widget
 from textual.widgets import Static
 
 from ..core.errors import TuilabelError
+from .graphics import Graphics
 from .halfblock import StyleCache, pack_keys, strips_from_keys
 from .overlay import Fit, draw_cursor, draw_labels, frame_image, loupe_image
 from .session import Session
 
 MIN_COLS, MIN_ROWS = 40, 12
+#: Graphics: the loupe's pixels per source pixel. Six: a source row is one sixel band, which
+#: halves the loupe's bytes against four.
+LOUPE_ZOOM_PX = 6
 
 
 class PixelWidget(Widget):
@@ -44,19 +48,53 @@ def _cells(pixel_rows: tuple[int, int]) -> tuple[int, int]:
     return pixel_rows[0] // 2, pixel_rows[1] // 2 + 1
 
 
+BLANK_STYLE = Style(bgcolor="#000000")
+
+
+def _blank(width: int) -> Strip:
+    return Strip([Segment(" " * width, BLANK_STYLE)], width)
+
+
+def _text_written(r: Region, spans: list[tuple[int, int, int]] | None) -> bool:
+    """Did a screen update (its (y, x1, x2) spans; None: the whole screen) write text into
+    region ``r``'s cells?"""
+    if spans is None:
+        return True
+    for y, x1, x2 in spans:
+        if r.y <= y < r.y + r.height and x1 < r.x + r.width and x2 > r.x:
+            return True
+    return False
+
+
+def graphics_px(view_h: int) -> int:
+    """Overlay scale in graphics modes: about one half-block pixel's worth of lines."""
+    return max(1, int(round(view_h / 240)))
+
+
 class FrameView(PixelWidget):
     """The current frame, scaled to fit, with the labels drawn into its pixels.
 
     The frame with its overlays is rendered once per change of frame or labels; a cursor move
-    re-renders only the rows the cursor left and entered.
+    re-renders only the rows the cursor left and entered. With a :class:`Graphics` layer
+    (sixel, kitty) the cells stay blank and the picture, at the terminal's pixels, goes to the
+    layer instead: a frame step sends one picture, a cursor move the cell rows it touched.
     """
 
     DEFAULT_CSS = "FrameView { width: 1fr; height: 1fr; }"
 
-    def __init__(self, session: Session, style_cache: StyleCache, **kw) -> None:
+    def __init__(
+        self,
+        session: Session,
+        style_cache: StyleCache,
+        graphics: Graphics | None = None,
+        **kw,
+    ) -> None:
         super().__init__(**kw)
         self.session = session
         self.style_cache = style_cache
+        self.graphics = graphics
+        self._still_timer = None
+        self._picture: np.ndarray | None = None  # graphics: base + cursor
         self.show_overlay = True
         self.message: str | None = None
         self._base: np.ndarray | None = None  # RGB view image with overlays, no cursor
@@ -66,7 +104,19 @@ class FrameView(PixelWidget):
         self.frame_bgr: np.ndarray | None = None
 
     def fit(self) -> Fit:
+        if self.graphics is not None:
+            view = self.graphics.pixel_size(self.size.width, self.size.height)
+            return Fit(self.session.info.size_wh, view)
         return Fit(self.session.info.size_wh, (self.size.width, self.size.height * 2))
+
+    @property
+    def cell_px(self) -> int:
+        """View pixels per cell, across."""
+        return self.graphics.cell_wh[0] if self.graphics is not None else 1
+
+    @property
+    def _px(self) -> int:
+        return graphics_px(self.fit().view_wh[1]) if self.graphics is not None else 1
 
     def _state_key(self) -> object:
         s = self.session
@@ -86,17 +136,106 @@ class FrameView(PixelWidget):
     def invalidate(self) -> None:
         """Frame or labels changed: render everything on the next refresh."""
         self._base_key = None
-        self.refresh()
+        if self.graphics is not None:
+            self.show_picture()
+        else:
+            self.refresh()
 
     def move_cursor(self) -> None:
         """Only the cursor moved: refresh the rows it left and the rows it entered."""
         if self._base is None or self._cursor_rows is None or self._base_key != self._state_key():
-            self.refresh()
+            self.invalidate()
+            return
+        if self.graphics is not None:
+            old = self._cursor_rows
+            new = self._draw_cursor_px()
+            ch = self.graphics.cell_wh[1]
+            a, b = min(old[0], new[0]) // ch, max(old[1], new[1]) // ch + 1
+            self.graphics.update_rows("frame", self._picture, (a, b))
+            self._restart_still_timer()
             return
         old = _cells(self._cursor_rows)
         new = _cells(self._draw_rows_with_cursor())
         for a, b in (old, new):
             self.refresh(Region(0, a, self.size.width, b - a))
+
+    # ------------------------------------------------------------ graphics modes
+
+    def show_picture(self, adaptive: bool = False) -> None:
+        """Graphics modes: (re)compose the picture if the state changed and queue it."""
+        g = self.graphics
+        assert g is not None
+        w, h = self.size.width, self.size.height
+        if w < MIN_COLS or h < MIN_ROWS:
+            g.forget("frame")
+            return
+        key = self._state_key()
+        if key != self._base_key or self._base is None:
+            self._cursor_rows = None
+            self._render_base()
+            self._base_key = key
+            self._draw_cursor_px()
+        r = self.region
+        covered = self._covered()
+        if self.message:
+            covered.append((r.x, r.y + h // 2, w, 1))
+        assert self._picture is not None
+        g.show("frame", (r.x, r.y, r.width, r.height), self._picture, adaptive, covered)
+        if not adaptive:
+            self._restart_still_timer()
+        self.app.call_after_refresh(self.app.flush_graphics)
+
+    def _draw_cursor_px(self) -> tuple[int, int]:
+        """The picture = base + cursor; returns the pixel rows the cursor spans."""
+        assert self._base is not None
+        fit = self.fit()
+        if self._cursor_rows is None:
+            self._picture = self._base.copy()
+        else:
+            a, b = self._cursor_rows
+            a, b = max(0, a), min(fit.view_wh[1], b + 1)
+            self._picture[a:b] = self._base[a:b]
+        span = draw_cursor(self._picture, fit, self.session.cursor, px=self._px)
+        span = (max(0, span[0]), min(fit.view_wh[1] - 1, span[1]))
+        self._cursor_rows = span
+        return span
+
+    def _covered(self) -> list[tuple[int, int, int, int]]:
+        """Cells of the frame view under other widgets (notifications): left transparent."""
+        out = []
+        mine = self.region
+        try:
+            visible = self.screen._compositor.visible_widgets
+        except AttributeError:  # a Textual without this map: nothing known to be on top
+            return out
+        ancestors = set(self.ancestors_with_self)
+        for widget, (region, _clip) in visible.items():
+            if widget in ancestors or not region.overlaps(mine):
+                continue
+            o = region.intersection(mine)
+            out.append((o.x, o.y, o.width, o.height))
+        return out
+
+    def _restart_still_timer(self) -> None:
+        if self._still_timer is not None:
+            self._still_timer.stop()
+            self._still_timer = None
+        wait = self.session.settings.fine_palette_seconds
+        if wait > 0 and self.graphics is not None and self.graphics.renderer == "sixel":
+            self._still_timer = self.set_timer(wait, self._still)
+
+    def _still(self) -> None:
+        """The frame has been still for a moment: the finer (adaptive) palette."""
+        self._still_timer = None
+        if self.graphics is not None and self.graphics.renderer == "sixel" and self.is_mounted:
+            self.show_picture(adaptive=True)
+
+    def text_written(self, spans: list[tuple[int, int, int]] | None) -> bool:
+        return _text_written(self.region, spans)
+
+    def on_resize(self) -> None:
+        if self.graphics is not None:
+            self.invalidate()
 
     def _render_base(self) -> None:
         s = self.session
@@ -113,8 +252,10 @@ class FrameView(PixelWidget):
             paths = [p.xy for p in lab.paths] if lab else []
             sel = (s.path_idx, s.grabbed) if s.grabbed is not None else None
             widths = [p.width for p in lab.paths] if lab else None
-            draw_labels(img, fit, paths, s.shape, sel, s.path_idx, widths)
+            draw_labels(img, fit, paths, s.shape, sel, s.path_idx, widths, self._px)
         self._base = img
+        if self.graphics is not None:
+            return
         keys = pack_keys(img)
         self._strips = strips_from_keys(keys, self.style_cache)
         self._draw_rows_with_cursor()
@@ -144,6 +285,10 @@ class FrameView(PixelWidget):
                 self._base_key = None
             msg = f"terminal too small: need at least {MIN_COLS}x{MIN_ROWS} for the frame"
             return _message_strips(msg, w, h)[y] if y < h else Strip.blank(w)
+        if self.graphics is not None:
+            if self.message and y == h // 2:
+                return _message_strips(self.message, w, h)[y]
+            return _blank(w)
         key = self._state_key()
         if key != self._base_key or len(self._strips) != h:
             self._cursor_rows = None
@@ -153,36 +298,80 @@ class FrameView(PixelWidget):
 
 
 class Loupe(PixelWidget):
-    """A magnified full-resolution crop around the cursor: placement exact to the pixel."""
+    """A magnified full-resolution crop around the cursor: placement exact to the pixel.
+
+    In graphics modes its cells stay blank and the crop goes to the :class:`Graphics` layer
+    at the terminal's pixels (each source pixel 6x6 of them)."""
 
     DEFAULT_CSS = "Loupe { width: 32; height: 16; }"
     ZOOM = 2
 
-    def __init__(self, session: Session, view: FrameView, style_cache: StyleCache, **kw) -> None:
+    def __init__(
+        self,
+        session: Session,
+        view: FrameView,
+        style_cache: StyleCache,
+        graphics: Graphics | None = None,
+        **kw,
+    ) -> None:
         super().__init__(**kw)
         self.session = session
         self.view = view
         self.style_cache = style_cache
+        self.graphics = graphics
         self._strips: list[Strip] = []
         self._key: object = None
+        self._image: np.ndarray | None = None
 
-    def render_line(self, y: int) -> Strip:
+    def _loupe_image(self) -> np.ndarray | None:
+        """The loupe's picture for the current state (cached by state)."""
         w, h = self.size.width, self.size.height
+        if w == 0 or h == 0:
+            return None
         s = self.session
         lab = s.current()
         key = (s.frame, tuple(np.round(s.cursor, 3)), lab, s.grabbed, w, h)
-        if key != self._key:
-            self._key = key
+        if key != self._key or self._image is None:
             frame = self.view.frame_bgr
             if frame is None:
                 try:
                     frame = s.source.read(s.frame)
                 except TuilabelError:  # the frame view reports it
-                    return Strip.blank(w)
+                    return None
+            self._key = key
             paths = [p.xy for p in lab.paths] if lab else []
             sel = (s.path_idx, s.grabbed) if s.grabbed is not None else None
-            img = loupe_image(frame, s.cursor, (w, h * 2), self.ZOOM, paths, sel)
-            self._strips = strips_from_keys(pack_keys(img), self.style_cache)
+            g = self.graphics
+            if g is not None:
+                view, zoom = g.pixel_size(w, h), LOUPE_ZOOM_PX
+            else:
+                view, zoom = (w, h * 2), self.ZOOM
+            self._image = loupe_image(frame, s.cursor, view, zoom, paths, sel)
+            if g is None:
+                self._strips = strips_from_keys(pack_keys(self._image), self.style_cache)
+        return self._image
+
+    def show_picture(self) -> None:
+        g = self.graphics
+        if g is None:
+            return
+        img = self._loupe_image()
+        if img is None:
+            g.forget("loupe")
+            return
+        r = self.region
+        g.show("loupe", (r.x, r.y, r.width, r.height), img, False)
+
+    def text_written(self, spans: list[tuple[int, int, int]] | None) -> bool:
+        return _text_written(self.region, spans)
+
+    def render_line(self, y: int) -> Strip:
+        w = self.size.width
+        if self.graphics is not None:
+            return _blank(w)
+        if self._loupe_image() is None:
+            return Strip.blank(w)
+
         return self._strips[y] if y < len(self._strips) else Strip.blank(w)
 
 

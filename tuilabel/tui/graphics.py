@@ -1,0 +1,192 @@
+"""Images on the terminal beside Textual's text: where they go, when they are sent again.
+
+Textual draws text; the frame view and the loupe leave their cells blank in graphics modes and
+hand pictures (RGB at the terminal's pixels) to a :class:`Graphics` layer. The app writes what
+the layer has queued inside the same synchronized update as the text (one write per frame: no
+flicker), and queues a picture again whenever Textual has written text over its cells (a
+notification, a closed dialog, a redraw): in sixel terminals text erases the pixels under it.
+
+* sixel — encoded by :mod:`.sixel`; the fixed palette while the picture changes, the adaptive
+  one once it has been still (:meth:`Graphics.show` with ``adaptive``). A cursor move sends
+  only the cell rows it touched. Cells covered by other widgets (notifications) are left
+  transparent so that their text stays readable.
+* kitty — each picture under a fresh image id, the previous id deleted; hidden while a dialog
+  is up and placed again (not re-sent) when it closes.
+
+The cursor is saved and restored around each picture, and pictures never reach the last row
+(an image ending there scrolls xterm's screen).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import kitty, sixel
+
+Region = tuple[int, int, int, int]  # x, y, width, height in cells
+
+
+def _move(x: int, y: int) -> bytes:
+    return b"\x1b[%d;%dH" % (y + 1, x + 1)
+
+
+SAVE, RESTORE = b"\x1b7", b"\x1b8"
+
+
+@dataclass
+class _Picture:
+    region: Region
+    rgb: np.ndarray
+    adaptive: bool
+    image_id: int = 0
+    shown: bool = False
+
+
+class Graphics:
+    """The pictures of one screen, and the bytes that show them."""
+
+    def __init__(
+        self, renderer: str, cell_wh: tuple[int, int], max_wh: tuple[int, int] | None = None
+    ) -> None:
+        if renderer not in ("sixel", "kitty"):
+            raise ValueError(f"graphics renderer {renderer!r}: expected sixel or kitty")
+        self.renderer = renderer
+        self.cell_wh = cell_wh
+        self.max_wh = max_wh
+        self._pictures: dict[str, _Picture] = {}
+        self._queue: list[bytes] = []
+        self._next_id = 1000
+        self.hidden = False
+        self.bytes_sent = 0
+
+    # --------------------------------------------------------------- pictures
+
+    def pixel_size(self, cols: int, rows: int) -> tuple[int, int]:
+        """Pixels of a picture for a region of ``cols`` x ``rows`` cells (no larger than the
+        terminal draws: xterm's sixel images stop at 1000x1000 by default)."""
+        w, h = cols * self.cell_wh[0], rows * self.cell_wh[1]
+        if self.max_wh:
+            w, h = min(w, self.max_wh[0]), min(h, self.max_wh[1])
+        return w, h
+
+    def show(
+        self,
+        name: str,
+        region: Region,
+        rgb: np.ndarray,
+        adaptive: bool = False,
+        covered: list[Region] | None = None,
+    ) -> None:
+        """Queue ``rgb`` (the region's pixels) as the picture ``name``."""
+        old = self._pictures.get(name)
+        pic = _Picture(region, rgb, adaptive)
+        self._pictures[name] = pic
+        if self.hidden:
+            return
+        if self.renderer == "kitty":
+            pic.image_id = self._next_id
+            self._next_id += 1
+            x, y = region[:2]
+            mask = self._mask(region, rgb.shape[:2], covered)
+            self._queue.append(
+                SAVE + _move(x, y) + kitty.transmit(pic.image_id, rgb, mask) + RESTORE
+            )
+            if old is not None and old.image_id:
+                self._queue.append(kitty.delete(old.image_id))
+        else:
+            self._queue.append(self._sixel(region, rgb, 0, adaptive, covered))
+        pic.shown = True
+
+    def update_rows(self, name: str, rgb: np.ndarray, rows: tuple[int, int]) -> None:
+        """The picture changed in cell rows [a, b) only (a cursor move): send those."""
+        pic = self._pictures.get(name)
+        if pic is None:
+            return
+        if self.renderer == "kitty" or self.hidden:
+            self.show(name, pic.region, rgb, False)
+            return
+        pic.rgb, pic.adaptive = rgb, False
+        a, b = max(0, rows[0]), min(pic.region[3], rows[1])
+        if a < b:
+            self._queue.append(self._sixel(pic.region, rgb, a, False, None, b))
+
+    def forget(self, name: str) -> None:
+        pic = self._pictures.pop(name, None)
+        if pic is not None and self.renderer == "kitty" and pic.image_id:
+            self._queue.append(kitty.delete(pic.image_id))
+
+    def hide(self) -> None:
+        """A dialog is up: pictures off (kitty) or left to be covered (sixel), none sent."""
+        if self.hidden:
+            return
+        self.hidden = True
+        self._queue.clear()
+        if self.renderer == "kitty":
+            for pic in self._pictures.values():
+                if pic.image_id:
+                    self._queue.append(kitty.hide(pic.image_id))
+
+    def unhide(self) -> None:
+        """The dialog closed: kitty's pictures placed again without re-sending (sixel's are
+        sent again by their widgets, after the redraw that erased them)."""
+        if not self.hidden:
+            return
+        self.hidden = False
+        if self.renderer == "sixel":
+            return  # the screen's redraw writes text over every picture: they are re-sent
+        for name, pic in list(self._pictures.items()):
+            if pic.image_id:
+                x, y = pic.region[:2]
+                self._queue.append(SAVE + _move(x, y) + kitty.place(pic.image_id) + RESTORE)
+            else:  # changed while hidden: never sent
+                self.show(name, pic.region, pic.rgb, pic.adaptive)
+
+    def take(self) -> bytes:
+        """Everything queued, in order; the queue emptied."""
+        out = b"".join(self._queue)
+        self._queue.clear()
+        self.bytes_sent += len(out)
+        return out
+
+    @property
+    def pending(self) -> bool:
+        return bool(self._queue)
+
+    # --------------------------------------------------------------- encoding
+
+    def _mask(
+        self, region: Region, shape_hw: tuple[int, int], covered: list[Region] | None
+    ) -> np.ndarray | None:
+        """Pixels of ``region`` under other widgets (transparent in the picture)."""
+        if not covered:
+            return None
+        cw, ch = self.cell_wh
+        rx, ry, rw, rh = region
+        mask = np.zeros(shape_hw, bool)
+        for x, y, w, h in covered:
+            x0, y0 = max(x, rx) - rx, max(y, ry) - ry
+            x1, y1 = min(x + w, rx + rw) - rx, min(y + h, ry + rh) - ry
+            if x0 < x1 and y0 < y1:
+                mask[y0 * ch : y1 * ch, x0 * cw : x1 * cw] = True
+        return mask if mask.any() else None
+
+    def _sixel(
+        self,
+        region: Region,
+        rgb: np.ndarray,
+        row_a: int,
+        adaptive: bool,
+        covered: list[Region] | None,
+        row_b: int | None = None,
+    ) -> bytes:
+        ch = self.cell_wh[1]
+        rx, ry, _, rh = region
+        row_b = rh if row_b is None else row_b
+        part = rgb[row_a * ch : row_b * ch]
+        mask = self._mask(region, rgb.shape[:2], covered)
+        if mask is not None:
+            mask = mask[row_a * ch : row_b * ch]
+        data = sixel.encode_rgb(part, adaptive, mask)
+        return SAVE + _move(rx, ry + row_a) + data + RESTORE
