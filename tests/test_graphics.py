@@ -426,3 +426,66 @@ def test_labeler_kitty_frames_by_id(tmp_path):
             assert any(kitty.delete(i) in second for i in ids)  # old ids freed
 
     asyncio.run(run())
+
+
+# ------------------------------------------------------------------------------ direct cells
+
+
+def _xterm_palette() -> np.ndarray:
+    from tuilabel.tui.halfblock import CUBE
+
+    cube = np.array([(r, g, b) for r in CUBE for g in CUBE for b in CUBE])
+    greys = np.array([(8 + 10 * i,) * 3 for i in range(24)])
+    return np.concatenate([cube, greys])  # indices 16..255
+
+
+def test_xterm256_is_the_nearest_colour():
+    from tuilabel.tui.halfblock import xterm256
+
+    rgb = np.random.default_rng(5).integers(0, 256, (4000, 3), dtype=np.uint8)
+    pal = _xterm_palette().astype(int)
+    d = ((rgb[:, None, :].astype(int) - pal[None]) ** 2).sum(-1)  # brute force
+    got = xterm256(rgb) - 16
+    np.testing.assert_array_equal(d[np.arange(len(rgb)), got], d.min(axis=1))
+
+
+@pytest.mark.parametrize("colours", ["truecolor", "256"])
+def test_ansi_cells_read_back(colours):
+    """Rows of escape codes, parsed back cell by cell, give each cell's two colours; skipped
+    cells are stepped over, not written."""
+    import re
+
+    from tuilabel.tui.halfblock import HALF, AnsiCells
+
+    rng = np.random.default_rng(2)
+    img = rng.integers(0, 4, (10, 30, 3), dtype=np.uint8) * 80  # runs and changes
+    img[:, 10:14] = 200
+    cells = AnsiCells(colours)
+    keys = cells.keys(img)
+    skip = np.zeros(keys.shape, bool)
+    skip[2, 5:9] = True
+    for y, text in enumerate(cells.rows(keys, skip)):
+        fg = bg = None
+        x = 0
+        for m in re.finditer(r"\x1b\[([0-9;]*)([mC])|(.)", text):
+            if m.group(3):
+                assert m.group(3) == HALF and not skip[y, x]
+                top, bottom = keys[y, x] >> 24, keys[y, x] & 0xFFFFFF
+                assert (fg, bg) == (cells._code(top, 38), cells._code(bottom, 48))
+                x += 1
+                continue
+            if m.group(2) == "C":
+                n = int(m.group(1))
+                assert skip[y, x : x + n].all()
+                x += n
+                continue
+            p = m.group(1)
+            if p == "0":
+                fg = bg = None
+                continue
+            for part in re.findall(r"(38|48);(5;\d+|2;\d+;\d+;\d+)", p):
+                if part[0] == "38":
+                    fg = f"38;{part[1]}"
+                else:
+                    bg = f"48;{part[1]}"
+        assert x == keys.shape[1]

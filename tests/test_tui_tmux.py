@@ -275,3 +275,73 @@ def test_keys_typed_fast_after_go_to_are_not_lost(tmp_path):
         t.kill()
     labels = read_labels(tmp_path / "trail.e2e.labels.csv")
     assert sorted(labels.frames) == [50] and len(labels[50].paths[0]) == 2
+
+
+def _cells(captured: str) -> list[list[tuple[str, int | None, int | None]]]:
+    """tmux capture-pane -e output -> rows of (char, fg, bg) with 256-colour indices."""
+    import re
+
+    rows = []
+    for line in captured.split("\n"):
+        fg = bg = None
+        row = []
+        for m in re.finditer(r"\x1b\[([0-9;]*)m|([^\x1b])", line):
+            if m.group(2) is not None:
+                row.append((m.group(2), fg, bg))
+                continue
+            params = [int(p) if p else 0 for p in m.group(1).split(";")]
+            i = 0
+            while i < len(params):
+                p = params[i]
+                if p == 0:
+                    fg = bg = None
+                elif p in (38, 48) and i + 2 < len(params) and params[i + 1] == 5:
+                    if p == 38:
+                        fg = params[i + 2]
+                    else:
+                        bg = params[i + 2]
+                    i += 2
+                elif p == 39:
+                    fg = None
+                elif p == 49:
+                    bg = None
+                i += 1
+        rows.append(row)
+    return rows
+
+
+def test_half_blocks_show_the_frame_cell_exact(tmp_path):
+    """The frame view's cells, written by the labeler itself (not Textual's compositor), are
+    the frame: every sampled cell's two colours are those of the frame's two pixels."""
+    import cv2
+
+    from tuilabel.tui.halfblock import HALF, xterm256
+    from tuilabel.tui.overlay import Fit, frame_image
+
+    video = sample_copy(tmp_path)
+    cols, rows = 160, 45
+    t = Tmux("tl-cells", ["env", "-u", "COLORTERM", *_cmd(video)], tmp_path, size=(cols, rows))
+    try:
+        t.wait_for("half blocks")
+        time.sleep(1.0)
+        cap = subprocess.run(
+            ["tmux", "capture-pane", "-e", "-p", "-t", t.name], capture_output=True, text=True
+        ).stdout
+        cells = _cells(cap)
+        ok, bgr = cv2.VideoCapture(str(video)).read()
+        assert ok
+        view = (cols - 34, (rows - 2) * 2)
+        fit = Fit((1280, 720), view)
+        want = xterm256(frame_image(bgr, fit))
+        ox, oy = fit.offset
+        iw, ih = fit.image_wh
+        checked = 0
+        for cy in range((oy + int(ih * 0.62)) // 2, (oy + int(ih * 0.95)) // 2):
+            for cx in range(ox + 2, ox + int(iw * 0.3)):
+                ch, fg, bg = cells[cy][cx]
+                assert ch == HALF
+                assert (fg, bg) == (want[2 * cy, cx], want[2 * cy + 1, cx]), (cx, cy)
+                checked += 1
+        assert checked > 300
+    finally:
+        t.kill()

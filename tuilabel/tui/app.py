@@ -79,6 +79,7 @@ class LabelerApp(App):
             self._open(self.path)  # bad video or label file: one clear error, before start-up
 
     def on_mount(self) -> None:
+        self._direct_halfblocks()
         if self.keymap:
             self.set_keymap(self.keymap)
         try:  # a closed SSH connection: save, release the lock, leave
@@ -103,6 +104,18 @@ class LabelerApp(App):
                 raise ValueError(f"{choice.renderer} needs the cell size in pixels")
             self.graphics = Graphics(choice.renderer, choice.cell_wh, choice.max_wh)
 
+    def _direct_halfblocks(self) -> None:
+        """Half blocks in a real terminal: the frame view's cells written by the graphics
+        layer (escape codes made in bulk), not by Textual's compositor, several times faster.
+        Headless runs (tests, snapshots) and unusual colour systems keep Textual's strips."""
+        if self.graphics is not None or self.is_headless:
+            return
+        if os.environ.get("TUILABEL_STRIPS"):  # the compositor path, for comparison
+            return
+        system = self.console.color_system
+        if system in ("truecolor", "256") and not os.environ.get("NO_COLOR"):
+            self.graphics = Graphics("halfblock", (1, 2), colours=system)
+
     def _display(self, screen, renderable) -> None:
         self._last_update = renderable
         super()._display(screen, renderable)
@@ -114,7 +127,7 @@ class LabelerApp(App):
             update, self._last_update = self._last_update, None
             self._pictures_after(update)
             if self.graphics.pending:
-                self._driver.write(self.graphics.take().decode("ascii"))
+                self._driver.write(self.graphics.take().decode())
         super()._end_update()
 
     def _pictures_after(self, update: object) -> None:
@@ -124,7 +137,7 @@ class LabelerApp(App):
             g.hide()
             return
         g.unhide()
-        if update is None or g.renderer != "sixel":
+        if update is None or g.renderer == "kitty":
             return
         spans = update.spans if isinstance(update, ChopsUpdate) else None
         for widget in (self.screen.view, self.screen.query_one("#loupe")):
@@ -139,7 +152,7 @@ class LabelerApp(App):
         if not isinstance(self.screen, LabelScreen):
             g.hide()
         self._begin_update()
-        self._driver.write(g.take().decode("ascii"))
+        self._driver.write(g.take().decode())
         self._last_update = None
         super()._end_update()
         self._driver.flush()

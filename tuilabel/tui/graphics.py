@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import kitty, sixel
+from .halfblock import AnsiCells
 
 Region = tuple[int, int, int, int]  # x, y, width, height in cells
 
@@ -42,19 +43,25 @@ class _Picture:
     adaptive: bool
     image_id: int = 0
     shown: bool = False
+    covered: list[Region] | None = None
 
 
 class Graphics:
     """The pictures of one screen, and the bytes that show them."""
 
     def __init__(
-        self, renderer: str, cell_wh: tuple[int, int], max_wh: tuple[int, int] | None = None
+        self,
+        renderer: str,
+        cell_wh: tuple[int, int],
+        max_wh: tuple[int, int] | None = None,
+        colours: str = "truecolor",
     ) -> None:
-        if renderer not in ("sixel", "kitty"):
-            raise ValueError(f"graphics renderer {renderer!r}: expected sixel or kitty")
+        if renderer not in ("sixel", "kitty", "halfblock"):
+            raise ValueError(f"graphics renderer {renderer!r}: expected sixel, kitty or halfblock")
         self.renderer = renderer
-        self.cell_wh = cell_wh
+        self.cell_wh = (1, 2) if renderer == "halfblock" else cell_wh
         self.max_wh = max_wh
+        self.cells = AnsiCells(colours) if renderer == "halfblock" else None
         self._pictures: dict[str, _Picture] = {}
         self._queue: list[bytes] = []
         self._next_id = 1000
@@ -81,7 +88,7 @@ class Graphics:
     ) -> None:
         """Queue ``rgb`` (the region's pixels) as the picture ``name``."""
         old = self._pictures.get(name)
-        pic = _Picture(region, rgb, adaptive)
+        pic = _Picture(region, rgb, adaptive, covered=covered)
         self._pictures[name] = pic
         if self.hidden:
             return
@@ -95,6 +102,8 @@ class Graphics:
             )
             if old is not None and old.image_id:
                 self._queue.append(kitty.delete(old.image_id))
+        elif self.renderer == "halfblock":
+            self._queue.append(self._halfblock(region, rgb, 0, covered))
         else:
             self._queue.append(self._sixel(region, rgb, 0, adaptive, covered))
         pic.shown = True
@@ -109,7 +118,9 @@ class Graphics:
             return
         pic.rgb, pic.adaptive = rgb, False
         a, b = max(0, rows[0]), min(pic.region[3], rows[1])
-        if a < b:
+        if a < b and self.renderer == "halfblock":
+            self._queue.append(self._halfblock(pic.region, rgb, a, pic.covered, b))
+        elif a < b:
             self._queue.append(self._sixel(pic.region, rgb, a, False, None, b))
 
     def forget(self, name: str) -> None:
@@ -134,7 +145,7 @@ class Graphics:
         if not self.hidden:
             return
         self.hidden = False
-        if self.renderer == "sixel":
+        if self.renderer != "kitty":
             return  # the screen's redraw writes text over every picture: they are re-sent
         for name, pic in list(self._pictures.items()):
             if pic.image_id:
@@ -171,6 +182,28 @@ class Graphics:
             if x0 < x1 and y0 < y1:
                 mask[y0 * ch : y1 * ch, x0 * cw : x1 * cw] = True
         return mask if mask.any() else None
+
+    def _halfblock(
+        self,
+        region: Region,
+        rgb: np.ndarray,
+        row_a: int,
+        covered: list[Region] | None,
+        row_b: int | None = None,
+    ) -> bytes:
+        assert self.cells is not None
+        rx, ry, _, rh = region
+        row_b = min(rh, rgb.shape[0] // 2) if row_b is None else row_b
+        keys = self.cells.keys(rgb[2 * row_a : 2 * row_b])
+        mask = self._mask(region, rgb.shape[:2], covered)
+        skip = mask[2 * row_a : 2 * row_b : 2] if mask is not None else None
+        rows = self.cells.rows(keys, skip)
+        out = [SAVE]
+        for i, text in enumerate(rows):
+            out.append(_move(rx, ry + row_a + i))
+            out.append(text.encode())
+        out.append(RESTORE)
+        return b"".join(out)
 
     def _sixel(
         self,

@@ -79,3 +79,110 @@ def strips_from_keys(keys: np.ndarray, cache: StyleCache) -> list[Strip]:
 def render_rgb(rgb: np.ndarray, cache: StyleCache) -> list[Strip]:
     """Half-block strips of an RGB image whose height is twice the rows wanted."""
     return strips_from_keys(pack_keys(rgb), cache)
+
+
+# ------------------------------------------------------------------ direct escape codes
+#
+# Textual's compositor turns every segment into a Style and back into escape codes; for a
+# frame of thousands of colour runs that is most of a frame step's time. Where the app runs
+# in a real terminal, the frame view's cells are written directly instead (the graphics layer,
+# renderer "halfblock"): runs of equal cells cut with numpy, one cached SGR string per colour
+# pair, only the half that changed when one colour goes on.
+
+CUBE = np.array([0, 95, 135, 175, 215, 255])
+
+
+def xterm256(rgb: np.ndarray) -> np.ndarray:
+    """(..., 3) uint8 RGB -> the nearest of xterm's 256 colours (cube 16..231, greys
+    232..255), as int."""
+    v = rgb.astype(np.int32)
+    cube_i = np.abs(v[..., None] - CUBE).argmin(axis=-1)  # (..., 3)
+    cube = CUBE[cube_i]
+    d_cube = ((v - cube) ** 2).sum(axis=-1)
+    grey_i = np.clip((v.mean(axis=-1) - 8 + 5) // 10, 0, 23).astype(np.int32)
+    grey = 8 + 10 * grey_i
+    d_grey = ((v - grey[..., None]) ** 2).sum(axis=-1)
+    idx = 16 + 36 * cube_i[..., 0] + 6 * cube_i[..., 1] + cube_i[..., 2]
+    return np.where(d_grey < d_cube, 232 + grey_i, idx)
+
+
+class AnsiCells:
+    """Half-block rows as escape codes, truecolor (6 bits a channel, as the strips) or xterm
+    256 colours; a bounded cache of SGR strings."""
+
+    def __init__(self, colours: str = "truecolor", max_size: int = MAX_STYLES) -> None:
+        if colours not in ("truecolor", "256"):
+            raise ValueError(f"colours {colours!r}: expected truecolor or 256")
+        self.colours = colours
+        self.max_size = max_size
+        self._sgr: dict[tuple[int, int, int], str] = {}
+
+    def keys(self, rgb: np.ndarray) -> np.ndarray:
+        """(2R, C, 3) -> (R, C) int64 keys: (top << 24) | bottom colour codes."""
+        if rgb.shape[0] % 2:
+            rgb = np.concatenate([rgb, rgb[-1:]], axis=0)
+        if self.colours == "256":
+            c = xterm256(rgb).astype(np.int64)
+        else:
+            q = (rgb >> 2).astype(np.int64)
+            c = (q[..., 0] << 12) | (q[..., 1] << 6) | q[..., 2]
+        return (c[0::2] << 24) | c[1::2]
+
+    def _code(self, c: int, ground: int) -> str:
+        if self.colours == "256":
+            return f"{ground};5;{c}"
+        r, g, b = _unpack(c)
+        return f"{ground};2;{r};{g};{b}"
+
+    def sgr(self, key: int, prev: int) -> str:
+        """The SGR that turns colours ``prev`` into ``key`` (-1: unknown)."""
+        top, bottom = key >> 24, key & 0xFFFFFF
+        if prev >= 0:
+            same_top, same_bottom = (prev >> 24) == top, (prev & 0xFFFFFF) == bottom
+            if same_top:
+                mode = 2
+            elif same_bottom:
+                mode = 1
+            else:
+                mode = 0
+        else:
+            mode = 0
+        ck = (key, mode, 0)
+        s = self._sgr.get(ck)
+        if s is None:
+            if len(self._sgr) >= self.max_size:
+                self._sgr.clear()
+            parts = []
+            if mode in (0, 1):
+                parts.append(self._code(top, 38))
+            if mode in (0, 2):
+                parts.append(self._code(bottom, 48))
+            s = self._sgr[ck] = "\x1b[" + ";".join(parts) + "m"
+        return s
+
+    def rows(self, keys: np.ndarray, skip: np.ndarray | None = None) -> list[str]:
+        """Each row's text (no cursor positioning); cells where ``skip`` is true are stepped
+        over (cursor forward), not written."""
+        out = []
+        width = keys.shape[1]
+        for y, row in enumerate(keys):
+            cuts = np.flatnonzero(row[1:] != row[:-1]) + 1
+            if skip is not None:
+                sk = skip[y]
+                cuts = np.union1d(cuts, np.flatnonzero(sk[1:] != sk[:-1]) + 1)
+            starts = [0, *cuts.tolist()]
+            ends = [*cuts.tolist(), width]
+            vals = row[starts].tolist()
+            skips = skip[y][starts].tolist() if skip is not None else [False] * len(starts)
+            parts = []
+            prev = -1
+            for s, e, v, sk in zip(starts, ends, vals, skips, strict=True):
+                if sk:
+                    parts.append(f"\x1b[{e - s}C")
+                    continue
+                if v != prev:
+                    parts.append(self.sgr(v, prev))
+                    prev = v
+                parts.append(HALF * (e - s))
+            out.append("".join(parts) + "\x1b[0m")
+        return out

@@ -116,7 +116,10 @@ class FrameView(PixelWidget):
 
     @property
     def _px(self) -> int:
-        return graphics_px(self.fit().view_wh[1]) if self.graphics is not None else 1
+        g = self.graphics
+        if g is None or g.renderer == "halfblock":
+            return 1
+        return graphics_px(self.fit().view_wh[1])
 
     def _state_key(self) -> object:
         s = self.session
@@ -342,7 +345,7 @@ class Loupe(PixelWidget):
             paths = [p.xy for p in lab.paths] if lab else []
             sel = (s.path_idx, s.grabbed) if s.grabbed is not None else None
             g = self.graphics
-            if g is not None:
+            if g is not None and g.renderer != "halfblock":
                 view, zoom = g.pixel_size(w, h), LOUPE_ZOOM_PX
             else:
                 view, zoom = (w, h * 2), self.ZOOM
