@@ -489,3 +489,38 @@ def test_ansi_cells_read_back(colours):
                 else:
                     bg = f"48;{part[1]}"
         assert x == keys.shape[1]
+
+
+def test_playback_skips_frames_while_the_terminal_is_behind(tmp_path, monkeypatch):
+    """Each playback frame is followed by a ping; with MAX_IN_FLIGHT unanswered the next
+    frame is skipped; answers (Textual's mode-report message) let frames go again; a terminal
+    that stops answering for 2 s is not waited for."""
+    from tuilabel.tui import app as app_mod
+
+    app, _ = _app("sixel", tmp_path)
+    written = []
+
+    class Driver:
+        def write(self, data):
+            written.append(data)
+
+    monkeypatch.setattr(app, "_driver", Driver())
+    assert not app.terminal_behind()
+    app.ask_ack()
+    app._send_ping()
+    assert written == []  # the terminal never answered the start-up query: no pings
+    app.on_terminal_supports_synchronized_output(None)  # the start-up answer
+    for _ in range(app_mod.MAX_IN_FLIGHT):
+        assert not app.terminal_behind()
+        app.ask_ack()
+        app._send_ping()
+    assert written == [app_mod.PING] * app_mod.MAX_IN_FLIGHT
+    assert app.terminal_behind()
+    app.on_terminal_supports_synchronized_output(None)  # one frame shown
+    assert not app.terminal_behind()
+    app.ask_ack()
+    app._send_ping()
+    assert app.terminal_behind()
+    now = app_mod.time.monotonic()
+    monkeypatch.setattr(app_mod.time, "monotonic", lambda: now + 2.5)
+    assert not app.terminal_behind()  # stopped answering: not waited for

@@ -6,6 +6,7 @@ import asyncio
 import gc
 import os
 import signal
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -23,6 +24,11 @@ from .keymap import Config
 from .probe import Choice
 from .screens import LabelScreen, VideoEntry, VideoListScreen
 from .session import Session, Settings, default_label_path, open_session
+
+PING = "\x1b[?2026$p"  # DECRQM for synchronized output: every terminal that has it answers
+#: Playback frames on their way to the terminal before the next is skipped: enough to keep
+#: a 40 ms link busy, few enough that a key is answered behind at most this many frames.
+MAX_IN_FLIGHT = 3
 
 
 class LabelerApp(App):
@@ -47,6 +53,13 @@ class LabelerApp(App):
         #: Pictures beside the text in sixel and kitty terminals (None: half blocks).
         self.graphics: Graphics | None = None
         self._last_update: object = None
+        # Is the terminal keeping up? During playback each frame is followed by a mode query
+        # (DECRQM 2026, which Textual's parser already reads); a frame is drawn only while
+        # fewer than MAX_IN_FLIGHT answers are outstanding: dropped, never queued.
+        self._acks = False  # the terminal answered the start-up query: pings work
+        self._pings_out = 0
+        self._ping_at = 0.0
+        self._ping_wanted = False
         if render is not None:
             self.use_renderer(render)
         self.path = Path(path)
@@ -129,6 +142,36 @@ class LabelerApp(App):
             if self.graphics.pending:
                 self._driver.write(self.graphics.take().decode())
         super()._end_update()
+        self._send_ping()
+
+    def on_terminal_supports_synchronized_output(self, _message) -> None:
+        if self._pings_out > 0:
+            self._pings_out -= 1
+        else:
+            self._acks = True
+
+    def ask_ack(self) -> None:
+        """Follow the next screen update with a ping (see :meth:`terminal_behind`)."""
+        if self._acks:
+            self._ping_wanted = True
+
+    def terminal_behind(self) -> bool:
+        """:data:`MAX_IN_FLIGHT` frames on their way to a terminal that has not shown them
+        yet (a slow link): the caller skips drawing. A terminal that stopped answering for
+        2 s is taken to be up to date again."""
+        if self._pings_out < MAX_IN_FLIGHT:
+            return False
+        if time.monotonic() - self._ping_at > 2.0:
+            self._pings_out = 0
+            return False
+        return True
+
+    def _send_ping(self) -> None:
+        if self._ping_wanted and self._driver is not None:
+            self._ping_wanted = False
+            self._driver.write(PING)
+            self._pings_out += 1
+            self._ping_at = time.monotonic()
 
     def _pictures_after(self, update: object) -> None:
         g = self.graphics

@@ -109,16 +109,18 @@ class LabelScreen(Screen):
 
     # ------------------------------------------------------------------ display
 
-    def refresh_all(self, cursor_only: bool = False) -> None:
+    def refresh_all(self, cursor_only: bool = False, playing: bool = False) -> None:
+        """Redraw after a change; while playing the loupe waits (fewer bytes a frame)."""
         if cursor_only:
             self.view.move_cursor()
         else:
             self.view.invalidate()
-        loupe = self.query_one(Loupe)
-        if loupe.graphics is not None:
-            loupe.show_picture()
-        else:
-            loupe.refresh()
+        if not playing:
+            loupe = self.query_one(Loupe)
+            if loupe.graphics is not None:
+                loupe.show_picture()
+            else:
+                loupe.refresh()
         self.update_status()
 
     def update_status(self) -> None:
@@ -360,6 +362,7 @@ class LabelScreen(Screen):
             return False
         self._play_timer.stop()
         self._play_timer = None
+        self.refresh_all()  # the loupe, which waited while playing
         return True
 
     def _start_playing(self) -> None:
@@ -381,17 +384,23 @@ class LabelScreen(Screen):
         self._start_playing()
 
     def _play_tick(self) -> None:
-        # Frames are taken by the clock: when drawing is slower than the video, frames are
-        # dropped rather than queued.
+        # Frames are taken by the clock: when drawing is slower than the video, or the
+        # terminal has not yet shown the frames sent (a slow SSH link), frames are dropped
+        # rather than queued.
         s = self.session
         f = self._play_f0 + int((time.monotonic() - self._play_t0) * s.info.fps)
         end = s.info.frame_count - 1 if self._play_end is None else self._play_end
         if f >= end:
             f = end
             self.action_play()
+        elif self.app.terminal_behind():
+            return
         if f != s.frame:
             s.goto(f)
-            self.refresh_all()
+            playing = self._play_timer is not None
+            self.refresh_all(playing=playing)
+            if playing:
+                self.app.ask_ack()
 
     def action_issues(self) -> None:
         self._key()
