@@ -134,55 +134,74 @@ class AnsiCells:
         r, g, b = _unpack(c)
         return f"{ground};2;{r};{g};{b}"
 
-    def sgr(self, key: int, prev: int) -> str:
-        """The SGR that turns colours ``prev`` into ``key`` (-1: unknown)."""
-        top, bottom = key >> 24, key & 0xFFFFFF
-        if prev >= 0:
-            same_top, same_bottom = (prev >> 24) == top, (prev & 0xFFFFFF) == bottom
-            if same_top:
-                mode = 2
-            elif same_bottom:
-                mode = 1
-            else:
-                mode = 0
-        else:
-            mode = 0
-        ck = (key, mode, 0)
-        s = self._sgr.get(ck)
-        if s is None:
-            if len(self._sgr) >= self.max_size:
-                self._sgr.clear()
-            parts = []
-            if mode in (0, 1):
-                parts.append(self._code(top, 38))
-            if mode in (0, 2):
-                parts.append(self._code(bottom, 48))
-            s = self._sgr[ck] = "\x1b[" + ";".join(parts) + "m"
-        return s
+    def _codes(self, colours: np.ndarray, ground: int) -> list[str]:
+        """The SGR parameters of each colour (cached by colour: colours repeat)."""
+        cache = self._sgr
+        uniq, inv = np.unique(colours, return_inverse=True)
+        names = []
+        for c in uniq.tolist():
+            k = (c, ground)
+            code = cache.get(k)
+            if code is None:
+                if len(cache) >= self.max_size:
+                    cache.clear()
+                code = cache[k] = self._code(c, ground)
+            names.append(code)
+        return [names[i] for i in inv.tolist()]
 
     def rows(self, keys: np.ndarray, skip: np.ndarray | None = None) -> list[str]:
         """Each row's text (no cursor positioning); cells where ``skip`` is true are stepped
-        over (cursor forward), not written."""
-        out = []
-        width = keys.shape[1]
-        for y, row in enumerate(keys):
-            cuts = np.flatnonzero(row[1:] != row[:-1]) + 1
-            if skip is not None:
-                sk = skip[y]
-                cuts = np.union1d(cuts, np.flatnonzero(sk[1:] != sk[:-1]) + 1)
-            starts = [0, *cuts.tolist()]
-            ends = [*cuts.tolist(), width]
-            vals = row[starts].tolist()
-            skips = skip[y][starts].tolist() if skip is not None else [False] * len(starts)
-            parts = []
-            prev = -1
-            for s, e, v, sk in zip(starts, ends, vals, skips, strict=True):
-                if sk:
-                    parts.append(f"\x1b[{e - s}C")
-                    continue
-                if v != prev:
-                    parts.append(self.sgr(v, prev))
-                    prev = v
-                parts.append(HALF * (e - s))
-            out.append("".join(parts) + "\x1b[0m")
-        return out
+        over (cursor forward), not written. A run sets only the colour that changed."""
+        h, width = keys.shape
+        if h == 0 or width == 0:
+            return [""] * h
+        change = np.ones(keys.shape, bool)
+        change[:, 1:] = keys[:, 1:] != keys[:, :-1]
+        if skip is not None:
+            change[:, 1:] |= skip[:, 1:] != skip[:, :-1]
+        ys, xs = np.nonzero(change)  # run starts, row by row
+        ends = np.append(xs[1:], width)
+        ends[np.append(ys[1:] != ys[:-1], True)] = width
+        lengths = ends - xs
+        vals = keys[ys, xs]
+        top, bottom = vals >> 24, vals & 0xFFFFFF
+        skipped = skip[ys, xs] if skip is not None else np.zeros(len(xs), bool)
+        # Colours in force before each run: the previous written run's in the same row.
+        first = xs == 0
+        prev_top = np.where(first, -1, np.roll(top, 1))
+        prev_bottom = np.where(first, -1, np.roll(bottom, 1))
+        if skipped.any():  # a skipped run writes nothing: carry the colours across it
+            idx = np.where(~skipped, np.arange(len(xs)), -1)
+            idx = np.maximum.accumulate(idx)
+            row_start = np.maximum.accumulate(np.where(first, np.arange(len(xs)), 0))
+            last = np.roll(idx, 1)
+            valid = ~first & (last >= row_start)
+            prev_top = np.where(valid, top[np.maximum(last, 0)], -1)
+            prev_bottom = np.where(valid, bottom[np.maximum(last, 0)], -1)
+        fg = self._codes(top, 38)
+        bg = self._codes(bottom, 48)
+        need_fg = (top != prev_top).tolist()
+        need_bg = (bottom != prev_bottom).tolist()
+        out = [[] for _ in range(h)]
+        for y, n, f, b, nf, nb, sk in zip(
+            ys.tolist(),
+            lengths.tolist(),
+            fg,
+            bg,
+            need_fg,
+            need_bg,
+            skipped.tolist(),
+            strict=True,
+        ):
+            parts = out[y]
+            if sk:
+                parts.append(f"\x1b[{n}C")
+                continue
+            if nf and nb:
+                parts.append(f"\x1b[{f};{b}m")
+            elif nf:
+                parts.append(f"\x1b[{f}m")
+            elif nb:
+                parts.append(f"\x1b[{b}m")
+            parts.append(HALF * n)
+        return ["".join(parts) + "\x1b[0m" for parts in out]
