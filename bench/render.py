@@ -43,6 +43,7 @@ SYNC_REPLY = b"\x1b[?2026;2$y"  # "mode known, reset": the app may use it
 
 
 DA1_QUERY = b"\x1b[c"
+DSR_QUERY = b"\x1b[6n"  # cursor position report
 XTERM_SIXEL = b"\x1b[?1;0;256S\x1b[?2;0;1000;1000S\x1b[?63;1;2;4;6;9;15;16;22;28c"
 
 
@@ -79,6 +80,8 @@ class Pty:
             os.write(self.fd, SYNC_REPLY)
         if self.reply and DA1_QUERY in data:
             os.write(self.fd, self.reply)
+        for _ in range(data.count(DSR_QUERY)):  # as every terminal does
+            os.write(self.fd, b"\x1b[1;1R")
         return data
 
     def drain(self, quiet: float = 0.3, limit: float = 30.0) -> bytes:

@@ -493,7 +493,7 @@ def test_ansi_cells_read_back(colours):
 
 def test_playback_skips_frames_while_the_terminal_is_behind(tmp_path, monkeypatch):
     """Each playback frame is followed by a ping; with MAX_IN_FLIGHT unanswered the next
-    frame is skipped; answers (Textual's mode-report message) let frames go again; a terminal
+    frame is skipped; answers (Textual's CursorPosition event) let frames go again; a terminal
     that stops answering for 2 s is not waited for."""
     from tuilabel.tui import app as app_mod
 
@@ -508,15 +508,15 @@ def test_playback_skips_frames_while_the_terminal_is_behind(tmp_path, monkeypatc
     assert not app.terminal_behind()
     app.ask_ack()
     app._send_ping()
-    assert written == []  # the terminal never answered the start-up query: no pings
-    app.on_terminal_supports_synchronized_output(None)  # the start-up answer
+    assert written == []  # the terminal never answered the start-up ping: no pings
+    app.on_cursor_position(None)  # the start-up answer
     for _ in range(app_mod.MAX_IN_FLIGHT):
         assert not app.terminal_behind()
         app.ask_ack()
         app._send_ping()
     assert written == [app_mod.PING] * app_mod.MAX_IN_FLIGHT
     assert app.terminal_behind()
-    app.on_terminal_supports_synchronized_output(None)  # one frame shown
+    app.on_cursor_position(None)  # one frame shown
     assert not app.terminal_behind()
     app.ask_ack()
     app._send_ping()

@@ -25,7 +25,7 @@ from .probe import Choice
 from .screens import LabelScreen, VideoEntry, VideoListScreen
 from .session import Session, Settings, default_label_path, open_session
 
-PING = "\x1b[?2026$p"  # DECRQM for synchronized output: every terminal that has it answers
+PING = "\x1b[6n"  # DSR: every terminal answers with the cursor position (CSI row;col R)
 #: Playback frames on their way to the terminal before the next is skipped: enough to keep
 #: a 40 ms link busy, few enough that a key is answered behind at most this many frames.
 MAX_IN_FLIGHT = 3
@@ -53,10 +53,11 @@ class LabelerApp(App):
         #: Pictures beside the text in sixel and kitty terminals (None: half blocks).
         self.graphics: Graphics | None = None
         self._last_update: object = None
-        # Is the terminal keeping up? During playback each frame is followed by a mode query
-        # (DECRQM 2026, which Textual's parser already reads); a frame is drawn only while
-        # fewer than MAX_IN_FLIGHT answers are outstanding: dropped, never queued.
-        self._acks = False  # the terminal answered the start-up query: pings work
+        # Is the terminal keeping up? During playback each frame is followed by a cursor
+        # position query (DSR 6, whose answer Textual's parser turns into a CursorPosition
+        # event); a frame is drawn only while fewer than MAX_IN_FLIGHT answers are
+        # outstanding: dropped, never queued.
+        self._acks = False  # the terminal answered the start-up ping: pings work
         self._pings_out = 0
         self._ping_at = 0.0
         self._ping_wanted = False
@@ -93,6 +94,7 @@ class LabelerApp(App):
 
     def on_mount(self) -> None:
         self._direct_halfblocks()
+        self._first_ping()
         if self.keymap:
             self.set_keymap(self.keymap)
         try:  # a closed SSH connection: save, release the lock, leave
@@ -144,16 +146,23 @@ class LabelerApp(App):
         super()._end_update()
         self._send_ping()
 
-    def on_terminal_supports_synchronized_output(self, _message) -> None:
+    def on_cursor_position(self, _event) -> None:
         if self._pings_out > 0:
             self._pings_out -= 1
-        else:
-            self._acks = True
+        self._acks = True
 
     def ask_ack(self) -> None:
         """Follow the next screen update with a ping (see :meth:`terminal_behind`)."""
         if self._acks:
             self._ping_wanted = True
+
+    def _first_ping(self) -> None:
+        """One ping at start-up: pings are used only with a terminal that answers it."""
+        if self._driver is not None and not self.is_headless:
+            self._driver.write(PING)
+            self._driver.flush()
+            self._pings_out += 1
+            self._ping_at = time.monotonic()
 
     def terminal_behind(self) -> bool:
         """:data:`MAX_IN_FLIGHT` frames on their way to a terminal that has not shown them
