@@ -313,19 +313,48 @@ def test_layer_sends_rows_and_masks_covered_cells():
     np.testing.assert_array_equal(rgb, sixel.shown_fixed(img2[18:30]))
 
 
-def test_layer_kitty_ids_deleted_and_hidden_under_dialogs():
+def _kitty_id(data: bytes) -> int:
+    return int(kitty.decode(data)[0]["i"])
+
+
+def test_layer_kitty_keeps_pictures_by_what_they_show():
+    from tuilabel.tui.graphics import KITTY_KEEP
+
+    g = Graphics("kitty", (8, 16))
+    region = (0, 0, 8, 2)
+    img = np.zeros((32, 64, 3), np.uint8)
+    g.show("frame", region, img, key="a")
+    a = _kitty_id(g.take())
+    g.show("frame", region, img + 1, key="b")
+    out = g.take()
+    assert out.startswith(kitty.hide(a))  # kept in the terminal, off the screen
+    b = int(out.split(b"i=")[2].split(b",")[0])
+    g.show("frame", region, img, key="a")  # back to the first picture: placed, not re-sent
+    out = g.take()
+    assert kitty.hide(b) in out and kitty.place(a) in out and b"a=T" not in out
+    for n in range(KITTY_KEEP):  # more pictures than are kept: the oldest are freed
+        g.show("frame", region, img + 2 + n, key=f"k{n}")
+    out = g.take()
+    assert kitty.delete(b) in out and kitty.delete(a) in out
+    g.show("frame", region, img, key=None)  # not kept: freed when the next replaces it
+    c = _kitty_id(g.take().split(b"\x1b7", 1)[1])
+    g.show("frame", region, img + 1, key=None)
+    assert kitty.delete(c) in g.take()
+    g.show("frame", region, img, key="z")
+    z = _kitty_id(g.take().split(b"\x1b7", 1)[1])
+    g.forget("frame")  # the view too small for a picture: every image of it freed
+    out = g.take()
+    assert kitty.delete(z) in out and out.count(b"a=d,d=I") == KITTY_KEEP
+
+
+def test_layer_kitty_hidden_under_dialogs():
     g = Graphics("kitty", (8, 16))
     img = np.zeros((32, 64, 3), np.uint8)
-    g.show("frame", (0, 0, 8, 2), img)
-    first = g.take()
-    keys, _ = kitty.decode(first)
-    g.show("frame", (0, 0, 8, 2), img + 1)
-    second = g.take()
-    assert kitty.delete(int(keys["i"])) in second  # the old image freed
-    new_id = int(kitty.decode(second.split(kitty.delete(int(keys["i"])))[0])[0]["i"])
+    g.show("frame", (0, 0, 8, 2), img, key="a")
+    shown = _kitty_id(g.take())
     g.hide()
-    assert g.take() == kitty.hide(new_id)
-    g.show("frame", (0, 0, 8, 2), img + 2)  # changed while hidden: nothing sent yet
+    assert g.take() == kitty.hide(shown)
+    g.show("frame", (0, 0, 8, 2), img + 2, key="b")  # changed while hidden: nothing sent yet
     assert not g.pending
     g.unhide()
     assert b"a=T" in g.take()
@@ -423,7 +452,12 @@ def test_labeler_kitty_frames_by_id(tmp_path):
             await pilot.press("full_stop")
             await pilot.pause()
             second = sent()
-            assert any(kitty.delete(i) in second for i in ids)  # old ids freed
+            assert b"a=T" in second  # the next frame sent
+            await pilot.press("comma")
+            await pilot.pause()
+            back = sent()
+            # Frame 0 again: its picture is still in the terminal, placed by its id.
+            assert any(kitty.place(i) in back for i in ids)
 
     asyncio.run(run())
 

@@ -10,8 +10,10 @@ notification, a closed dialog, a redraw): in sixel terminals text erases the pix
   one once it has been still (:meth:`Graphics.show` with ``adaptive``). A cursor move sends
   only the cell rows it touched. Cells covered by other widgets (notifications) are left
   transparent so that their text stays readable.
-* kitty — each picture under a fresh image id, the previous id deleted; hidden while a dialog
-  is up and placed again (not re-sent) when it closes.
+* kitty — each picture under a fresh image id; the last few of each name are kept in the
+  terminal by what they show, so stepping back to a frame places it again instead of
+  re-sending it; older ids are deleted. Hidden while a dialog is up and placed again (not
+  re-sent) when it closes.
 
 The cursor is saved and restored around each picture, and pictures never reach the last row
 (an image ending there scrolls xterm's screen).
@@ -19,6 +21,7 @@ The cursor is saved and restored around each picture, and pictures never reach t
 
 from __future__ import annotations
 
+import collections
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +30,7 @@ from . import kitty, sixel
 from .halfblock import AnsiCells
 
 Region = tuple[int, int, int, int]  # x, y, width, height in cells
+KITTY_KEEP = 12  # pictures of each name kept in a kitty terminal (stepping back re-places)
 
 
 def _move(x: int, y: int) -> bytes:
@@ -65,6 +69,7 @@ class Graphics:
         self._pictures: dict[str, _Picture] = {}
         self._queue: list[bytes] = []
         self._next_id = 1000
+        self._kept: dict[str, collections.OrderedDict[object, int]] = {}
         self.hidden = False
         self.bytes_sent = 0
 
@@ -85,36 +90,58 @@ class Graphics:
         rgb: np.ndarray,
         adaptive: bool = False,
         covered: list[Region] | None = None,
+        key: object = None,
     ) -> None:
-        """Queue ``rgb`` (the region's pixels) as the picture ``name``."""
+        """Queue ``rgb`` (the region's pixels) as the picture ``name``. ``key``: what the
+        picture shows (kitty keeps the last :data:`KITTY_KEEP` pictures of each name in the
+        terminal by id, and one shown again under the same key is placed, not re-sent)."""
         old = self._pictures.get(name)
         pic = _Picture(region, rgb, adaptive, covered=covered)
         self._pictures[name] = pic
         if self.hidden:
             return
         if self.renderer == "kitty":
-            pic.image_id = self._next_id
-            self._next_id += 1
-            x, y = region[:2]
-            mask = self._mask(region, rgb.shape[:2], covered)
-            self._queue.append(
-                SAVE + _move(x, y) + kitty.transmit(pic.image_id, rgb, mask) + RESTORE
-            )
-            if old is not None and old.image_id:
-                self._queue.append(kitty.delete(old.image_id))
+            self._kitty_show(name, pic, old, key)
         elif self.renderer == "halfblock":
             self._queue.append(self._halfblock(region, rgb, 0, covered))
         else:
             self._queue.append(self._sixel(region, rgb, 0, adaptive, covered))
         pic.shown = True
 
-    def update_rows(self, name: str, rgb: np.ndarray, rows: tuple[int, int]) -> None:
+    def _kitty_show(self, name: str, pic: _Picture, old: _Picture | None, key: object) -> None:
+        kept = self._kept.setdefault(name, collections.OrderedDict())
+        full_key = None if key is None else (key, pic.region, tuple(pic.covered or ()))
+        x, y = pic.region[:2]
+        if old is not None and old.image_id and old.image_id not in kept.values():
+            self._queue.append(kitty.delete(old.image_id))
+        elif old is not None and old.image_id:
+            self._queue.append(kitty.hide(old.image_id))  # kept: off the screen, not freed
+        if full_key is not None and full_key in kept:
+            kept.move_to_end(full_key)
+            pic.image_id = kept[full_key]
+            self._queue.append(SAVE + _move(x, y) + kitty.place(pic.image_id) + RESTORE)
+            return
+        pic.image_id = self._next_id
+        self._next_id += 1
+        mask = self._mask(pic.region, pic.rgb.shape[:2], pic.covered)
+        self._queue.append(
+            SAVE + _move(x, y) + kitty.transmit(pic.image_id, pic.rgb, mask) + RESTORE
+        )
+        if full_key is not None:
+            kept[full_key] = pic.image_id
+            while len(kept) > KITTY_KEEP:
+                _, gone = kept.popitem(last=False)
+                self._queue.append(kitty.delete(gone))
+
+    def update_rows(
+        self, name: str, rgb: np.ndarray, rows: tuple[int, int], key: object = None
+    ) -> None:
         """The picture changed in cell rows [a, b) only (a cursor move): send those."""
         pic = self._pictures.get(name)
         if pic is None:
             return
         if self.renderer == "kitty" or self.hidden:
-            self.show(name, pic.region, rgb, False)
+            self.show(name, pic.region, rgb, False, pic.covered, key)
             return
         pic.rgb, pic.adaptive = rgb, False
         a, b = max(0, rows[0]), min(pic.region[3], rows[1])
@@ -124,9 +151,14 @@ class Graphics:
             self._queue.append(self._sixel(pic.region, rgb, a, False, None, b))
 
     def forget(self, name: str) -> None:
+        """No picture ``name`` any more (kitty: its images freed, kept ones too)."""
         pic = self._pictures.pop(name, None)
-        if pic is not None and self.renderer == "kitty" and pic.image_id:
-            self._queue.append(kitty.delete(pic.image_id))
+        if self.renderer != "kitty":
+            return
+        ids = set(self._kept.pop(name, {}).values())
+        if pic is not None and pic.image_id:
+            ids.add(pic.image_id)
+        self._queue.extend(kitty.delete(i) for i in sorted(ids))
 
     def hide(self) -> None:
         """A dialog is up: pictures off (kitty) or left to be covered (sixel), none sent."""

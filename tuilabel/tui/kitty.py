@@ -33,7 +33,7 @@ def transmit(
         pixels, fmt = rgb, 24
     data = base64.standard_b64encode(zlib.compress(np.ascontiguousarray(pixels).tobytes(), level))
     chunks = [data[i : i + CHUNK] for i in range(0, len(data), CHUNK)] or [b""]
-    first = f"a=T,f={fmt},o=z,s={w},v={h},i={image_id},q=2,C=1,z=-1"
+    first = f"a=T,f={fmt},o=z,s={w},v={h},i={image_id},p=1,q=2,C=1,z=-1"
     out = []
     for n, chunk in enumerate(chunks):
         more = 1 if n < len(chunks) - 1 else 0
@@ -44,7 +44,7 @@ def transmit(
 
 def place(image_id: int) -> bytes:
     """Show again, at the cursor, an image the terminal keeps."""
-    return _apc(f"a=p,i={image_id},q=2,C=1,z=-1")
+    return _apc(f"a=p,i={image_id},p=1,q=2,C=1,z=-1")
 
 
 def hide(image_id: int) -> bytes:

@@ -154,7 +154,7 @@ class FrameView(PixelWidget):
             new = self._draw_cursor_px()
             ch = self.graphics.cell_wh[1]
             a, b = min(old[0], new[0]) // ch, max(old[1], new[1]) // ch + 1
-            self.graphics.update_rows("frame", self._picture, (a, b))
+            self.graphics.update_rows("frame", self._picture, (a, b), self._picture_key())
             self._restart_still_timer()
             return
         old = _cells(self._cursor_rows)
@@ -183,10 +183,21 @@ class FrameView(PixelWidget):
         if self.message:
             covered.append((r.x, r.y + h // 2, w, 1))
         assert self._picture is not None
-        g.show("frame", (r.x, r.y, r.width, r.height), self._picture, adaptive, covered)
+        g.show(
+            "frame",
+            (r.x, r.y, r.width, r.height),
+            self._picture,
+            adaptive,
+            covered,
+            self._picture_key(),
+        )
         if not adaptive:
             self._restart_still_timer()
         self.app.call_after_refresh(self.app.flush_graphics)
+
+    def _picture_key(self) -> object:
+        """What the picture shows: the state and the cursor (kitty keeps pictures by it)."""
+        return (self._base_key, tuple(np.round(self.session.cursor, 3)))
 
     def _draw_cursor_px(self) -> tuple[int, int]:
         """The picture = base + cursor; returns the pixel rows the cursor spans."""
