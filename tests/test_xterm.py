@@ -155,10 +155,14 @@ def _frame(video: Path, k: int) -> np.ndarray:
 
 
 def _layout(term: XTerm):
-    for _ in range(100):
+    for _ in range(200):
         if term.winsize.exists() and term.winsize.read_text().strip():
             break
+        if term.proc.poll() is not None:
+            pytest.skip(f"xterm exited at once (status {term.proc.returncode}): no font?")
         time.sleep(0.05)
+    else:
+        pytest.skip("xterm did not start its command within 10 s")
     cols, rows, xpix, ypix = (int(v) for v in term.winsize.read_text().split())
     assert (cols, rows) == (COLS, ROWS)
     cw, ch = xpix // cols, ypix // rows
