@@ -46,7 +46,6 @@ class _Picture:
     rgb: np.ndarray
     adaptive: bool
     image_id: int = 0
-    shown: bool = False
     covered: list[Region] | None = None
 
 
@@ -71,7 +70,6 @@ class Graphics:
         self._next_id = 1000
         self._kept: dict[str, collections.OrderedDict[object, int]] = {}
         self.hidden = False
-        self.bytes_sent = 0
 
     # --------------------------------------------------------------- pictures
 
@@ -106,7 +104,6 @@ class Graphics:
             self._queue.append(self._halfblock(region, rgb, 0, covered))
         else:
             self._queue.append(self._sixel(region, rgb, 0, adaptive, covered))
-        pic.shown = True
 
     def _kitty_show(self, name: str, pic: _Picture, old: _Picture | None, key: object) -> None:
         kept = self._kept.setdefault(name, collections.OrderedDict())
@@ -190,7 +187,6 @@ class Graphics:
         """Everything queued, in order; the queue emptied."""
         out = b"".join(self._queue)
         self._queue.clear()
-        self.bytes_sent += len(out)
         return out
 
     @property

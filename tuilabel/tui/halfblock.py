@@ -56,9 +56,14 @@ def pack_keys(rgb: np.ndarray) -> np.ndarray:
     """(2R, C, 3) uint8 RGB -> (R, C) int64 keys of (top, bottom) quantised colours."""
     if rgb.shape[0] % 2:
         rgb = np.concatenate([rgb, rgb[-1:]], axis=0)
-    q = (rgb >> 2).astype(np.int64)
-    c = (q[..., 0] << 12) | (q[..., 1] << 6) | q[..., 2]
+    c = _pack6(rgb)
     return (c[0::2] << 18) | c[1::2]
+
+
+def _pack6(rgb: np.ndarray) -> np.ndarray:
+    """(..., 3) uint8 RGB -> int64 colours of 6 bits a channel (see :func:`_unpack`)."""
+    q = (rgb >> 2).astype(np.int64)
+    return (q[..., 0] << 12) | (q[..., 1] << 6) | q[..., 2]
 
 
 def strips_from_keys(keys: np.ndarray, cache: StyleCache) -> list[Strip]:
@@ -124,8 +129,7 @@ class AnsiCells:
         if self.colours == "256":
             c = xterm256(rgb).astype(np.int64)
         else:
-            q = (rgb >> 2).astype(np.int64)
-            c = (q[..., 0] << 12) | (q[..., 1] << 6) | q[..., 2]
+            c = _pack6(rgb)
         return (c[0::2] << 24) | c[1::2]
 
     def _code(self, c: int, ground: int) -> str:
