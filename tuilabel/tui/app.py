@@ -159,10 +159,14 @@ class LabelerApp(App):
     def _first_ping(self) -> None:
         """One ping at start-up: pings are used only with a terminal that answers it."""
         if self._driver is not None and not self.is_headless:
-            self._driver.write(PING)
+            self._ping()
             self._driver.flush()
-            self._pings_out += 1
-            self._ping_at = time.monotonic()
+
+    def _ping(self) -> None:
+        assert self._driver is not None
+        self._driver.write(PING)
+        self._pings_out += 1
+        self._ping_at = time.monotonic()
 
     def terminal_behind(self) -> bool:
         """:data:`MAX_IN_FLIGHT` frames on their way to a terminal that has not shown them
@@ -178,9 +182,7 @@ class LabelerApp(App):
     def _send_ping(self) -> None:
         if self._ping_wanted and self._driver is not None:
             self._ping_wanted = False
-            self._driver.write(PING)
-            self._pings_out += 1
-            self._ping_at = time.monotonic()
+            self._ping()
 
     def _pictures_after(self, update: object) -> None:
         g = self.graphics
