@@ -68,10 +68,11 @@ WALKS = {
 EXCLUDED = {
     # tall grass leaning over the left edge in a low sun: the edge bulges out at the top
     "path-walk-a": [(244, 266)],
-    # 0-42: a concrete pad by a doorway joins the path at the bottom (no edge to find);
+    # 0-43: a concrete pad by a doorway joins the path at the bottom (no edge to find; in
+    # 43 its last corner still pulls the right edge in by 36 px at the bottom row);
     # 240-351: a gravel bed as pale as the pavement joins its right edge, then a tree's
     # dappled shadow covers its left half (its edge is pulled in)
-    "path-walk-b": [(0, 42), (240, 351)],
+    "path-walk-b": [(0, 43), (240, 351)],
 }
 SCALE = 2  # segment at half size
 ROW_STEP = 8  # rows between centre samples in the .centre.csv (source pixels)
