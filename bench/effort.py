@@ -1,7 +1,7 @@
 """The labeling-effort benchmark: what a person must do, measured by a simulated annotator.
 
     python bench/effort.py [--seconds 10] [--seeds 0 1 2] [--size 1280x720] [--tiny]
-    python bench/effort.py --real [--walks ../shared/data/walks] [--seeds 0 1 2]
+    python bench/effort.py --real [--walks ../shared/data/walks] [--seeds 0 1 2] [--tolerance 10]
 
 Renders trail walks (``tuilabel.synth``) for several seeds, plain, with the thesis's
 troubles (curves, glare, motion blur, obstacles), and with a fork (two paths: the annotator
@@ -25,12 +25,15 @@ cut the corners of a winding trail).
 Prints per configuration: manual keyframes per 100 frames, points moved per 100 frames,
 keystrokes per frame (default keymap, cursor steps counted one by one), the final labels'
 mean and 95th-percentile point error against the truth, and the mean IoU of their polygons
-with the truth's; then the keyframe ratio thesis / ours measured in the same run.
+with the truth's and its 5th percentile over the frames (the worst stretch); then the
+keyframe ratio thesis / ours measured in the same run.
 
 ``--real``: the same annotator on the real walks of ``../shared/data/walks`` against the
 truth in ``bench/truth/`` (made by segmentation, not by tracking: see its README), over the
 span of frames that has truth. The point error is then the mean lateral distance of the
-label points from the true centre line (sampled every 8 rows).
+label points from the true centre line (sampled every 8 rows). ``--tolerance PX``: the
+drift (default 10 px) that makes the annotator correct a frame; a larger one trades
+keyframes for IoU, so the keyframes needed at a given IoU can be read off a few runs.
 """
 
 from __future__ import annotations
@@ -74,12 +77,14 @@ def run(seconds: float, seeds: list[int], size: tuple[int, int]) -> list[dict]:
     return rows
 
 
-def label_with_each_tracker(src, truth, dense, trouble: str, seed: int) -> list[dict]:
+def label_with_each_tracker(
+    src, truth, dense, trouble: str, seed: int, tolerance: float = Habits.tolerance_px
+) -> list[dict]:
     """The simulated annotator labels ``src`` once per tracker configuration."""
     rows = []
     for name, cfg in CONFIGS.items():
         t = time.perf_counter()
-        ann = SimulatedAnnotator(Habits(seed=seed), cfg, dense)
+        ann = SimulatedAnnotator(Habits(seed=seed, tolerance_px=tolerance), cfg, dense)
         labels, eff = ann.label(src, truth)
         q = compare_with_truth(labels, truth, src.info.size_wh, dense)
         rows.append(
@@ -129,7 +134,7 @@ def real_truth(name: str) -> tuple[Labels, dict[int, np.ndarray]]:
     return truth, {f: np.array(v) for f, v in rows.items()}
 
 
-def run_real(walks: Path, seeds: list[int]) -> list[dict]:
+def run_real(walks: Path, seeds: list[int], tolerance: float = Habits.tolerance_px) -> list[dict]:
     rows = []
     for name in WALKS:
         truth, dense = real_truth(name)
@@ -139,14 +144,14 @@ def run_real(walks: Path, seeds: list[int]) -> list[dict]:
         with open_frames(walks / f"{name}.mp4") as video:
             src = FrameSpan(video, first, last)
             for seed in seeds:
-                rows += label_with_each_tracker(src, shifted, dense_s, name, seed)
+                rows += label_with_each_tracker(src, shifted, dense_s, name, seed, tolerance)
     return rows
 
 
 def summarise(rows: list[dict]) -> None:
     print(
         f"{'walks':9s} {'config':7s} {'keyframes/100':>13s} {'moved/100':>9s} "
-        f"{'keys/frame':>10s} {'mean err':>8s} {'p95 err':>7s} {'IoU':>6s}"
+        f"{'keys/frame':>10s} {'mean err':>8s} {'p95 err':>7s} {'IoU':>6s} {'IoU p5':>6s}"
     )
     groups = list(dict.fromkeys(r["trouble"] for r in rows))
     for trouble in groups + (["both"] if len(groups) == 2 and "plain" not in groups else []):
@@ -167,7 +172,8 @@ def summarise(rows: list[dict]) -> None:
                 f"{sum(r['keys'] for r in sel) / frames:10.2f} "
                 f"{sum(r['mean_error_px'] for r in sel) / len(sel):8.2f} "
                 f"{max(r['p95_error_px'] for r in sel):7.2f} "
-                f"{sum(r['mean_iou'] for r in sel) / len(sel):6.3f}"
+                f"{sum(r['mean_iou'] for r in sel) / len(sel):6.3f} "
+                f"{sum(r['p5_iou'] for r in sel) / len(sel):6.3f}"
             )
         sel = [
             r
@@ -198,11 +204,18 @@ def main() -> None:
     ap.add_argument("--tiny", action="store_true", help="1 s, 320x180, one seed (for tests)")
     ap.add_argument("--real", action="store_true", help="the real walks against bench/truth")
     ap.add_argument(
+        "--tolerance",
+        type=float,
+        default=Habits.tolerance_px,
+        help="px of drift that makes the annotator correct a frame (with --real; default 10): "
+        "fewer keyframes for a lower IoU",
+    )
+    ap.add_argument(
         "--walks", type=Path, default=Path(__file__).resolve().parents[2] / "shared/data/walks"
     )
     args = ap.parse_args()
     if args.real:
-        summarise(run_real(args.walks, args.seeds))
+        summarise(run_real(args.walks, args.seeds, args.tolerance))
         return
     size = tuple(int(v) for v in args.size.split("x"))
     if args.tiny:

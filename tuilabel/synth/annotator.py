@@ -597,5 +597,7 @@ def compare_with_truth(
         "mean_error_px": float(np.mean(e)),
         "p95_error_px": float(np.percentile(e, 95)),
         "mean_iou": float(np.mean(ious)) if ious else float("nan"),
+        # the worst frames: a mean hides a stretch of labels well off the path
+        "p5_iou": float(np.percentile(ious, 5)) if ious else float("nan"),
         "labeled_frames": float(sum(1 for f in truth.frames if f in labels)),
     }
