@@ -764,6 +764,73 @@ def test_local_offsets_without_ridge_are_weighted_least_squares(monkeypatch):
         assert g == pytest.approx(coef[2], abs=1e-9)
 
 
+def _verges_and_paving(left_shift: int, edge_shift: int):
+    """Two 320x240 frames: textured verges (x < 140, x >= 240) either side of smooth paving.
+    In the second the left verge and the far part of the right one (x >= 280) have moved
+    ``left_shift`` px right, the right verge's strip along the paving ``edge_shift`` px (the
+    ground is not one plane there): the paving's edges are at 140 + left_shift and
+    240 + edge_shift, its centre moved by their mean."""
+    rng = np.random.default_rng(11)
+    import cv2
+
+    tex = cv2.GaussianBlur(rng.uniform(0, 255, (240, 340)).astype(np.float32), (0, 0), 1.2)
+    tex = np.clip((tex - tex.mean()) * 4 + 128, 0, 255).astype(np.uint8)
+    one, two = np.full((240, 320), 128, np.uint8), np.full((240, 320), 128, np.uint8)
+    one[:, :140], one[:, 240:] = tex[:, 10:150], tex[:, 250:330]
+    two[:, : 140 + left_shift] = tex[:, 10 - left_shift : 150]
+    two[:, 240 + edge_shift : 280] = tex[:, 250 : 290 - edge_shift]
+    two[:, 280:] = tex[:, 290 - left_shift : 330 - left_shift]
+    return one, two
+
+
+def test_row_probes_are_the_nearest_texture_on_either_side_along_the_row():
+    from tuilabel.core.ground import row_probes
+
+    one, _ = _verges_and_paving(0, 0)
+    half = one[::2, ::2].copy()
+    pts = np.array([[190.0, 200.0], [190.0, 120.0], [60.0, 120.0]])
+    probes, owner = row_probes(half, pts, 21)
+    # The third point stands on the left verge: texture on its right only past the paving,
+    # on its left right beside it; it has probes too, the first two the paving's edges.
+    k = len(owner)
+    assert list(owner) == [0, 1, 2] and len(probes) == 2 * k
+    for i in (0, 1):
+        assert 130 <= probes[i, 0] <= 146 and 234 <= probes[k + i, 0] <= 250
+        assert probes[i, 1] == probes[k + i, 1] == pytest.approx(pts[i, 1], abs=1.0)
+    flat = np.full_like(half, 128)
+    flat[:, :70] = half[:, :70]  # texture on the left only
+    assert len(row_probes(flat, pts[:2], 21)[1]) == 0
+
+
+def test_a_point_on_smooth_paving_moves_with_the_edges_of_its_row():
+    """The verges move 1 px, but the right one's strip along the paving 3 px: RANSAC keeps
+    the verges' motion, the strip's features are its outliers, and only the probes at the
+    paving's edges can say where the centre went (2 px right, the mean of its edges')."""
+    from tuilabel.core.ground import ground_step
+    from tuilabel.core.lk import Pyramid
+
+    one, two = _verges_and_paving(1, 3)
+    pts = np.array([[190.0, 220.0], [190.0, 170.0], [190.0, 120.0]])
+    cfg = TrackConfig.robust()
+    step = ground_step(Pyramid(one, 3), Pyramid(two, 3), pts, None, None, cfg, 0.0)
+    assert step.ok
+    assert step.next_xy[:, 0] == pytest.approx(np.full(3, 192.0), abs=0.2)
+    assert step.next_xy[:, 1] == pytest.approx(pts[:, 1], abs=0.35)
+
+
+def test_a_coarser_pyramid_is_the_same_levels_halved():
+    from tuilabel.core.lk import Pyramid, lk_track
+
+    frames = noise_frames(2, size_wh=(320, 240), drift=(4.0, 2.0))
+    a, b = (Pyramid(frames[i][..., 0].copy(), 3) for i in (0, 1))
+    ha, hb = a.coarser(), b.coarser()
+    assert ha.max_level == 2 and len(ha) == 3 and ha.size_wh == (160, 120)
+    assert np.array_equal(ha[0], a[1]) and np.array_equal(ha[2], a[3])
+    pts = np.array([[100.0, 60.0], [60.0, 80.0]])
+    got, ok, _, _ = lk_track(ha, hb, pts, TrackConfig(max_level=2))
+    assert ok.all() and got - pts == pytest.approx(np.tile([2.0, 1.0], (2, 1)), abs=0.15)
+
+
 def _half_blanked(blank_from: int, side: str):
     """Drifting texture whose right (or left) part goes blank from frame ``blank_from``."""
     frames = noise_frames(20, size_wh=(320, 240), drift=(0.0, 1.0))

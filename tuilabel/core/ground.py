@@ -3,14 +3,17 @@
 Single-point LK breaks where a label point sits: a textureless trail surface, motion blur,
 glare. But label points lie on the ground, and the ground moves as one surface: between two
 frames it is (nearly) a homography. So many well-textured features are tracked on the ground
-(from the highest label point down: not the distance beyond the path's end),
-a homography is fitted to them with RANSAC (which rejects the outliers among them: the
-features go forwards only, the label points keep the forward–backward check), and each label
-point moves by it plus a local fit of the residuals of its nearest inlier features (ground
-that is not quite flat, and a wide-angle lens that bends its motion away from any one
-homography). Each point's own LK then starts from that estimate: where it holds both ways and
-stays within a pixel or two of it, its own (finer) answer is kept.
-"""
+(from the highest label point down: not the distance beyond the path's end), on the
+half-resolution pyramid, a homography is fitted to them with RANSAC (which rejects the
+outliers among them: the features go forwards only, the label points keep the
+forward–backward check), and each label point moves by it plus a local fit of the residuals
+of its nearest inlier features (ground that is not quite flat, and a wide-angle lens that
+bends its motion away from any one homography). Each point's own LK then starts from that
+estimate: where its window has texture, it holds both ways and stays within a pixel or two
+of it, its own (finer) answer is kept. A point on smooth paving has no texture of its own:
+it moves by the homography plus the departures from it of two *row probes*, the nearest
+textured spots either side of it on its row (the path's edges, usually), interpolated
+across the row (see :func:`row_probes`)."""
 
 from __future__ import annotations
 
@@ -28,6 +31,12 @@ CHECK_EVERY = 4  # one ground feature in this many is tracked back, as a check o
 MIN_HOME = 0.15  # fewer of those coming home: the ground is lost
 NEIGHBOURS = 30  # inlier features whose residuals make a label point's local correction
 ABOVE_POINTS = 40  # px over the highest label point that ground features may be found at
+#: OpenCV's minEigThreshold for the label points' own LK and their probes': the default
+#: (1e-4) passes a window on smooth paving with one slab joint in it, where LK slides along
+#: the joint.
+OWN_MIN_EIG = 3e-3
+PROBE_TEXTURE = 0.1  # of the row's 90th-percentile min-eigenvalue: a probe's spot is textured
+PROBE_GAP = 6.0  # px: the nearest a probe sits to its point
 
 
 @dataclass
@@ -101,18 +110,26 @@ def ground_step(
     # The features' last motion predicts their next one, except on a run's first step (no
     # velocity for the label points: the features' is stale too).
     fvel_ = fvel if velocity_xy is not None else None
-    # The ground features go forwards: RANSAC sorts out their outliers. Only every
-    # CHECK_EVERY-th comes back, as a sample: when too few of them come home (a blank, glared
-    # or blurred next frame, where LK still "moves" every feature by its prediction) the
-    # ground is lost.
-    one_way = replace(config, fb_check=False)
-    fres = lk_track_fb(prev, nxt, feats, one_way, fvel_)
-    f0, f1, fgood = feats, fres.next_xy, fres.ok.copy()
+    # The ground features go forwards, on the half-resolution pyramid (the motion model
+    # needs them by the hundred, not to a tenth of a pixel): RANSAC sorts out their
+    # outliers. Only every CHECK_EVERY-th comes back, as a sample: when too few of them come
+    # home (a blank, glared or blurred next frame, where LK still "moves" every feature by
+    # its prediction) the ground is lost.
+    half_prev, half_next = prev.coarser(), nxt.coarser()
+    one_way = replace(
+        config,
+        fb_check=False,
+        max_level=max(0, config.max_level - 1),
+        fb_threshold=config.fb_threshold / 2,
+    )
+    h0, hv = feats / 2, None if fvel_ is None else fvel_ / 2
+    fres = lk_track_fb(half_prev, half_next, h0, one_way, hv)
+    f0, f1, fgood = feats, fres.next_xy * 2, fres.ok.copy()
     sample = np.arange(0, len(feats), CHECK_EVERY)
     if len(sample):
-        back_v = None if fvel_ is None else -fvel_[sample]
-        back = lk_track_fb(nxt, prev, f1[sample], one_way, back_v)
-        home = back.ok & (np.linalg.norm(back.next_xy - f0[sample], axis=1) <= config.fb_threshold)
+        back_v = None if hv is None else -hv[sample]
+        back = lk_track_fb(half_next, half_prev, fres.next_xy[sample], one_way, back_v)
+        home = back.ok & (np.linalg.norm(back.next_xy - h0[sample], axis=1) <= one_way.fb_threshold)
         fgood[sample] &= home
         if home.mean() < MIN_HOME:
             kept = GroundState(f1[fgood], (f1 - f0)[fgood])
@@ -129,13 +146,69 @@ def ground_step(
         return GroundStep(pts, False, k, f"ground motion not found ({k} inliers)", kept)
     inl = inl.reshape(-1).astype(bool)
     src, dst = f0[fgood][inl], f1[fgood][inl]
-    pred = cv2.perspectiveTransform(pts.reshape(-1, 1, 2), hmat).reshape(-1, 2)
     resid = dst - cv2.perspectiveTransform(src.reshape(-1, 1, 2), hmat).reshape(-1, 2)
-    pred += local_offsets(pts, src, resid)
-    own, own_good = own_refined(prev, nxt, pts, pred, config)
-    agree = own_good & (np.linalg.norm(own - pred, axis=1) < 2.0)
-    out = np.where(agree[:, None], own, pred)
+    n = len(pts)
+    probes, owner = row_probes(half_prev[0], pts, config.win_size)
+    both = np.concatenate([pts, probes])
+    by_h = cv2.perspectiveTransform(both.reshape(-1, 1, 2), hmat).reshape(-1, 2)
+    pred = by_h[:n] + local_offsets(pts, src, resid)
+    # Each point's own LK, and its probes', from the ground's prediction: held only where
+    # the window has texture (a slab joint or a stain on smooth paving lets LK slide along
+    # it) and the answer stays within a pixel or two of the prediction.
+    own, own_good = own_refined(
+        prev, nxt, both, np.concatenate([pred, by_h[n:]]), replace(config, min_eig=OWN_MIN_EIG)
+    )
+    off = own - np.concatenate([pred, by_h[n:]])
+    held = own_good & (np.linalg.norm(off, axis=1) < 2.0)
+    out = np.where(held[:n, None], own[:n], pred)
+    # A point on featureless ground between two probes that held moves by the homography
+    # plus their departures from it, interpolated across the row (see row_probes).
+    k = len(owner)
+    if k:
+        left, right = np.arange(n, n + k), np.arange(n + k, n + 2 * k)
+        use = held[left] & held[right] & ~held[owner]
+        t = ((pts[owner, 0] - both[left, 0]) / (both[right, 0] - both[left, 0]))[:, None]
+        lateral = by_h[owner] + (1 - t) * off[left] + t * off[right]
+        out[owner[use]] = lateral[use]
     return GroundStep(out, True, int(inl.sum()), "", kept)
+
+
+def row_probes(half: np.ndarray, points: np.ndarray, win: int) -> tuple[np.ndarray, np.ndarray]:
+    """For each label point, the nearest textured spot on either side of it along its row
+    (on the half-resolution frame ``half``): (probes, owner), the left probes then the right
+    ones, ``owner[i]`` the point whose probes are ``probes[i]`` and ``probes[k + i]``.
+
+    On smooth paving a label point's own window sees nothing to track, and the ground
+    features around it are few and far, most on plants and verges that stand off the
+    ground: the model's motion there drifts sideways, a fraction of a pixel a frame, always
+    the same way. The path's edges and the texture just past them are on the ground at the
+    point's own row; their departures from the model, interpolated across the row, move the
+    point as the edges move. Textured: a min-eigenvalue above :data:`PROBE_TEXTURE` of the
+    row's 90th percentile; a point without a probe on both sides gets none."""
+    h, w = half.shape[:2]
+    n = len(points)
+    if n == 0:
+        return np.zeros((0, 2)), np.zeros(0, int)
+    m = win // 4 + 1  # the probe's window stays inside the frame
+    rows = np.rint(np.clip(points[:, 1] / 2, max(m, 3), h - 1 - max(m, 3))).astype(int)
+    # The min-eigenvalue (5x5 block, 3x3 Sobel) of a row needs 3 rows either side: one call
+    # on those 7-row strips stacked, its every 7th row, is the rows' own (and a third of
+    # the cost of the band they span).
+    strips = half[(rows[:, None] + np.arange(-3, 4)[None]).reshape(-1)]
+    eig = cv2.cornerMinEigenVal(strips, 5)[3::7]  # (n, w)
+    xs = np.arange(w)
+    q = int(0.9 * (w - 1))
+    level = np.partition(eig, q, axis=1)[:, q : q + 1]  # the row's 90th percentile
+    textured = (eig > PROBE_TEXTURE * level) & ((xs >= m) & (xs <= w - 1 - m))[None]
+    x = points[:, 0:1] / 2
+    on_left = textured & (xs[None] < x - PROBE_GAP / 2)
+    on_right = textured & (xs[None] > x + PROBE_GAP / 2)
+    owner = np.nonzero(on_left.any(axis=1) & on_right.any(axis=1))[0]
+    lx = w - 1 - np.argmax(on_left[owner, ::-1], axis=1)
+    rx = np.argmax(on_right[owner], axis=1)
+    y = 2 * rows[owner] + 0.5
+    probes = np.column_stack([2 * np.concatenate([lx, rx]) + 0.5, np.concatenate([y, y])])
+    return probes.astype(float), owner
 
 
 def own_refined(

@@ -115,6 +115,17 @@ class Pyramid:
         h, w = self._levels[0].shape[:2]
         return w, h
 
+    def coarser(self, by: int = 1) -> Pyramid:
+        """This pyramid from level ``by`` up, as a pyramid of its own (its level 0 is this
+        one's level ``by``; coordinates there are these divided by ``2**by``). It shares
+        the levels, all built now."""
+        by = min(by, self.max_level)
+        self[self.max_level]
+        view = Pyramid.__new__(Pyramid)
+        view._levels = self._levels[by:]
+        view.max_level = self.max_level - by
+        return view
+
     def mosaic(self, level: int, centres: np.ndarray, r: int) -> np.ndarray:
         """The (2r+1)-square patches of ``level`` around integer ``centres`` (N, 2), stacked
         top to bottom into one (N*(2r+1), 2r+1) image.
