@@ -829,6 +829,9 @@ def test_a_coarser_pyramid_is_the_same_levels_halved():
     pts = np.array([[100.0, 60.0], [60.0, 80.0]])
     got, ok, _, _ = lk_track(ha, hb, pts, TrackConfig(max_level=2))
     assert ok.all() and got - pts == pytest.approx(np.tile([2.0, 1.0], (2, 1)), abs=0.15)
+    # A frame too small for a pyramid still has a half-resolution level to offer.
+    tiny = Pyramid(frames[0][:24, :40, 0].copy(), 3)
+    assert tiny.max_level == 0 and tiny.coarser()[0].shape == (12, 20)
 
 
 def _half_blanked(blank_from: int, side: str):

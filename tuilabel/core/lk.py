@@ -117,13 +117,12 @@ class Pyramid:
 
     def coarser(self, by: int = 1) -> Pyramid:
         """This pyramid from level ``by`` up, as a pyramid of its own (its level 0 is this
-        one's level ``by``; coordinates there are these divided by ``2**by``). It shares
-        the levels, all built now."""
-        by = min(by, self.max_level)
-        self[self.max_level]
+        one's level ``by``, made even where this one stops short of it; coordinates there
+        are these divided by ``2**by``). It shares the levels, all built now."""
+        self[max(self.max_level, by)]
         view = Pyramid.__new__(Pyramid)
         view._levels = self._levels[by:]
-        view.max_level = self.max_level - by
+        view.max_level = max(0, self.max_level - by)
         return view
 
     def mosaic(self, level: int, centres: np.ndarray, r: int) -> np.ndarray:
