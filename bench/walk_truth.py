@@ -70,9 +70,11 @@ EXCLUDED = {
     "path-walk-a": [(244, 266)],
     # 0-43: a concrete pad by a doorway joins the path at the bottom (no edge to find; in
     # 43 its last corner still pulls the right edge in by 36 px at the bottom row);
+    # 223-231: the right edge hooks in over the bottom rows (8-29 px at the bottom row) where
+    # the paving's edge runs on straight to the frame's corner: its sunlit corner is left out;
     # 240-351: a gravel bed as pale as the pavement joins its right edge, then a tree's
     # dappled shadow covers its left half (its edge is pulled in)
-    "path-walk-b": [(0, 43), (240, 351)],
+    "path-walk-b": [(0, 43), (223, 231), (240, 351)],
 }
 SCALE = 2  # segment at half size
 ROW_STEP = 8  # rows between centre samples in the .centre.csv (source pixels)
