@@ -155,10 +155,9 @@ def ground_step(
     # Each point's own LK, and its probes', from the ground's prediction: held only where
     # the window has texture (a slab joint or a stain on smooth paving lets LK slide along
     # it) and the answer stays within a pixel or two of the prediction.
-    own, own_good = own_refined(
-        prev, nxt, both, np.concatenate([pred, by_h[n:]]), replace(config, min_eig=OWN_MIN_EIG)
-    )
-    off = own - np.concatenate([pred, by_h[n:]])
+    start = np.concatenate([pred, by_h[n:]])
+    own, own_good = own_refined(prev, nxt, both, start, replace(config, min_eig=OWN_MIN_EIG))
+    off = own - start
     held = own_good & (np.linalg.norm(off, axis=1) < 2.0)
     out = np.where(held[:n, None], own[:n], pred)
     # A point on featureless ground between two probes that held moves by the homography
