@@ -1,7 +1,8 @@
 """The labeling-effort benchmark: what a person must do, measured by a simulated annotator.
 
     python bench/effort.py [--seconds 10] [--seeds 0 1 2] [--size 1280x720] [--tiny]
-    python bench/effort.py --real [--walks ../shared/data/walks] [--seeds 0 1 2] [--tolerance 10]
+    python bench/effort.py --real [--walks ../shared/data/walks] [--seeds 0 1 2]
+                           [--tolerance 10 [15 ...]]
 
 Renders trail walks (``tuilabel.synth``) for several seeds, plain, with the thesis's
 troubles (curves, glare, motion blur, obstacles), and with a fork (two paths: the annotator
@@ -33,7 +34,10 @@ truth in ``bench/truth/`` (made by segmentation, not by tracking: see its README
 span of frames that has truth. The point error is then the mean lateral distance of the
 label points from the true centre line (sampled every 8 rows). ``--tolerance PX``: the
 drift (default 10 px) that makes the annotator correct a frame; a larger one trades
-keyframes for IoU, so the keyframes needed at a given IoU can be read off a few runs.
+keyframes for IoU. Given several (``--tolerance 10 15 20 25``), each is run and summarised,
+then a table of the operating points (keyframes per 100 frames and mean IoU of both walks,
+per tracker and tolerance) ends with each tracker's fewest keyframes at a mean IoU of at
+least 0.90 (on both walks together, and on the worse walk).
 """
 
 from __future__ import annotations
@@ -148,7 +152,7 @@ def run_real(walks: Path, seeds: list[int], tolerance: float = Habits.tolerance_
     return rows
 
 
-def summarise(rows: list[dict]) -> None:
+def summarise(rows: list[dict], target: float = 2.0) -> None:
     print(
         f"{'walks':9s} {'config':7s} {'keyframes/100':>13s} {'moved/100':>9s} "
         f"{'keys/frame':>10s} {'mean err':>8s} {'p95 err':>7s} {'IoU':>6s} {'IoU p5':>6s}"
@@ -192,8 +196,44 @@ def summarise(rows: list[dict]) -> None:
         )
         print(
             f"{trouble:9s} keyframes thesis / ours = {per['thesis'] / max(per['ours'], 1e-9):.2f} "
-            f"(target >= 2); thesis / points = {per['thesis'] / max(per['points'], 1e-9):.2f}"
+            f"(target >= {target:g}); "
+            f"thesis / points = {per['thesis'] / max(per['points'], 1e-9):.2f}"
         )
+
+
+IOU_FLOOR = 0.90  # the mean IoU with the truth polygons an operating point must keep
+
+
+def operating_points(by_tolerance: dict[float, list[dict]]) -> None:
+    """Per tracker and tolerance: keyframes per 100 frames and mean IoU (both walks, and the
+    worse walk's IoU); then each tracker's fewest keyframes at a mean IoU >= IOU_FLOOR."""
+    print(
+        f"\noperating points (both walks): {'tolerance':>9s} {'config':7s} "
+        f"{'keyframes/100':>13s} {'IoU':>6s} {'worse walk IoU':>14s}"
+    )
+    best: dict[str, dict[str, tuple[float, float, float]]] = {}
+    for tol, rows in by_tolerance.items():
+        for name in CONFIGS:
+            sel = [r for r in rows if r["config"] == name]
+            kf = 100 * sum(r["keyframes"] for r in sel) / sum(r["frames"] for r in sel)
+            iou = sum(r["mean_iou"] for r in sel) / len(sel)
+            walks = {r["trouble"] for r in sel}
+            worse = min(np.mean([r["mean_iou"] for r in sel if r["trouble"] == w]) for w in walks)
+            print(f"{'':30s} {tol:9g} {name:7s} {kf:13.2f} {iou:6.3f} {worse:14.3f}")
+            for key, q in (("both", iou), ("worse", worse)):
+                if q >= IOU_FLOOR and kf < best.setdefault(key, {}).get(name, (np.inf,))[0]:
+                    best[key][name] = (kf, tol, q)
+    for key, label in (("both", "both walks' mean IoU"), ("worse", "each walk's mean IoU")):
+        for name in CONFIGS:
+            got = best.get(key, {}).get(name)
+            print(
+                f"fewest keyframes at {label} >= {IOU_FLOOR:.2f}, {name:7s}: "
+                + (
+                    f"{got[0]:.2f} per 100 frames (tolerance {got[1]:g} px, IoU {got[2]:.3f})"
+                    if got
+                    else "none of these tolerances"
+                )
+            )
 
 
 def main() -> None:
@@ -206,16 +246,24 @@ def main() -> None:
     ap.add_argument(
         "--tolerance",
         type=float,
-        default=Habits.tolerance_px,
+        nargs="+",
+        default=[Habits.tolerance_px],
         help="px of drift that makes the annotator correct a frame (with --real; default 10): "
-        "fewer keyframes for a lower IoU",
+        "fewer keyframes for a lower IoU; several: each run, then the operating points",
     )
     ap.add_argument(
         "--walks", type=Path, default=Path(__file__).resolve().parents[2] / "shared/data/walks"
     )
     args = ap.parse_args()
     if args.real:
-        summarise(run_real(args.walks, args.seeds, args.tolerance))
+        by_tolerance = {}
+        for tol in args.tolerance:
+            if len(args.tolerance) > 1:
+                print(f"\nannotator's tolerance {tol:g} px")
+            by_tolerance[tol] = run_real(args.walks, args.seeds, tol)
+            summarise(by_tolerance[tol], target=5.0)  # issue 9: >= 5x fewer than the thesis
+        if len(by_tolerance) > 1:
+            operating_points(by_tolerance)
         return
     size = tuple(int(v) for v in args.size.split("x"))
     if args.tiny:

@@ -27,3 +27,59 @@ def test_effort_benchmark_tiny_run_prints_its_table():
         keyframes, iou = float(r[2]), float(r[7])
         assert keyframes > 0 and 0 < iou <= 1
     assert any("keyframes thesis / ours" in ln for ln in lines)
+
+
+def _load_bench():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_effort", BENCH)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_operating_points_pick_the_fewest_keyframes_that_keep_the_iou(capsys):
+    """Worked by hand: two walks of 100 frames, three trackers, two tolerances. 'ours' at 20
+    px has fewer keyframes (3 of 200: 1.5 per 100) at a mean IoU of 0.91, but walk a alone
+    is at 0.89: it is the pick for both walks' IoU, not for each walk's (there 10 px, 2.5)."""
+    bench = _load_bench()
+
+    def row(walk, config, keyframes, iou):
+        return dict(trouble=walk, config=config, frames=100, keyframes=keyframes, mean_iou=iou)
+
+    by_tol = {
+        10.0: [
+            row("a", "ours", 2, 0.95),
+            row("b", "ours", 3, 0.93),
+            row("a", "points", 40, 0.92),
+            row("b", "points", 50, 0.90),
+            row("a", "thesis", 60, 0.91),
+            row("b", "thesis", 70, 0.87),
+        ],
+        20.0: [
+            row("a", "ours", 1, 0.89),
+            row("b", "ours", 2, 0.93),
+            row("a", "points", 30, 0.88),
+            row("b", "points", 30, 0.88),
+            row("a", "thesis", 50, 0.90),
+            row("b", "thesis", 50, 0.89),
+        ],
+    }
+    bench.operating_points(by_tol)
+    out = capsys.readouterr().out
+    picks = {
+        ln.split(":")[0]: ln.split(":", 1)[1].strip()
+        for ln in out.splitlines()
+        if ln.startswith("fewest")
+    }
+    assert picks["fewest keyframes at both walks' mean IoU >= 0.90, ours   "].startswith(
+        "1.50 per 100 frames (tolerance 20 px, IoU 0.910)"
+    )
+    assert picks["fewest keyframes at each walk's mean IoU >= 0.90, ours   "].startswith(
+        "2.50 per 100 frames (tolerance 10 px, IoU 0.930)"
+    )
+    assert picks["fewest keyframes at both walks' mean IoU >= 0.90, points "].startswith("45.00")
+    # thesis: 0.895 at 20 px (both) misses; at 10 px both walks' mean is 0.89: none at all
+    assert picks["fewest keyframes at both walks' mean IoU >= 0.90, thesis "] == (
+        "none of these tolerances"
+    )
