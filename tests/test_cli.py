@@ -77,6 +77,9 @@ def test_stop_event_is_printed(tmp_path, capsys):
         (["--from", "999"], "outside the video's frames 0..39"),
         (["--win-size", "4"], "win_size must be an odd number"),
         (["--fb-threshold", "nan"], "argument --fb-threshold: value 'nan' is not finite"),
+        # No abbreviations: "--n" would otherwise be taken for --no-fb-check, quietly.
+        (["--n"], "unrecognized arguments: --n"),
+        (["--n", "80"], "unrecognized arguments: --n 80"),
     ],
 )
 def test_bad_arguments_give_one_line_and_exit_2(labeled, capsys, args, message):

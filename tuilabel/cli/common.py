@@ -25,7 +25,12 @@ TRACKERS = ("robust", "points", "thesis")
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """argparse with its errors in one line (no usage block), exit status 2."""
+    """argparse with its errors in one line (no usage block), exit status 2, and no
+    abbreviated options: ``--n 80`` is not quietly taken for ``--no-fb-check``."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str):  # type: ignore[override]
         message = " ".join(message.split())
