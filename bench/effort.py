@@ -2,7 +2,7 @@
 
     python bench/effort.py [--seconds 10] [--seeds 0 1 2] [--size 1280x720] [--tiny]
     python bench/effort.py --real [--walks ../shared/data/walks] [--seeds 0 1 2]
-                           [--tolerance 10 [15 ...]]
+                           [--tolerance 10 [15 ...]] [--lay N]
 
 Renders trail walks (``tuilabel.synth``) for several seeds, plain, with the thesis's
 troubles (curves, glare, motion blur, obstacles), and with a fork (two paths: the annotator
@@ -37,7 +37,10 @@ drift (default 10 px) that makes the annotator correct a frame; a larger one tra
 keyframes for IoU. Given several (``--tolerance 10 15 20 25``), each is run and summarised,
 then a table of the operating points (keyframes per 100 frames and mean IoU of both walks,
 per tracker and tolerance) ends with each tracker's fewest keyframes at a mean IoU of at
-least 0.90 (on both walks together, and on the worse walk).
+least 0.90 (on both walks together, and on the worse walk). ``--lay N`` (either mode): the
+annotator leaves at least N points on each keyframe's line, inserting ('m') in its longest
+segment (``Habits.lay_points``; the default 0 mends only what drifted, which can leave a
+line of three points; issue 9's person lays ten).
 """
 
 from __future__ import annotations
@@ -66,7 +69,7 @@ TROUBLES = {
 }
 
 
-def run(seconds: float, seeds: list[int], size: tuple[int, int]) -> list[dict]:
+def run(seconds: float, seeds: list[int], size: tuple[int, int], lay: int = 0) -> list[dict]:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for trouble, flags in TROUBLES.items():
@@ -77,18 +80,25 @@ def run(seconds: float, seeds: list[int], size: tuple[int, int]) -> list[dict]:
                 walk = TrailWalk(spec)
                 dense = walk.dense_paths() if spec.fork else walk.dense_truth()
                 with open_frames(files.video) as src:
-                    rows += label_with_each_tracker(src, truth, dense, trouble, seed)
+                    rows += label_with_each_tracker(src, truth, dense, trouble, seed, lay=lay)
     return rows
 
 
 def label_with_each_tracker(
-    src, truth, dense, trouble: str, seed: int, tolerance: float = Habits.tolerance_px
+    src,
+    truth,
+    dense,
+    trouble: str,
+    seed: int,
+    tolerance: float = Habits.tolerance_px,
+    lay: int = 0,
 ) -> list[dict]:
     """The simulated annotator labels ``src`` once per tracker configuration."""
     rows = []
     for name, cfg in CONFIGS.items():
         t = time.perf_counter()
-        ann = SimulatedAnnotator(Habits(seed=seed, tolerance_px=tolerance), cfg, dense)
+        habits = Habits(seed=seed, tolerance_px=tolerance, lay_points=lay)
+        ann = SimulatedAnnotator(habits, cfg, dense)
         labels, eff = ann.label(src, truth)
         q = compare_with_truth(labels, truth, src.info.size_wh, dense)
         rows.append(
@@ -138,7 +148,9 @@ def real_truth(name: str) -> tuple[Labels, dict[int, np.ndarray]]:
     return truth, {f: np.array(v) for f, v in rows.items()}
 
 
-def run_real(walks: Path, seeds: list[int], tolerance: float = Habits.tolerance_px) -> list[dict]:
+def run_real(
+    walks: Path, seeds: list[int], tolerance: float = Habits.tolerance_px, lay: int = 0
+) -> list[dict]:
     rows = []
     for name in WALKS:
         truth, dense = real_truth(name)
@@ -148,7 +160,7 @@ def run_real(walks: Path, seeds: list[int], tolerance: float = Habits.tolerance_
         with open_frames(walks / f"{name}.mp4") as video:
             src = FrameSpan(video, first, last)
             for seed in seeds:
-                rows += label_with_each_tracker(src, shifted, dense_s, name, seed, tolerance)
+                rows += label_with_each_tracker(src, shifted, dense_s, name, seed, tolerance, lay)
     return rows
 
 
@@ -252,6 +264,14 @@ def main() -> None:
         "fewer keyframes for a lower IoU; several: each run, then the operating points",
     )
     ap.add_argument(
+        "--lay",
+        type=int,
+        default=0,
+        metavar="N",
+        help="the annotator leaves at least N points on each keyframe's line (default 0: "
+        "mends only what drifted)",
+    )
+    ap.add_argument(
         "--walks", type=Path, default=Path(__file__).resolve().parents[2] / "shared/data/walks"
     )
     args = ap.parse_args()
@@ -260,7 +280,7 @@ def main() -> None:
         for tol in args.tolerance:
             if len(args.tolerance) > 1:
                 print(f"\nannotator's tolerance {tol:g} px")
-            by_tolerance[tol] = run_real(args.walks, args.seeds, tol)
+            by_tolerance[tol] = run_real(args.walks, args.seeds, tol, args.lay)
             summarise(by_tolerance[tol], target=5.0)  # issue 9: >= 5x fewer than the thesis
         if len(by_tolerance) > 1:
             operating_points(by_tolerance)
@@ -268,7 +288,7 @@ def main() -> None:
     size = tuple(int(v) for v in args.size.split("x"))
     if args.tiny:
         args.seconds, args.seeds, size = 1.0, [0], (320, 180)
-    summarise(run(args.seconds, args.seeds, size))
+    summarise(run(args.seconds, args.seeds, size, args.lay))
 
 
 if __name__ == "__main__":

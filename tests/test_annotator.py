@@ -120,6 +120,29 @@ def test_every_keyframe_replays_in_the_labeler_to_the_same_points(labeled_walk, 
     assert effort.keystrokes >= counted + effort.track_presses
 
 
+@pytest.mark.parametrize("lay", [0, 3, 6, 10])
+def test_a_person_who_lays_n_points_inserts_them_in_the_longest_segments(lay):
+    """A straight three-point line on a straight trail cuts no bend: mending only what
+    drifted leaves it as it is; a person who lays N points inserts ('m') in the longest
+    segment, one by one, each nudged onto the trail, until the line has N (at most ten)."""
+    from tuilabel.core.labels import Labels
+    from tuilabel.synth.annotator import Effort, _Keys
+
+    line = np.column_stack([np.full(50, 300.0), np.linspace(359, 100, 50)])  # x = 300
+    pts = np.array([[300.0, 359.0], [300.0, 300.0], [300.0, 100.0]])
+    ann = SimulatedAnnotator(Habits(seed=1, noise_px=0.0, lay_points=lay))
+    effort = Effort()
+    keys = _Keys(pts[-1], effort, (640, 360))
+    out, ids = ann._insert(pts, [0, 1, 2], line, Labels(), keys, effort)
+    want = max(3, lay)
+    assert len(out) == len(ids) == want and len(set(ids)) == want
+    assert keys.log.count("m") == want - 3
+    assert np.all(np.diff(out[:, 1]) < 0)  # still in order up the trail
+    np.testing.assert_allclose(out[:, 0], 300.0, atol=1.0)  # on the trail (to a pixel)
+    if lay == 6:  # 59 and 200 px segments: the long one is split, then its halves...
+        np.testing.assert_allclose(out[:, 1], [359, 300, 250, 200, 150, 100], atol=1.0)
+
+
 def test_labels_follow_the_truth(labeled_walk):
     ann, labels, effort, truth, dense = labeled_walk
     q = compare_with_truth(labels, truth, WALK.size_wh, dense)

@@ -57,6 +57,11 @@ class Habits:
     blend: bool = True  # backward blend on commit ('b')
     coverage_px: float = 60.0  # re-label when the path ends this far short of the trail's end
     min_points: int = 3  # correct a frame when fewer points are left
+    #: The fewest points they leave on a keyframe's line: where it has fewer, they insert
+    #: ('m') in its longest segment (0: only where a segment cuts a bend). The person of
+    #: issue 9 lays ten points on each keyframe; one who mends only what drifted leaves a
+    #: line of three that loses a point at the bottom within a few dozen frames.
+    lay_points: int = 0
 
 
 @dataclass
@@ -406,15 +411,19 @@ class SimulatedAnnotator:
         return pts, ids
 
     def _insert(self, pts, ids, line, labels: Labels, keys: _Keys, effort: Effort, path: int = 0):
-        """Where a segment cuts a bend (or too few points are left), tab to its first point,
-        insert one midway ('m') and nudge it onto the trail; worst segment first."""
+        """Where a segment cuts a bend, tab to its first point, insert one midway ('m') and
+        nudge it onto the trail, worst segment first; then, while the line has fewer points
+        than the habits' ``min_points`` and ``lay_points``, the same in its longest segment."""
         ids = list(ids)
         nxt = max(labels.next_point_id(path), max(ids, default=-1) + 1)
+        fewest = max(self.habits.min_points, min(self.habits.lay_points, self.cap))
         while 2 <= len(pts) < self.cap:
             err = _chord_errors(pts, line, per_segment=True)
             i = int(np.argmax(err))
-            if err[i] <= self.habits.tolerance_px / 2 and len(pts) >= self.habits.min_points:
-                break
+            if err[i] <= self.habits.tolerance_px / 2:
+                if len(pts) >= fewest:
+                    break
+                i = int(np.argmax(np.linalg.norm(np.diff(pts, axis=0), axis=1)))  # sparse
             keys.grab(i, pts)
             mid = keys.insert(i, pts)
             dest = keys.move(_clip(self._target(mid, line, keys.cell), keys.size_wh))
