@@ -35,6 +35,10 @@ ABOVE_POINTS = 40  # px over the highest label point that ground features may be
 #: (1e-4) passes a window on smooth paving with one slab joint in it, where LK slides along
 #: the joint.
 OWN_MIN_EIG = 3e-3
+#: LK window of the ground features on the half-resolution level (30 px of the frame): they
+#: are corners, picked for their texture, and a window of the label points' 21 would cost a
+#: third of the robust tracker's time for no better motion (bench/effort.py --real).
+FEATURE_WIN = 15
 PROBE_TEXTURE = 0.1  # of the row's 90th-percentile min-eigenvalue: a probe's spot is textured
 PROBE_GAP = 6.0  # px: the nearest a probe sits to its point
 
@@ -121,6 +125,7 @@ def ground_step(
         fb_check=False,
         max_level=max(0, config.max_level - 1),
         fb_threshold=config.fb_threshold / 2,
+        win_size=min(config.win_size, FEATURE_WIN),
     )
     h0, hv = feats / 2, None if fvel_ is None else fvel_ / 2
     fres = lk_track_fb(half_prev, half_next, h0, one_way, hv)
