@@ -44,26 +44,26 @@ def test_operating_points_pick_the_fewest_keyframes_that_keep_the_iou(capsys):
     is at 0.89: it is the pick for both walks' IoU, not for each walk's (there 10 px, 2.5)."""
     bench = _load_bench()
 
-    def row(walk, config, keyframes, iou):
-        return dict(trouble=walk, config=config, frames=100, keyframes=keyframes, mean_iou=iou)
-
+    # tolerance -> tracker -> (walk a keyframes, IoU, walk b keyframes, IoU), 100 frames each
+    table = {
+        10.0: {
+            "ours": (2, 0.95, 3, 0.93),
+            "points": (40, 0.92, 50, 0.90),
+            "thesis": (60, 0.91, 70, 0.87),
+        },
+        20.0: {
+            "ours": (1, 0.89, 2, 0.93),
+            "points": (30, 0.88, 30, 0.88),
+            "thesis": (50, 0.90, 50, 0.89),
+        },
+    }
     by_tol = {
-        10.0: [
-            row("a", "ours", 2, 0.95),
-            row("b", "ours", 3, 0.93),
-            row("a", "points", 40, 0.92),
-            row("b", "points", 50, 0.90),
-            row("a", "thesis", 60, 0.91),
-            row("b", "thesis", 70, 0.87),
-        ],
-        20.0: [
-            row("a", "ours", 1, 0.89),
-            row("b", "ours", 2, 0.93),
-            row("a", "points", 30, 0.88),
-            row("b", "points", 30, 0.88),
-            row("a", "thesis", 50, 0.90),
-            row("b", "thesis", 50, 0.89),
-        ],
+        tol: [
+            dict(trouble=w, config=c, frames=100, keyframes=k, mean_iou=q)
+            for c, (ka, qa, kb, qb) in per.items()
+            for w, k, q in (("a", ka, qa), ("b", kb, qb))
+        ]
+        for tol, per in table.items()
     }
     bench.operating_points(by_tol)
     out = capsys.readouterr().out
