@@ -36,8 +36,9 @@ ABOVE_POINTS = 40  # px over the highest label point that ground features may be
 #: the joint.
 OWN_MIN_EIG = 3e-3
 #: LK window of the ground features on the half-resolution level (30 px of the frame): they
-#: are corners, picked for their texture, and a window of the label points' 21 would cost a
-#: third of the robust tracker's time for no better motion (bench/effort.py --real).
+#: are corners, picked for their texture, and the label points' 21 cost a third of the
+#: robust tracker's time. On the real walks the effort figures held (bench/effort.py --real);
+#: on the synthetic troubles (blur) they moved within their seed-to-seed spread, a little up.
 FEATURE_WIN = 15
 PROBE_TEXTURE = 0.1  # of the row's 90th-percentile min-eigenvalue: a probe's spot is textured
 PROBE_GAP = 6.0  # px: the nearest a probe sits to its point
