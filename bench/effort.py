@@ -3,6 +3,7 @@
     python bench/effort.py [--seconds 10] [--seeds 0 1 2] [--size 1280x720] [--tiny]
     python bench/effort.py --real [--walks ../shared/data/walks] [--seeds 0 1 2]
                            [--tolerance 10 [15 ...]] [--lay N]
+    either with [--trackers thesis points ours] [--troubles plain troubles fork] [--rows CSV]
 
 Renders trail walks (``tuilabel.synth``) for several seeds, plain, with the thesis's
 troubles (curves, glare, motion blur, obstacles), and with a fork (two paths: the annotator
@@ -41,6 +42,11 @@ least 0.90 (on both walks together, and on the worse walk). ``--lay N`` (either 
 annotator leaves at least N points on each keyframe's line, inserting ('m') in its longest
 segment (``Habits.lay_points``; the default 0 mends only what drifted, which can leave a
 line of three points; issue 9's person lays ten).
+
+``--rows CSV`` writes every run as a row. The keyframe counts move with any small change
+to a tracker (deterministically, but chaotically, seed by seed), so two code states are
+compared on the same seeds, many of them, by ``bench/paired.py BEFORE.csv AFTER.csv``: the
+paired difference and its bootstrap confidence interval over the seeds.
 """
 
 from __future__ import annotations
@@ -69,10 +75,19 @@ TROUBLES = {
 }
 
 
-def run(seconds: float, seeds: list[int], size: tuple[int, int], lay: int = 0) -> list[dict]:
+def run(
+    seconds: float,
+    seeds: list[int],
+    size: tuple[int, int],
+    lay: int = 0,
+    configs: dict[str, TrackConfig] | None = None,
+    troubles: list[str] | None = None,
+) -> list[dict]:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for trouble, flags in TROUBLES.items():
+            if troubles is not None and trouble not in troubles:
+                continue
             for seed in seeds:
                 spec = WalkSpec(seconds=seconds, size_wh=size, seed=seed, **flags)
                 files = write_walk(spec, tmp, f"w{seed}-{trouble}")
@@ -80,7 +95,9 @@ def run(seconds: float, seeds: list[int], size: tuple[int, int], lay: int = 0) -
                 walk = TrailWalk(spec)
                 dense = walk.dense_paths() if spec.fork else walk.dense_truth()
                 with open_frames(files.video) as src:
-                    rows += label_with_each_tracker(src, truth, dense, trouble, seed, lay=lay)
+                    rows += label_with_each_tracker(
+                        src, truth, dense, trouble, seed, lay=lay, configs=configs
+                    )
     return rows
 
 
@@ -92,10 +109,12 @@ def label_with_each_tracker(
     seed: int,
     tolerance: float = Habits.tolerance_px,
     lay: int = 0,
+    configs: dict[str, TrackConfig] | None = None,
 ) -> list[dict]:
-    """The simulated annotator labels ``src`` once per tracker configuration."""
+    """The simulated annotator labels ``src`` once per tracker configuration (default: all
+    of :data:`CONFIGS`)."""
     rows = []
-    for name, cfg in CONFIGS.items():
+    for name, cfg in (CONFIGS if configs is None else configs).items():
         t = time.perf_counter()
         habits = Habits(seed=seed, tolerance_px=tolerance, lay_points=lay)
         ann = SimulatedAnnotator(habits, cfg, dense)
@@ -106,6 +125,8 @@ def label_with_each_tracker(
                 trouble=trouble,
                 seed=seed,
                 config=name,
+                tolerance=tolerance,
+                lay=lay,
                 frames=eff.frames,
                 keyframes=eff.keyframes,
                 moved=eff.points_moved,
@@ -149,7 +170,11 @@ def real_truth(name: str) -> tuple[Labels, dict[int, np.ndarray]]:
 
 
 def run_real(
-    walks: Path, seeds: list[int], tolerance: float = Habits.tolerance_px, lay: int = 0
+    walks: Path,
+    seeds: list[int],
+    tolerance: float = Habits.tolerance_px,
+    lay: int = 0,
+    configs: dict[str, TrackConfig] | None = None,
 ) -> list[dict]:
     rows = []
     for name in WALKS:
@@ -160,7 +185,9 @@ def run_real(
         with open_frames(walks / f"{name}.mp4") as video:
             src = FrameSpan(video, first, last)
             for seed in seeds:
-                rows += label_with_each_tracker(src, shifted, dense_s, name, seed, tolerance, lay)
+                rows += label_with_each_tracker(
+                    src, shifted, dense_s, name, seed, tolerance, lay, configs
+                )
     return rows
 
 
@@ -170,9 +197,10 @@ def summarise(rows: list[dict], target: float = 2.0) -> None:
         f"{'keys/frame':>10s} {'mean err':>8s} {'p95 err':>7s} {'IoU':>6s} {'IoU p5':>6s}"
     )
     groups = list(dict.fromkeys(r["trouble"] for r in rows))
+    names = list(dict.fromkeys(r["config"] for r in rows))
     for trouble in groups + (["both"] if len(groups) == 2 and "plain" not in groups else []):
         per = {}
-        for name in CONFIGS:
+        for name in names:
             sel = [
                 r
                 for r in rows
@@ -191,6 +219,8 @@ def summarise(rows: list[dict], target: float = 2.0) -> None:
                 f"{sum(r['mean_iou'] for r in sel) / len(sel):6.3f} "
                 f"{sum(r['p5_iou'] for r in sel) / len(sel):6.3f}"
             )
+        if "ours" not in per:
+            continue
         sel = [
             r
             for r in rows
@@ -206,11 +236,16 @@ def summarise(rows: list[dict], target: float = 2.0) -> None:
             f"{trouble:9s} ours' keys per 100 frames: "
             + ", ".join(f"{k} {100 * v / frames:.1f}" for k, v in sorted(kinds.items()))
         )
-        print(
-            f"{trouble:9s} keyframes thesis / ours = {per['thesis'] / max(per['ours'], 1e-9):.2f} "
-            f"(target >= {target:g}); "
-            f"thesis / points = {per['thesis'] / max(per['points'], 1e-9):.2f}"
-        )
+        if "thesis" in per:
+            print(
+                f"{trouble:9s} keyframes thesis / ours = "
+                f"{per['thesis'] / max(per['ours'], 1e-9):.2f} (target >= {target:g})"
+                + (
+                    f"; thesis / points = {per['thesis'] / max(per['points'], 1e-9):.2f}"
+                    if "points" in per
+                    else ""
+                )
+            )
 
 
 IOU_FLOOR = 0.90  # the mean IoU with the truth polygons an operating point must keep
@@ -224,8 +259,9 @@ def operating_points(by_tolerance: dict[float, list[dict]]) -> None:
         f"{'keyframes/100':>13s} {'IoU':>6s} {'worse walk IoU':>14s}"
     )
     best: dict[str, dict[str, tuple[float, float, float]]] = {}
+    names = list(dict.fromkeys(r["config"] for rows in by_tolerance.values() for r in rows))
     for tol, rows in by_tolerance.items():
-        for name in CONFIGS:
+        for name in names:
             sel = [r for r in rows if r["config"] == name]
             kf = 100 * sum(r["keyframes"] for r in sel) / sum(r["frames"] for r in sel)
             iou = sum(r["mean_iou"] for r in sel) / len(sel)
@@ -236,7 +272,7 @@ def operating_points(by_tolerance: dict[float, list[dict]]) -> None:
                 if q >= IOU_FLOOR and kf < best.setdefault(key, {}).get(name, (np.inf,))[0]:
                     best[key][name] = (kf, tol, q)
     for key, label in (("both", "both walks' mean IoU"), ("worse", "each walk's mean IoU")):
-        for name in CONFIGS:
+        for name in names:
             got = best.get(key, {}).get(name)
             print(
                 f"fewest keyframes at {label} >= {IOU_FLOOR:.2f}, {name:7s}: "
@@ -246,6 +282,39 @@ def operating_points(by_tolerance: dict[float, list[dict]]) -> None:
                     else "none of these tolerances"
                 )
             )
+
+
+#: The columns of ``--rows``: what identifies a run, then its figures.
+ROW_COLUMNS = (
+    "trouble",
+    "seed",
+    "config",
+    "tolerance",
+    "lay",
+    "frames",
+    "keyframes",
+    "moved",
+    "keys",
+    "mean_error_px",
+    "p95_error_px",
+    "mean_iou",
+    "p5_iou",
+)
+
+
+def write_rows(path: Path, rows: list[dict]) -> None:
+    """The runs as CSV (``ROW_COLUMNS``), written whole to a temporary file, then renamed."""
+    import csv
+    import os
+
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", newline="") as fh:
+        out = csv.DictWriter(fh, ROW_COLUMNS, extrasaction="ignore")
+        out.writeheader()
+        out.writerows(rows)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
 
 
 def main() -> None:
@@ -274,21 +343,41 @@ def main() -> None:
     ap.add_argument(
         "--walks", type=Path, default=Path(__file__).resolve().parents[2] / "shared/data/walks"
     )
+    for option, names, what in (
+        ("--trackers", CONFIGS, "the tracker configurations to run"),
+        ("--troubles", TROUBLES, "the synthetic walks to render"),
+    ):
+        ap.add_argument(
+            option, nargs="+", choices=list(names), default=list(names), help=f"{what} (all)"
+        )
+    ap.add_argument(
+        "--rows",
+        type=Path,
+        metavar="CSV",
+        help="also write every run (walk, seed, tracker, tolerance) as a row of this CSV, "
+        "for bench/paired.py",
+    )
     args = ap.parse_args()
+    configs = {name: cfg for name, cfg in CONFIGS.items() if name in args.trackers}
     if args.real:
         by_tolerance = {}
         for tol in args.tolerance:
             if len(args.tolerance) > 1:
                 print(f"\nannotator's tolerance {tol:g} px")
-            by_tolerance[tol] = run_real(args.walks, args.seeds, tol, args.lay)
+            by_tolerance[tol] = run_real(args.walks, args.seeds, tol, args.lay, configs)
             summarise(by_tolerance[tol], target=5.0)  # issue 9: >= 5x fewer than the thesis
         if len(by_tolerance) > 1:
             operating_points(by_tolerance)
-        return
-    size = tuple(int(v) for v in args.size.split("x"))
-    if args.tiny:
-        args.seconds, args.seeds, size = 1.0, [0], (320, 180)
-    summarise(run(args.seconds, args.seeds, size, args.lay))
+        rows = [r for tol_rows in by_tolerance.values() for r in tol_rows]
+    else:
+        size = tuple(int(v) for v in args.size.split("x"))
+        if args.tiny:
+            args.seconds, args.seeds, size = 1.0, [0], (320, 180)
+        rows = run(args.seconds, args.seeds, size, args.lay, configs, args.troubles)
+        summarise(rows)
+    if args.rows is not None:
+        write_rows(args.rows, rows)
+        print(f"wrote {len(rows)} rows to {args.rows}")
 
 
 if __name__ == "__main__":
