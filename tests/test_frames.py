@@ -8,7 +8,7 @@ import pytest
 from conftest import noise_frames, shared, write_video
 
 from tuilabel.core.errors import FrameDecodeError, FrameSourceError
-from tuilabel.core.frames import FrameCache, ReadAhead, VideoFrames, open_frames
+from tuilabel.core.frames import ArrayFrames, FrameCache, ReadAhead, VideoFrames, open_frames
 
 
 def test_video_info(noise_video):
@@ -193,7 +193,7 @@ def test_read_ahead_gives_the_frames_asked_for_whatever_was_announced(noise_vide
         for idx, then in calls:
             np.testing.assert_array_equal(ahead.gray(idx, then), want[idx])
         np.testing.assert_array_equal(ahead.gray(39, 40), want[39])  # 40: past the end
-        assert ahead._pending is None
+        assert not ahead._pending
     assert ahead._pool is None
 
 
@@ -238,3 +238,38 @@ def test_one_source_read_from_several_threads_gives_each_its_frame(noise_video):
     for t in threads:
         t.join()
     assert bad == []
+
+
+class _Counting(ArrayFrames):
+    """Frames in memory that note which ones were decoded, in order."""
+
+    def __init__(self, n: int) -> None:
+        super().__init__([np.full((8, 8, 3), i, np.uint8) for i in range(n)])
+        self.decoded: list[int] = []
+
+    def gray(self, idx: int) -> np.ndarray:
+        self.decoded.append(idx)
+        return super().gray(idx)
+
+
+def test_read_ahead_decodes_two_frames_ahead_but_none_past_the_last():
+    """A tracker reading frames 3..8 (its last) decodes each once, 8 included, nothing
+    beyond; backwards alike; a jump is read ahead only where it lands."""
+    src = _Counting(20)
+    with ReadAhead(src, depth=2, last=8) as ahead:
+        for f in range(3, 9):
+            assert int(ahead.gray(f, f + 1 if f < 8 else None)[0, 0]) == f
+            if f < 8:
+                assert set(ahead._pending) <= {f + 1, f + 2}
+    assert sorted(src.decoded) == list(range(3, 9))
+    src = _Counting(20)
+    with ReadAhead(src, depth=2, last=2) as ahead:
+        for f in range(6, 1, -1):
+            assert int(ahead.gray(f, f - 1 if f > 2 else None)[0, 0]) == f
+    assert sorted(src.decoded) == list(range(2, 7))
+    src = _Counting(30)
+    with ReadAhead(src, depth=2) as ahead:
+        ahead.gray(3, 20)
+        assert list(ahead._pending) == [20]
+        assert int(ahead.gray(20, None)[0, 0]) == 20
+    assert sorted(src.decoded) == [3, 20]

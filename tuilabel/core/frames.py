@@ -145,18 +145,25 @@ class FrameSource:
 
 class ReadAhead:
     """Grayscale frames for a reader that goes through them in order (a tracker): while the
-    reader works on one frame, the next one it announced is decoded on a worker thread
+    reader works on one frame, the next ones it will want are decoded on a worker thread
     (OpenCV's decoder releases the GIL), so decoding and tracking overlap on two cores.
 
     ``gray(idx, then)`` returns frame ``idx`` (raising what :meth:`FrameSource.gray` raises)
-    and starts decoding ``then`` (None: nothing more is wanted). Use it as a context manager:
-    leaving it waits for a decode still under way.
+    and starts decoding ``then`` (None: nothing more is wanted) and, when ``then`` is the
+    next frame either way, the ``depth - 1`` frames after it in that direction, but none
+    past ``last`` (the last frame the reader will want, when it knows). Two frames ahead
+    keep the decoder busy while the reader takes one frame and asks for the next, a gap
+    that one frame ahead leaves idle (bench/track.py: 0.69-0.73 -> 0.74-0.78 of decode-only
+    for the point tracker, in one run on this machine's two cores). Use it as a context
+    manager: leaving it waits for decodes still under way.
     """
 
-    def __init__(self, source: FrameSource) -> None:
+    def __init__(self, source: FrameSource, depth: int = 2, last: int | None = None) -> None:
         self.source = source
+        self.depth = max(1, int(depth))
+        self.last = last
         self._pool: ThreadPoolExecutor | None = None
-        self._pending: tuple[int, Future[np.ndarray]] | None = None
+        self._pending: OrderedDict[int, Future[np.ndarray]] = OrderedDict()
 
     def __enter__(self) -> ReadAhead:
         return self
@@ -164,24 +171,40 @@ class ReadAhead:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+    def _wanted(self, idx: int, then: int | None) -> list[int]:
+        if then is None:
+            return []
+        step = then - idx
+        count = self.depth if abs(step) == 1 else 1
+        out = []
+        for k in range(count):
+            f = then + k * step
+            if not 0 <= f < self.source.info.frame_count:
+                break
+            if self.last is not None and k > 0 and (f - self.last) * step > 0:
+                break
+            out.append(f)
+        return out
+
     def gray(self, idx: int, then: int | None = None) -> np.ndarray:
-        pending, self._pending = self._pending, None
-        if pending is not None and pending[0] == idx:
-            frame = pending[1].result()
-        else:
-            if pending is not None:
-                pending[1].cancel() or pending[1].exception()  # let it finish, ignore it
-            frame = self.source.gray(idx)
-        if then is not None and 0 <= then < self.source.info.frame_count:
-            if self._pool is None:
-                self._pool = ThreadPoolExecutor(1, thread_name_prefix="tuilabel-read-ahead")
-            self._pending = (then, self._pool.submit(self.source.gray, then))
+        mine = self._pending.pop(idx, None)
+        wanted = self._wanted(idx, then)
+        for f in [f for f in self._pending if f not in wanted]:
+            fut = self._pending.pop(f)
+            fut.cancel() or fut.exception()  # let it finish, ignore it
+        frame = mine.result() if mine is not None else self.source.gray(idx)
+        if wanted and self._pool is None:
+            self._pool = ThreadPoolExecutor(1, thread_name_prefix="tuilabel-read-ahead")
+        for f in wanted:
+            if f not in self._pending:
+                self._pending[f] = self._pool.submit(self.source.gray, f)
         return frame
 
     def close(self) -> None:
-        pending, self._pending = self._pending, None
-        if pending is not None and not pending[1].cancel():
-            pending[1].exception()  # wait: the decoder is the source's, in use until then
+        pending, self._pending = self._pending, OrderedDict()
+        for fut in pending.values():
+            if not fut.cancel():
+                fut.exception()  # wait: the decoder is the source's, in use until then
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None

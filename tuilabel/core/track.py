@@ -355,7 +355,8 @@ def propagate(
     ground: GroundState | None = None  # the ground features (method "ground")
     widths = [p.width for p in label.paths]
     total = max(0, int(n_frames))
-    frames = ReadAhead(source)  # decodes frame f + 1 while frame f is tracked
+    # Decodes frames f + 1 and f + 2 while frame f is tracked (none past the run's last).
+    frames = ReadAhead(source, last=start + direction * total)
     try:
         try:
             then = start + direction if total else None
