@@ -153,9 +153,9 @@ class ReadAhead:
     next frame either way, the ``depth - 1`` frames after it in that direction, but none
     past ``last`` (the last frame the reader will want, when it knows). Two frames ahead
     keep the decoder busy while the reader takes one frame and asks for the next, a gap
-    that one frame ahead leaves idle (bench/track.py: 0.69-0.73 -> 0.74-0.78 of decode-only
-    for the point tracker, in one run on this machine's two cores). Use it as a context
-    manager: leaving it waits for decodes still under way.
+    that one frame ahead leaves idle (the point tracker on bench/track.py's clips, one
+    process alternating the two: 0.69-0.74 -> 0.74-0.79 of decode-only on two cores). Use it
+    as a context manager: leaving it waits for decodes still under way.
     """
 
     def __init__(self, source: FrameSource, depth: int = 2, last: int | None = None) -> None:
