@@ -267,6 +267,20 @@ def test_motion_guess_changes_where_lk_starts_not_its_answer(photo, monkeypatch)
         assert np.median(np.linalg.norm(a - truth, axis=1)) < 0.3, k
 
 
+def test_a_point_tracked_right_under_a_jolt_is_not_called_lost(photo):
+    """A camera jolting 10 px up and down every 10 frames: the way back starts as far from
+    home as the forward guess missed (3.7 px at frame 3), where one pyramid level stopped
+    partway (4.5 px) and the run stopped with fb_error on a point tracked right. The ladder
+    settles it: all 39 frames tracked, on the truth."""
+    clip, dy = _jolting(photo, n=40, amp=10.0, period=10.0)
+    start = _line(n=8)
+    run = propagate(clip, 0, start, 39, CFG)
+    assert run.stop is None, run.stop
+    for k in (3, 20, 39):
+        truth = start.paths[0].xy + [0.3 * k, dy[k]]
+        assert np.linalg.norm(run.frames[k].paths[0].xy - truth, axis=1).max() < 0.3, k
+
+
 def test_progress_and_cancel(texture):
     seen = []
     calls = {"n": 0}

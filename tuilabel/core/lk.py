@@ -478,6 +478,12 @@ def lk_track_fb(
             pyr_next, pyr_prev, nxt, config, guess, 0, reuse=(fwd_next, fwd_prev)
         )
         redo = stale | ~ok_back | (np.linalg.norm(back - guess, axis=1) > _doubt_radius(config, 0))
+        # A point that fails the check on that one-level solve gets the whole ladder before
+        # it is called lost: started as far from home as the forward guess missed, one
+        # level can stop partway on a point tracked right (a jolting camera). A point
+        # really lost (occluded, a cut) fails again; the rest pay nothing.
+        fb = np.linalg.norm(back - pts, axis=1)
+        redo |= ~ok_back | (fb > config.fb_threshold)
         if redo.any():
             again, ok_again, _, _ = lk_track_predicted(
                 pyr_next, pyr_prev, nxt[redo], config, back_v[redo]
