@@ -18,7 +18,7 @@ from tuilabel.core.labels import (
     unreadable_rows,
     write_labels,
 )
-from tuilabel.core.lk import MotionGuess, TrackConfig
+from tuilabel.core.lk import TrackConfig
 from tuilabel.core.track import (
     BY_ARC,
     BY_ID,
@@ -219,52 +219,6 @@ def _jolting(photo, n=24, amp=12.0, period=18.0):
         moved = cv2.warpAffine(photo, m, (w, h), flags=cv2.INTER_CUBIC)
         frames.append(np.ascontiguousarray(moved[y0 : y0 + 480, x0 : x0 + 640]))
     return ArrayFrames(frames), dy
-
-
-def test_motion_guess_follows_acceleration_only_where_it_predicts_better():
-    """Worked by hand: displacements growing by (0.5, -0.25) a step are guessed exactly once
-    acceleration has shown itself better; a steady drift with jitter keeps its velocity."""
-    g = MotionGuess()
-    steps = [np.array([[1.0 + 0.5 * t, 2.0 - 0.25 * t]] * 3) for t in range(8)]
-    for t in range(1, 7):
-        g.update(steps[t + 1], steps[t], steps[t - 1])
-    np.testing.assert_allclose(g.guess(steps[7], steps[6]), steps[7] + (steps[7] - steps[6]))
-    assert g.guess(steps[7], None) is steps[7]  # nothing to difference: the velocity
-    g = MotionGuess()
-    jitter = [np.array([[3.0 + 0.3 * (-1) ** t, 0.0]] * 3) for t in range(8)]
-    for t in range(1, 7):
-        g.update(jitter[t + 1], jitter[t], jitter[t - 1])
-    assert g.guess(jitter[7], jitter[6]) is jitter[7]
-
-
-def test_motion_guess_changes_where_lk_starts_not_its_answer(photo, monkeypatch):
-    """On a camera jolting up and down, the point tracker guesses by acceleration (it spends
-    fewer pyramid levels), and lands where velocity alone would have led it, on the truth."""
-    clip, dy = _jolting(photo)
-    start = _line(n=8)
-    used = []
-
-    class Spy(MotionGuess):
-        def guess(self, last, before):
-            out = super().guess(last, before)
-            used.append(out is not last)
-            return out
-
-    class VelocityOnly(MotionGuess):
-        def _accelerating(self):
-            return False
-
-    runs = {}
-    for name, cls in (("guess", Spy), ("velocity", VelocityOnly)):
-        monkeypatch.setattr(track_mod, "MotionGuess", cls)
-        runs[name] = propagate(clip, 0, start, 20, CFG)
-        assert runs[name].stop is None
-    assert sum(used) >= 10  # acceleration took over after a few steps
-    for k in (5, 12, 20):
-        a, b = (runs[n].frames[k].paths[0].xy for n in ("guess", "velocity"))
-        assert np.abs(a - b).max() < 0.05, k
-        truth = start.paths[0].xy + [0.3 * k, dy[k]]
-        assert np.median(np.linalg.norm(a - truth, axis=1)) < 0.3, k
 
 
 def test_a_point_tracked_right_under_a_jolt_is_not_called_lost(photo):

@@ -326,55 +326,6 @@ class LKResult:
     next_patches: Patches  # the next frame's patches around the points (for the next step)
 
 
-class MotionGuess:
-    """Where a run's points go next, for the LK start of the next step: their last
-    displacement again (constant velocity), or, once it has predicted clearly better over
-    the last steps, that displacement plus its last change (constant acceleration).
-
-    Handheld walking footage moves smoothly: constant velocity leaves a fraction of a pixel
-    (median 0.16-0.36 px on the real walks) and acceleration only adds the jitter back (0.27-0.51
-    px). A camera that jolts periodically (a runner, a bike on gravel) is the other way round
-    (bench/track.py's hard clip: 5.1 px against 2.1). Each guess is only where LK starts: a
-    doubtful answer climbs the pyramid as ever, so the choice changes the cost, not the
-    answer."""
-
-    #: Weight of the newest step in the two running mean errors.
-    RATE = 0.25
-    #: Acceleration is used while its mean error is below this share of the velocity's.
-    MARGIN = 0.7
-
-    def __init__(self) -> None:
-        self.velocity_error: float | None = None
-        self.acceleration_error: float | None = None
-
-    def guess(self, last: np.ndarray | None, before: np.ndarray | None) -> np.ndarray | None:
-        """The next displacement of each point, given the ``last`` step's and the one
-        ``before`` it (None where unknown; both for the same points)."""
-        if last is None or before is None or not self._accelerating():
-            return last
-        return 2.0 * last - before
-
-    def _accelerating(self) -> bool:
-        v, a = self.velocity_error, self.acceleration_error
-        return v is not None and a is not None and a < self.MARGIN * v
-
-    def update(self, moved: np.ndarray, last: np.ndarray | None, before: np.ndarray | None):
-        """Score both guesses against the displacement the step found (``moved``)."""
-        if last is None or len(moved) == 0:
-            return
-        # Mean absolute error per coordinate: the points move together, and this is the
-        # cheapest score that ranks the two guesses (it runs every frame).
-        miss = moved - last
-        self.velocity_error = self._mean(self.velocity_error, float(np.abs(miss).mean()))
-        if before is not None:
-            miss -= last - before
-            err = float(np.abs(miss).mean())
-            self.acceleration_error = self._mean(self.acceleration_error, err)
-
-    def _mean(self, old: float | None, new: float) -> float:
-        return new if old is None else old + self.RATE * (new - old)
-
-
 def _doubt_radius(config: TrackConfig, levels: int) -> float:
     """How far from its prediction a point solved on ``levels`` levels may end up."""
     if levels == 0:

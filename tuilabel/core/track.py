@@ -29,7 +29,7 @@ from .geometry import (
 )
 from .ground import GroundState, ground_step
 from .labels import MAX_POINTS, FrameLabel, Labels, PathLabel, inside_frame
-from .lk import MotionGuess, Patches, Pyramid, TrackConfig, lk_track_fb
+from .lk import Patches, Pyramid, TrackConfig, lk_track_fb
 
 __all__ = ["TrackConfig", "TrackGeometry", "propagate", "backward_blend", "blend_tracks"]
 
@@ -352,8 +352,6 @@ def propagate(
     last_vel: np.ndarray | None = None
     carried: Patches | None = None
     last_pred_err = np.inf  # the worst prediction error of the last step
-    before_vel: np.ndarray | None = None  # the displacement of the step before (last_keys)
-    motion = MotionGuess()
     ground: GroundState | None = None  # the ground features (method "ground")
     widths = [p.width for p in label.paths]
     total = max(0, int(n_frames))
@@ -390,9 +388,8 @@ def propagate(
             keys = tuple((p_idx, pid) for p_idx, (_, ids) in enumerate(paths) for pid in ids)
             if keys != last_keys:  # points were dropped (or this is the first step): realign
                 vel, reuse = _realign(keys, last_keys, last_vel, velocity, carried)
-                before = None
             else:
-                vel, reuse, before = last_vel, carried, before_vel
+                vel, reuse = last_vel, carried
             if config.method == "ground":
                 gs = ground_step(prev_pyr, next_pyr, all_xy, vel, ground, config, geom.horizon)
                 ground = gs.state
@@ -434,10 +431,8 @@ def propagate(
                 lk = None
             else:
                 fast = vel is not None and last_pred_err < config.fast_error
-                guess = motion.guess(vel, before)
-                lk = lk_track_fb(prev_pyr, next_pyr, all_xy, config, guess, reuse, fast)
+                lk = lk_track_fb(prev_pyr, next_pyr, all_xy, config, vel, reuse, fast)
                 nxt, ok, fb = lk.next_xy, lk.ok, lk.fb_error
-                motion.update(nxt - all_xy, vel, before)
             new_paths = []
             at = 0
             ended: list[StopEvent] = []  # paths that end at this frame
@@ -515,7 +510,7 @@ def propagate(
                 break
             run.path_stops.extend(ended)
             paths = new_paths
-            last_keys, last_vel, before_vel, velocity = keys, nxt - all_xy, vel, None
+            last_keys, last_vel, velocity = keys, nxt - all_xy, None
             carried = lk.next_patches if lk is not None else None
             last_pred_err = (
                 float(lk.pred_error.max())
