@@ -433,8 +433,7 @@ def lk_track_fb(
         # it is called lost: started as far from home as the forward guess missed, one
         # level can stop partway on a point tracked right (a jolting camera). A point
         # really lost (occluded, a cut) fails again; the rest pay nothing.
-        fb = np.linalg.norm(back - pts, axis=1)
-        redo |= ~ok_back | (fb > config.fb_threshold)
+        redo |= np.linalg.norm(back - pts, axis=1) > config.fb_threshold
         if redo.any():
             again, ok_again, _, _ = lk_track_predicted(
                 pyr_next, pyr_prev, nxt[redo], config, back_v[redo]
