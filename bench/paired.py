@@ -54,24 +54,17 @@ def read_rows(path: Path) -> dict[tuple[str, ...], dict[str, float]]:
             key = tuple(row[c] for c in KEY)
             if key in runs:
                 raise RowsError(f"{path}: line {line}: a second run of {', '.join(key)}")
-            try:
-                runs[key] = {c: float(row[c]) for c in FIGURES}
-            except (TypeError, ValueError):
-                bad = next(c for c in FIGURES if not _is_number(row[c]))
-                raise RowsError(
-                    f"{path}: line {line}: {bad} = {row[bad]!r}, expected a number"
-                ) from None
+            runs[key] = {}
+            for c in FIGURES:
+                try:
+                    runs[key][c] = float(row[c])
+                except (TypeError, ValueError):
+                    raise RowsError(
+                        f"{path}: line {line}: {c} = {row[c]!r}, expected a number"
+                    ) from None
             if runs[key]["frames"] <= 0:
                 raise RowsError(f"{path}: line {line}: frames = {row['frames']}, expected > 0")
     return runs
-
-
-def _is_number(text: str | None) -> bool:
-    try:
-        float(text)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        return False
-    return True
 
 
 @dataclass(frozen=True)
