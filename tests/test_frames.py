@@ -94,6 +94,58 @@ def test_lru_evicts_least_recently_used():
     assert 0 in c and 1 not in c and 2 in c and 3 in c
 
 
+def _address(a: np.ndarray) -> int:
+    return a.__array_interface__["data"][0]
+
+
+def test_an_evicted_frame_nobody_holds_is_given_back_to_decode_into():
+    c = FrameCache(max_bytes=2 * 8)
+    c.put(0, np.full(8, 7, np.uint8))
+    first = _address(c.get(0))
+    c.put(1, np.zeros(8, np.uint8))
+    c.put(2, np.zeros(8, np.uint8))  # evicts frame 0, which nothing else holds
+    assert c.take_spare((4,), np.dtype(np.uint8)) is None  # another shape is no use
+    spare = c.take_spare((8,), np.dtype(np.uint8))
+    assert spare is not None and _address(spare) == first and spare.flags.writeable
+    assert c.take_spare((8,), np.dtype(np.uint8)) is None  # given once
+
+
+def test_an_evicted_frame_someone_holds_is_never_given_back():
+    c = FrameCache(max_bytes=8)
+    held = np.zeros(8, np.uint8)
+    c.put(0, held)
+    c.put(1, np.zeros(8, np.uint8))  # evicts the frame a caller holds
+    c.put(2, np.ones(16, np.uint8)[:8].copy())
+    base = np.zeros(8, np.uint8)
+    view = base[2:]
+    c.put(3, base)
+    del base  # only the view keeps it now
+    c.put(4, np.zeros(8, np.uint8))
+    assert view.base is not None
+    spare = c.take_spare((8,), np.dtype(np.uint8))
+    while spare is not None:
+        assert _address(spare) not in (_address(held), _address(view.base))
+        spare = c.take_spare((8,), np.dtype(np.uint8))
+
+
+def test_frames_held_by_a_reader_survive_the_decoder_reusing_evicted_frames(noise_video):
+    """Frames decoded into evicted ones are right, and a frame (or a view of one) a reader
+    still holds after the cache let it go is never written over."""
+    reference = VideoFrames(noise_video, cache_bytes=0)
+    truth = [reference.read(i).copy() for i in range(len(reference))]
+    src = VideoFrames(noise_video, cache_bytes=2 * 320 * 240 * 3)
+    held = src.read(0)
+    corner = src.read(1)[:10, :10]
+    for i in range(2, len(src)):
+        assert np.array_equal(src.read(i), truth[i]), i
+    with ReadAhead(src) as ahead:  # evicted and decoded on the read-ahead thread as well
+        for i in range(len(src)):
+            ahead.gray(i, i + 1 if i + 1 < len(src) else None)
+    assert np.array_equal(held, truth[0])
+    assert np.array_equal(corner, truth[1][:10, :10])
+    assert not held.flags.writeable
+
+
 def test_image_folder_in_name_order(tmp_path):
     frames = noise_frames(5, size_wh=(64, 48))
     for i, f in enumerate(frames):

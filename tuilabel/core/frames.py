@@ -8,6 +8,7 @@ and memory stays bounded however long the video is.
 from __future__ import annotations
 
 import os
+import sys
 import threading
 from collections import OrderedDict
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -52,12 +53,32 @@ class VideoInfo:
         return self.size_wh[1]
 
 
-class FrameCache:
-    """An LRU cache of frames keyed by index, bounded by the bytes it holds."""
+def _sole_reference_count() -> int:
+    """What ``sys.getrefcount`` says of an array held by one local name only (the count
+    :meth:`FrameCache.put` sees for an evicted frame nobody else holds)."""
+    probe = np.empty(0)
+    return sys.getrefcount(probe)
 
-    def __init__(self, max_bytes: int = DEFAULT_CACHE_BYTES) -> None:
+
+_SOLE = _sole_reference_count() if hasattr(sys, "getrefcount") else None
+
+
+class FrameCache:
+    """An LRU cache of frames keyed by index, bounded by the bytes it holds.
+
+    A frame it evicts that nothing else refers to any more (no caller, no view of it) is
+    kept as a spare, at most ``spares`` of them, for the decoder to write the next frame
+    into (:meth:`take_spare`). Fresh memory for every frame costs page faults: 1280x720
+    frames decoded on the read-ahead thread and kept here took 85-140 faults each, 14 with
+    spares, and 0.2-0.3 ms less CPU a frame (bench/track.py's hard clip, one process, the
+    two alternating). A spare is not counted in ``max_bytes``.
+    """
+
+    def __init__(self, max_bytes: int = DEFAULT_CACHE_BYTES, spares: int = 2) -> None:
         self.max_bytes = int(max_bytes)
+        self.max_spares = int(spares)
         self._frames: OrderedDict[int, np.ndarray] = OrderedDict()
+        self._spares: list[np.ndarray] = []
         self.nbytes = 0
 
     def get(self, idx: int) -> np.ndarray | None:
@@ -72,11 +93,31 @@ class FrameCache:
         old = self._frames.pop(idx, None)
         if old is not None:
             self.nbytes -= old.nbytes
+        del old
         self._frames[idx] = frame
         self.nbytes += frame.nbytes
         while self.nbytes > self.max_bytes:
             _, evicted = self._frames.popitem(last=False)
             self.nbytes -= evicted.nbytes
+            # Only this name refers to it: no reader can see it change. (A caller still
+            # holding it, or a view of it, counts; such a frame is left to them.)
+            if (
+                _SOLE is not None
+                and len(self._spares) < self.max_spares
+                and evicted.flags.owndata
+                and sys.getrefcount(evicted) == _SOLE
+            ):
+                self._spares.append(evicted)
+            del evicted
+
+    def take_spare(self, shape: tuple[int, ...], dtype: np.dtype) -> np.ndarray | None:
+        """A writable evicted frame of this shape and type that nobody else holds, or None."""
+        for i, spare in enumerate(self._spares):
+            if spare.shape == shape and spare.dtype == dtype:
+                del self._spares[i]
+                spare.setflags(write=True)
+                return spare
+        return None
 
     def __contains__(self, idx: int) -> bool:
         return idx in self._frames
@@ -86,6 +127,7 @@ class FrameCache:
 
     def clear(self) -> None:
         self._frames.clear()
+        self._spares.clear()
         self.nbytes = 0
 
 
@@ -254,7 +296,8 @@ class VideoFrames(FrameSource):
             if not self._cap.grab():
                 return self._fail(idx, f"stream ended while skipping to it at frame {self._next}")
             self._next += 1
-        ok, frame = self._cap.read()
+        w, h = self.info.size_wh
+        ok, frame = self._cap.read(self.cache.take_spare((h, w, 3), np.dtype(np.uint8)))
         if not ok or frame is None:
             return self._fail(idx, "no data: the file may be truncated or corrupt")
         self._next = idx + 1
