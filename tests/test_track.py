@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import csv
+from pathlib import Path
+
 import cv2
 import numpy as np
 import pytest
-from conftest import known_motion_frames, known_positions, noise_frames, trail_photo
+from conftest import known_motion_frames, known_positions, noise_frames, shared, trail_photo
 
 import tuilabel.core.track as track_mod
 from tuilabel.core.errors import FrameDecodeError, TrackingError
-from tuilabel.core.frames import ArrayFrames
+from tuilabel.core.frames import ArrayFrames, open_frames
 from tuilabel.core.labels import (
     FrameLabel,
     Labels,
@@ -41,6 +44,7 @@ from tuilabel.core.track import (
     propagate,
     slide_to_row,
 )
+from tuilabel.synth.annotator import compare_with_truth
 
 GEOM = TrackGeometry((1280, 720), horizon=150, bottom_margin=12, side_margin=12)
 CFG = TrackConfig()
@@ -721,6 +725,74 @@ def test_blend_of_a_replaced_line_blends_lines_by_arc_length():
     ]
     assert out.xy == pytest.approx(0.25 * np.array(expect_f) + 0.75 * bwd.xy, abs=1e-6)
     assert (np.diff(out.xy[:, 1]) < 0).all()  # still one line going up, in order
+
+
+def test_a_line_on_the_bottom_row_lends_its_first_point_to_one_that_stops_short():
+    """Blended as lines, the forward line starts on the bottom row (719) and the backward
+    one 120 px above it (its anchor dropped, carried back too far): the blend starts on the
+    bottom row at the forward line's first point, the rest as before, one line in order."""
+    fwd = PathLabel.from_xy([(400, 719), (420, 500), (440, 300)], [0, 1, 2], "tracked")
+    bwd = PathLabel.from_xy([(470, 599), (480, 450), (490, 300)], [101, 102, 103], "tracked")
+    out, how = blend_path(fwd, bwd, 0.5, 0.5, bottom=719.0)
+    assert how == BY_ARC and out.ids == (0, 101, 102, 103)
+    assert out.xy[0] == pytest.approx([400, 719])
+    # By hand: the backward line lent the point becomes (400,719) (470,599) (480,450)
+    # (490,300), 138.9 + 149.3 + 150.3 = 438.6 px long; its second point sits at 0.3168 of
+    # that, where the forward line (219.9 + 201.0 px) is 133.2 px along its first segment.
+    lent = np.array([(400, 719), (470, 599), (480, 450), (490, 300)], float)
+    cum = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(lent, axis=0), axis=1))])
+    fcum = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(fwd.xy, axis=0), axis=1))])
+    at = cum / cum[-1] * fcum[-1]
+    pf = np.column_stack([np.interp(at, fcum, fwd.xy[:, 0]), np.interp(at, fcum, fwd.xy[:, 1])])
+    assert out.xy == pytest.approx(0.5 * pf + 0.5 * lent, abs=1e-6)
+    assert (np.diff(out.xy[:, 1]) < 0).all()
+    # Either way round; and not without the bottom row, nor when both reach it.
+    out, _ = blend_path(bwd, fwd, 0.5, 0.5, bottom=719.0)
+    assert out.xy[0] == pytest.approx([400, 719]) and len(out) == 3
+    assert blend_path(fwd, bwd, 0.5, 0.5)[0].xy[0] == pytest.approx([435, 659])
+    both = PathLabel.from_xy([(500, 719), (505, 400)], [7, 8], "tracked")
+    assert blend_path(fwd, both, 0.5, 0.5, bottom=719.0)[0].ids == (7, 8)
+
+
+def _real_truth(name: str) -> tuple[Labels, dict[int, np.ndarray]]:
+    """A real walk's committed truth (bench/truth/): its lines, and its dense centre lines
+    (bottom first) by frame."""
+    truth_dir = Path(__file__).resolve().parents[1] / "bench" / "truth"
+    rows: dict[int, list[tuple[float, float]]] = {}
+    with open(truth_dir / f"{name}.centre.csv", newline="") as fh:
+        for r in csv.DictReader(fh):
+            rows.setdefault(int(r["frame"]), []).append((float(r["x"]), float(r["y"])))
+    dense = {f: np.array(v) for f, v in rows.items()}
+    return read_labels(truth_dir / f"{name}.truth.csv"), dense
+
+
+def test_a_new_line_blended_on_a_real_walk_reaches_the_bottom_row():
+    """Issue 9's case on path-walk-a: frame 100's ten points, frame 180 laid anew (new ids),
+    the frames between blended. The backward pass drops its anchor past 0.3 of the height
+    (frame 131); before, the blend then lifted the line's start off the bottom row in 31
+    frames (up to 56 px; mean IoU with the truth 0.90, 0.70 on the worst 5 %)."""
+    video = shared("walks", "path-walk-a.mp4")
+    truth, dense = _real_truth("path-walk-a")
+    labels = Labels()
+    labels.set(100, FrameLabel.placed([PathLabel.from_xy(truth[100].paths[0].xy, range(10))]))
+    new = PathLabel.from_xy(truth[180].paths[0].xy, range(100, 110))
+    labels.set(180, FrameLabel.placed([new]))
+    config = TrackConfig.robust()
+    with open_frames(video) as src:
+        res = backward_blend(src, labels, 180, config)
+        size = src.info.size_wh
+    assert "by arc length" in res.how and sorted(res.edits) == list(range(101, 180))
+    assert any(what == "anchor" for _, _, _, what in res.backward.dropped)
+    starts = np.array([lab.paths[0].xy[0, 1] for lab in res.edits.values()])
+    assert (starts >= size[1] - 1 - 2.0).all(), np.flatnonzero(starts < size[1] - 3) + 101
+    frames = [f for f in res.edits if f in truth.frames]
+    q = compare_with_truth(
+        Labels({f: res.edits[f] for f in frames}),
+        Labels({f: truth[f] for f in frames}),
+        size,
+        {f: dense.get(f) for f in frames},
+    )
+    assert q["mean_iou"] > 0.95 and q["p5_iou"] > 0.9, q
 
 
 def test_blend_by_id_that_would_fold_the_line_blends_by_arc_length():

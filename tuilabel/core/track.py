@@ -302,6 +302,17 @@ class TrackRun:
         )
 
 
+def _anchor_geometry(geom: TrackGeometry, config: TrackConfig) -> TrackGeometry:
+    """The geometry a run of ``config`` tracks with: its ``y_max`` is the row first points
+    are held on."""
+    if config.method == "ground":
+        # Moved by the ground's motion, the first point needs no window of its own: let it
+        # go down to the bottom row, then cut the line there (an interpolation, not the
+        # thesis's extrapolation along the first two points).
+        return replace(geom, bottom_margin=0.0)
+    return geom
+
+
 def propagate(
     source: FrameSource,
     start: int,
@@ -332,11 +343,7 @@ def propagate(
         raise TrackingError(f"direction must be 1 or -1, got {direction}")
     if not label.paths or all(len(p) == 0 for p in label.paths):
         raise TrackingError(f"frame {start} has no points to track")
-    if config.method == "ground":
-        # Moved by the ground's motion, the first point needs no window of its own: let it
-        # go down to the bottom row, then cut the line there (an interpolation, not the
-        # thesis's extrapolation along the first two points).
-        geom = replace(geom, bottom_margin=0.0)
+    geom = _anchor_geometry(geom, config)
     stop_set = set(stop_at)
     run = TrackRun(start=start, direction=direction)
     paths = [(p.xy, p.ids) for p in label.paths]
@@ -621,6 +628,7 @@ def blend_path(
     wf: float,
     wb: float,
     by_id: bool | None = None,
+    bottom: float | None = None,
 ) -> tuple[PathLabel | None, str]:
     """Blend two tracks of one path; returns the line and how (:data:`BY_ID`, :data:`BY_ARC`,
     or "" when only one track is there).
@@ -636,6 +644,10 @@ def blend_path(
     point at the same fraction of its arc length, so the result is one line, in order.
     ``by_id`` decides instead of the two tracks' ids (a blend decides once, from its two
     keyframes: a pass that dropped points does not make a line "new").
+    ``bottom``: the row first points are held on. Blended as lines, a line that starts there
+    lends its first point to the other when that one stops short of it (a backward pass
+    drops an anchor carried too far), so the blend still starts there, as matching by id
+    keeps a point only one track has.
     """
     if fwd is None and bwd is None:
         return None, ""
@@ -649,9 +661,23 @@ def blend_path(
         # A trail may wind back on itself; only a fold the matching made is refused.
         if not line_folds(out.xy) or line_folds(fwd.xy) or line_folds(bwd.xy):
             return out, BY_ID
+    if bottom is not None:
+        fwd, bwd = _lend_anchor(fwd, bwd, bottom), _lend_anchor(bwd, fwd, bottom)
     pf = point_at_fraction(fwd.xy, arc_fractions(bwd.xy))
     pts = wf * pf + wb * bwd.xy
     return PathLabel(tuple(map(tuple, pts.tolist())), bwd.ids, "blended", width), BY_ARC
+
+
+def _lend_anchor(line: PathLabel, other: PathLabel, bottom: float) -> PathLabel:
+    """``line`` with ``other``'s first point put before its own where ``other`` starts on
+    the ``bottom`` row and ``line`` short of it (and there is room, and no id clash)."""
+    on = other.points[0][1] >= bottom - ANCHOR_TOLERANCE
+    short = line.points[0][1] < bottom - ANCHOR_TOLERANCE
+    if not (on and short) or len(line) >= MAX_POINTS or other.ids[0] in line.ids:
+        return line
+    return PathLabel(
+        (other.points[0],) + line.points, (other.ids[0],) + line.ids, line.source, line.width
+    )
 
 
 def _match_by_id(fwd: PathLabel, bwd: PathLabel) -> bool:
@@ -700,6 +726,7 @@ def blend_tracks(
     how: dict[str, int] | None = None,
     by_id: list[bool] | None = None,
     since: dict[int, int] | None = None,
+    bottom: float | None = None,
 ) -> dict[int, FrameLabel | None]:
     """The labels of frames j+1 .. k-1 from a forward track (from j) and a backward one (from k).
 
@@ -708,6 +735,7 @@ def blend_tracks(
     :data:`BY_ID` and :data:`BY_ARC`; ``by_id`` (per path) is passed to :func:`blend_path`.
     ``since`` (path -> frame s, see :func:`backward_astray`): that path's backward track is
     not used at s and before, and its weight grows from 0 at s to 1 at k instead of from j.
+    ``bottom``: the row first points are held on (see :func:`blend_path`).
     """
     out: dict[int, FrameLabel | None] = {}
     for f in range(j + 1, k):
@@ -722,7 +750,7 @@ def blend_tracks(
             if f <= s and fp is not None:
                 bp = None  # the backward track went astray by here: the forward one alone
             wf, wb = blend_weights(f, s, k) if f > s else (1.0, 0.0)
-            merged, mode = blend_path(fp, bp, wf, wb, mode_p)
+            merged, mode = blend_path(fp, bp, wf, wb, mode_p, bottom)
             if how is not None and mode:
                 how[mode] = how.get(mode, 0) + 1
             paths.append(merged)  # None: neither track carried it here; its place is kept
@@ -798,8 +826,19 @@ def backward_blend(
     by_id = [_match_by_id(a, b) for a, b in zip(labels[j].paths, labels[k].paths, strict=False)]
     height = source.info.size_wh[1]
     astray = backward_astray(fwd.frames, bwd.frames, j, k, height)
+    config = config or TrackConfig()
+    bottom = _anchor_geometry(
+        geom or TrackGeometry.for_size(source.info.size_wh, config=config), config
+    ).y_max
     edits = blend_tracks(
-        fwd.frames, bwd.frames, j, k, how, by_id, {p: f for p, (f, _) in astray.items()}
+        fwd.frames,
+        bwd.frames,
+        j,
+        k,
+        how,
+        by_id,
+        {p: f for p, (f, _) in astray.items()},
+        bottom,
     )
     text = blend_how(how, labels[j], labels[k], j, k)
     for p, (f, gap) in sorted(astray.items()):
