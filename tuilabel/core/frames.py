@@ -93,7 +93,6 @@ class FrameCache:
         old = self._frames.pop(idx, None)
         if old is not None:
             self.nbytes -= old.nbytes
-        del old
         self._frames[idx] = frame
         self.nbytes += frame.nbytes
         while self.nbytes > self.max_bytes:
@@ -108,7 +107,6 @@ class FrameCache:
                 and sys.getrefcount(evicted) == _SOLE
             ):
                 self._spares.append(evicted)
-            del evicted
 
     def take_spare(self, shape: tuple[int, ...], dtype: np.dtype) -> np.ndarray | None:
         """A writable evicted frame of this shape and type that nobody else holds, or None."""

@@ -792,6 +792,7 @@ def backward_blend(
     """
     if k not in labels or not labels[k].is_keyframe:
         raise TrackingError(f"frame {k} is not a manual keyframe")
+    config = config or TrackConfig()
     j = labels.previous_keyframe(k) if start is None else start
     if j is not None and j not in labels:
         raise TrackingError(f"frame {j} has no points to blend from")
@@ -826,7 +827,6 @@ def backward_blend(
     by_id = [_match_by_id(a, b) for a, b in zip(labels[j].paths, labels[k].paths, strict=False)]
     height = source.info.size_wh[1]
     astray = backward_astray(fwd.frames, bwd.frames, j, k, height)
-    config = config or TrackConfig()
     bottom = _anchor_geometry(
         geom or TrackGeometry.for_size(source.info.size_wh, config=config), config
     ).y_max
