@@ -143,6 +143,18 @@ def test_a_person_who_lays_n_points_inserts_them_in_the_longest_segments(lay):
         np.testing.assert_allclose(out[:, 1], [359, 300, 250, 200, 150, 100], atol=1.0)
 
 
+def test_a_line_that_starts_well_up_its_trail_is_corrected():
+    """On the trail, in order, ten points up to the trail's far end: a line that starts 80 px
+    up the trail from where it enters the view (a polygon missing its widest part) is
+    corrected; one that starts 20 px up is not (coverage 60 px at either end)."""
+    trail = np.column_stack([np.full(10, 300.0), np.linspace(359, 100, 10)])
+    truth = FrameLabel.single(trail)
+    ann = SimulatedAnnotator(Habits(seed=0))
+    for start, fix in ((359 - 80, True), (359 - 20, False)):
+        drawn = np.column_stack([np.full(5, 300.0), np.linspace(start, 100, 5)])
+        assert ann._needs_fix(FrameLabel.single(drawn), truth, 0) is fix, start
+
+
 def test_labels_follow_the_truth(labeled_walk):
     ann, labels, effort, truth, dense = labeled_walk
     q = compare_with_truth(labels, truth, WALK.size_wh, dense)

@@ -55,7 +55,7 @@ class Habits:
     tolerance_px: float = 10.0  # drift that makes them correct a frame
     track_frames: int = 30  # N of the 't' key
     blend: bool = True  # backward blend on commit ('b')
-    coverage_px: float = 60.0  # re-label when the path ends this far short of the trail's end
+    coverage_px: float = 60.0  # re-label when the path stops this far short of either trail end
     min_points: int = 3  # correct a frame when fewer points are left
     #: The fewest points they leave on a keyframe's line: where it has fewer, they insert
     #: ('m') in its longest segment (0: only where a segment cuts a bend). The person of
@@ -271,8 +271,9 @@ class SimulatedAnnotator:
 
     def _needs_fix(self, label: FrameLabel | None, truth: FrameLabel | None, f: int) -> bool:
         """Any path drifted past the tolerance, with too few points, or stopping well short
-        of the trail's far end; a trail in view with no path on it, or a path on none:
-        what makes a person correct a frame."""
+        of either end of its trail (its far end, or where it enters the view: the polygon,
+        widest at the bottom, would miss it); a trail in view with no path on it, or a path
+        on none: what makes a person correct a frame."""
         if truth is None:
             return False
         drawn = label.drawn if label is not None else {}
@@ -282,9 +283,12 @@ class SimulatedAnnotator:
             path = drawn.get(p)
             if path is None or len(path) < self.habits.min_points:
                 return True
-            if self._drift_path(path.xy, self._line(f, truth, p)) > self.habits.tolerance_px:
+            line = self._line(f, truth, p)
+            if self._drift_path(path.xy, line) > self.habits.tolerance_px:
                 return True
-            if _short_of_end(path.xy, self._line(f, truth, p)) > self.habits.coverage_px:
+            if _short_of_end(path.xy, line) > self.habits.coverage_px:
+                return True
+            if _short_of_start(path.xy, line) > self.habits.coverage_px:
                 return True
         return any(p >= len(truth.paths) or len(truth.paths[p]) == 0 for p in drawn)
 
@@ -554,6 +558,11 @@ def _chord_errors(pts: np.ndarray, line: np.ndarray, per_segment: bool = False) 
 def _short_of_end(pts: np.ndarray, line: np.ndarray) -> float:
     """How far along the trail ``line`` its far end lies beyond the last point of ``pts``."""
     return float(_arc(line)[-1] - project_to_polyline(np.asarray(pts)[-1:], line).arc[0])
+
+
+def _short_of_start(pts: np.ndarray, line: np.ndarray) -> float:
+    """How far along the trail ``line`` the first point of ``pts`` lies from its start."""
+    return float(project_to_polyline(np.asarray(pts)[:1], line).arc[0])
 
 
 def _point_at_row(line: np.ndarray, y: float) -> np.ndarray | None:
