@@ -19,7 +19,8 @@ once per tracker configuration:
   features, RANSAC), the first point dropped when the second reaches the bottom.
 
 The annotator has the default ``Habits``: up to ten points on a path, 2 px placement noise,
-corrects a frame whose drawn line is more than 10 px off the trail, tracks 30 frames per
+corrects a frame whose drawn line is more than 10 px off the trail, has fewer than three
+points, or stops more than 60 px short of either end of the trail, tracks 30 frames per
 ``t``; the cursor step is the labeler's in a 160x45 terminal (10 px at 1280 wide). Drift and
 errors are measured against the true centre line sampled densely (a label file's ten points
 cut the corners of a winding trail).
