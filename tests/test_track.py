@@ -24,6 +24,7 @@ from tuilabel.core.labels import (
 from tuilabel.core.lk import TrackConfig
 from tuilabel.core.track import (
     BY_ARC,
+    BY_ARC_HELD,
     BY_ID,
     CANCELLED,
     DECODE,
@@ -734,7 +735,7 @@ def test_a_line_on_the_bottom_row_lends_its_first_point_to_one_that_stops_short(
     fwd = PathLabel.from_xy([(400, 719), (420, 500), (440, 300)], [0, 1, 2], "tracked")
     bwd = PathLabel.from_xy([(470, 599), (480, 450), (490, 300)], [101, 102, 103], "tracked")
     out, how = blend_path(fwd, bwd, 0.5, 0.5, bottom=719.0)
-    assert how == BY_ARC and out.ids == (0, 101, 102, 103)
+    assert how == BY_ARC_HELD and out.ids == (0, 101, 102, 103)
     assert out.xy[0] == pytest.approx([400, 719])
     # By hand: the backward line lent the point becomes (400,719) (470,599) (480,450)
     # (490,300), 138.9 + 149.3 + 150.3 = 438.6 px long; its second point sits at 0.3168 of
@@ -752,6 +753,7 @@ def test_a_line_on_the_bottom_row_lends_its_first_point_to_one_that_stops_short(
     assert blend_path(fwd, bwd, 0.5, 0.5)[0].xy[0] == pytest.approx([435, 659])
     both = PathLabel.from_xy([(500, 719), (505, 400)], [7, 8], "tracked")
     assert blend_path(fwd, both, 0.5, 0.5, bottom=719.0)[0].ids == (7, 8)
+    assert blend_path(fwd, both, 0.5, 0.5, bottom=719.0)[1] == BY_ARC
 
 
 def _real_truth(name: str) -> tuple[Labels, dict[int, np.ndarray]]:
@@ -781,7 +783,10 @@ def test_a_new_line_blended_on_a_real_walk_reaches_the_bottom_row():
     with open_frames(video) as src:
         res = backward_blend(src, labels, 180, config)
         size = src.info.size_wh
-    assert "by arc length" in res.how and sorted(res.edits) == list(range(101, 180))
+    assert sorted(res.edits) == list(range(101, 180))
+    # The summary says how many lines were blended from the bottom row (frames 101..131,
+    # where the backward track had dropped its anchor), and how many as plain lines.
+    assert "48 line(s) by arc length, 31 line(s) by arc length from the bottom row" in res.how
     assert any(what == "anchor" for _, _, _, what in res.backward.dropped)
     starts = np.array([lab.paths[0].xy[0, 1] for lab in res.edits.values()])
     assert (starts >= size[1] - 1 - 2.0).all(), np.flatnonzero(starts < size[1] - 3) + 101

@@ -613,6 +613,9 @@ def blend_weights(f: int, j: int, k: int) -> tuple[float, float]:
 
 BY_ID = "by point id"  # eq. 2.7: each point blended with the same point of the other track
 BY_ARC = "by arc length"  # the two lines blended as lines, point i at its arc fraction
+#: Blended as lines from one track's first point on the bottom row, the other's stopping
+#: short of it (see :func:`blend_path`).
+BY_ARC_HELD = "by arc length from the bottom row"
 
 
 def blend_paths(
@@ -631,7 +634,7 @@ def blend_path(
     bottom: float | None = None,
 ) -> tuple[PathLabel | None, str]:
     """Blend two tracks of one path; returns the line and how (:data:`BY_ID`, :data:`BY_ARC`,
-    or "" when only one track is there).
+    :data:`BY_ARC_HELD`, or "" when only one track is there).
 
     When the two lines share points (two ids or more, in the same order), points are
     matched by id (eq. 2.7): a point only in the forward track
@@ -661,11 +664,15 @@ def blend_path(
         # A trail may wind back on itself; only a fold the matching made is refused.
         if not line_folds(out.xy) or line_folds(fwd.xy) or line_folds(bwd.xy):
             return out, BY_ID
+    mode = BY_ARC
     if bottom is not None:
-        fwd, bwd = _lend_anchor(fwd, bwd, bottom), _lend_anchor(bwd, fwd, bottom)
+        lent = _lend_anchor(fwd, bwd, bottom), _lend_anchor(bwd, fwd, bottom)
+        if lent != (fwd, bwd):
+            fwd, bwd = lent
+            mode = BY_ARC_HELD
     pf = point_at_fraction(fwd.xy, arc_fractions(bwd.xy))
     pts = wf * pf + wb * bwd.xy
-    return PathLabel(tuple(map(tuple, pts.tolist())), bwd.ids, "blended", width), BY_ARC
+    return PathLabel(tuple(map(tuple, pts.tolist())), bwd.ids, "blended", width), mode
 
 
 def _lend_anchor(line: PathLabel, other: PathLabel, bottom: float) -> PathLabel:
@@ -910,7 +917,7 @@ def blend_how(how: dict[str, int], at_j: FrameLabel, at_k: FrameLabel, j: int, k
         return ""
     parts = [f"{n} line(s) {mode}" for mode, n in sorted(how.items())]
     text = ", ".join(parts)
-    if BY_ARC in how:
+    if BY_ARC in how or BY_ARC_HELD in how:
         shares = []
         for p, (a, b) in enumerate(zip(at_j.paths, at_k.paths, strict=False)):
             n = len(set(a.ids) & set(b.ids))
