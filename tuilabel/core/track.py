@@ -666,10 +666,9 @@ def blend_path(
             return out, BY_ID
     mode = BY_ARC
     if bottom is not None:
-        lent = _lend_anchor(fwd, bwd, bottom), _lend_anchor(bwd, fwd, bottom)
-        if lent != (fwd, bwd):
-            fwd, bwd = lent
-            mode = BY_ARC_HELD
+        lent_f, lent_b = _lend_anchor(fwd, bwd, bottom), _lend_anchor(bwd, fwd, bottom)
+        if lent_f is not fwd or lent_b is not bwd:
+            fwd, bwd, mode = lent_f, lent_b, BY_ARC_HELD
     pf = point_at_fraction(fwd.xy, arc_fractions(bwd.xy))
     pts = wf * pf + wb * bwd.xy
     return PathLabel(tuple(map(tuple, pts.tolist())), bwd.ids, "blended", width), mode
@@ -739,7 +738,8 @@ def blend_tracks(
 
     Where only one track reached a frame it is used alone; where neither did, the frame is
     cleared (None), so that the gap shows. ``how``, when given, counts the paths blended
-    :data:`BY_ID` and :data:`BY_ARC`; ``by_id`` (per path) is passed to :func:`blend_path`.
+    :data:`BY_ID`, :data:`BY_ARC` and :data:`BY_ARC_HELD`; ``by_id`` (per path) is passed to
+    :func:`blend_path`.
     ``since`` (path -> frame s, see :func:`backward_astray`): that path's backward track is
     not used at s and before, and its weight grows from 0 at s to 1 at k instead of from j.
     ``bottom``: the row first points are held on (see :func:`blend_path`).
@@ -800,6 +800,7 @@ def backward_blend(
     if k not in labels or not labels[k].is_keyframe:
         raise TrackingError(f"frame {k} is not a manual keyframe")
     config = config or TrackConfig()
+    geom = geom or TrackGeometry.for_size(source.info.size_wh, config=config)
     j = labels.previous_keyframe(k) if start is None else start
     if j is not None and j not in labels:
         raise TrackingError(f"frame {j} has no points to blend from")
@@ -834,9 +835,7 @@ def backward_blend(
     by_id = [_match_by_id(a, b) for a, b in zip(labels[j].paths, labels[k].paths, strict=False)]
     height = source.info.size_wh[1]
     astray = backward_astray(fwd.frames, bwd.frames, j, k, height)
-    bottom = _anchor_geometry(
-        geom or TrackGeometry.for_size(source.info.size_wh, config=config), config
-    ).y_max
+    bottom = _anchor_geometry(geom, config).y_max  # the row both passes held first points on
     edits = blend_tracks(
         fwd.frames,
         bwd.frames,
