@@ -6,15 +6,19 @@ Makes a 1280x720 video of --frames frames (MPEG-4 Part 2 through OpenCV's writer
 when OpenCV has an encoder for it) showing a textured scene under a slow, smooth camera
 motion (pan, bob and zoom), then measures, alternately, for --rounds rounds:
 
-* decode-only: read every frame and convert it to grayscale (what tracking must do anyway);
+* decode-only: read every frame and convert it to grayscale (what tracking must do anyway),
+  the yardstick; and, for reference, decode-only of the luma plane alone (what ``tuilabel
+  track`` reads, ``VideoFrames(gray_only=True)``: no conversion to BGR);
 * propagation: ``tuilabel.core.track.propagate`` of 10 points with the forward-backward check
   on, over the same frames, --chunk frames at a time as the labeler's ``t`` key does
-  (restarting from fresh points if tracking stops);
-  the two alternate every --chunk frames, so both see the same machine load;
+  (restarting from fresh points if tracking stops), twice: from BGR frames as the labeler
+  reads them (its screen shows them), and from luma frames as ``tuilabel track`` reads them;
+  the four take turns every --chunk frames, so all see the same machine load;
 * the same propagation with OpenCV's full-frame ``calcOpticalFlowPyrLK`` (forward + backward),
   for reference.
 
-Prints frames/s for each and the ratio propagation / decode-only. Target: >= 0.8.
+Prints frames/s for each and the ratio propagation / decode-only for either reading.
+Target: >= 0.8.
 
 Then the same on a clip with harder motion (``hard``: a periodic warp, the camera rolling,
 shearing and jolting up and down every 0.6 s), and, with the real walks found (``--real``,
@@ -95,15 +99,23 @@ def start_points() -> FrameLabel:
     return FrameLabel.single(np.column_stack([xs, ys]))
 
 
+#: What :func:`interleaved` times, each over the same frames, in turn every chunk:
+#: decode-only the plain way (BGR, then gray: the yardstick), decode-only of the luma plane
+#: (``VideoFrames(gray_only=True)``), tracking on a BGR source (as the labeler's ``t`` does:
+#: its screen wants the colour frames) and on a luma source (as ``tuilabel track`` does).
+SIDES = ("decode", "luma", "labeler", "track")
+
+
 def interleaved(
     path: Path, chunk: int, config: TrackConfig | None = None, lines=None
-) -> tuple[float, float, int, int]:
-    """Decode-only and propagation over the same video, alternating every ``chunk`` frames.
+) -> tuple[dict[str, float], dict[str, int], int]:
+    """The :data:`SIDES` over the same video, taking turns every ``chunk`` frames.
 
-    Alternating at a fine grain keeps a shared machine's drifting load from favouring
-    either side. ``lines`` (frame -> FrameLabel): where to place the points at the start and
-    after a stop (default :func:`start_points`). Returns (decode-only frames/s, propagation
-    frames/s, frames, stops).
+    Taking turns at a fine grain keeps a shared machine's drifting load from favouring any
+    side; the order of the turns rotates from chunk to chunk. ``lines`` (frame ->
+    FrameLabel): where to place the points at the start and after a stop (default
+    :func:`start_points`). Returns (frames/s per side, stops per tracking side, frames,
+    the luma range the ``track`` side reads or None where it reads BGR).
     """
     config = config or TrackConfig()
 
@@ -112,39 +124,74 @@ def interleaved(
             return start_points()
         return lines[min(lines, key=lambda g: abs(g - f))]
 
-    dec = VideoFrames(path, cache_bytes=0)
-    trk = VideoFrames(path, cache_bytes=64 * 1024 * 1024)  # keeps each chunk's start frame
-    n = len(dec)
-    t_dec = t_trk = 0.0
-    label = place(0)
-    velocity = None  # carried from chunk to chunk, as the labeler does for repeated 't'
-    stops = 0
-    trk.gray(0)
-    for start in range(0, n - 1, chunk):
+    sources = {
+        "decode": VideoFrames(path, cache_bytes=0),
+        "luma": VideoFrames(path, cache_bytes=0, gray_only=True),
+        # 64 MiB keeps each chunk's start frame, as the labeler's cache does
+        "labeler": VideoFrames(path, cache_bytes=64 * 1024 * 1024),
+        "track": VideoFrames(path, cache_bytes=64 * 1024 * 1024, gray_only=True),
+    }
+    n = len(sources["decode"])
+    luma_range = sources["track"].luma_range
+    spent = dict.fromkeys(SIDES, 0.0)
+    # label, velocity (carried from chunk to chunk, as for repeated 't'), stops
+    state = {side: [place(0), None, 0] for side in ("labeler", "track")}
+    for side in state:
+        sources[side].gray(0)
+    for k, start in enumerate(range(0, n - 1, chunk)):
         stop = min(start + chunk, n - 1)
-        t = time.perf_counter()
-        for i in range(start + (start > 0), stop + 1):
-            dec.gray(i)
-        t_dec += time.perf_counter() - t
-        t = time.perf_counter()
-        f = start
-        while f < stop:
-            run = propagate(trk, f, label, stop - f, config, velocity=velocity)
-            if run.frames:
-                f = run.last_frame
-                label = run.frames[f]
-                velocity = run.velocity
-            if run.stop is not None:
-                stops += 1
-                f = run.stop.frame  # a person would re-place the points here
-                label = place(f)
-                velocity = None
-                if f <= stop:
-                    trk.gray(f)
-        t_trk += time.perf_counter() - t
-    dec.close()
-    trk.close()
-    return n / t_dec, n / t_trk, n, stops
+        for side in SIDES[k % len(SIDES) :] + SIDES[: k % len(SIDES)]:
+            src = sources[side]
+            t = time.perf_counter()
+            if side in ("decode", "luma"):
+                for i in range(start + (start > 0), stop + 1):
+                    src.gray(i)
+            else:
+                label, velocity, stops = state[side]
+                f = start
+                while f < stop:
+                    run = propagate(src, f, label, stop - f, config, velocity=velocity)
+                    if run.frames:
+                        f = run.last_frame
+                        label = run.frames[f]
+                        velocity = run.velocity
+                    if run.stop is not None:
+                        stops += 1
+                        f = run.stop.frame  # a person would re-place the points here
+                        label = place(f)
+                        velocity = None
+                        if f <= stop:
+                            src.gray(f)
+                state[side] = [label, velocity, stops]
+            spent[side] += time.perf_counter() - t
+    for src in sources.values():
+        src.close()
+    fps = {s: n / spent[s] for s in SIDES}
+    return fps, {s: v[2] for s, v in state.items()}, n, luma_range
+
+
+def summary(
+    name: str, what: str, rounds: list[dict[str, float]], target: float, luma: str | None
+) -> str:
+    """One line: tracking / decode-only for both tracking sides, median and every round."""
+
+    def ratios(side: str, over: str) -> list[float]:
+        return [r[side] / r[over] for r in rounds]
+
+    def listed(xs: list[float]) -> str:
+        return f"{statistics.median(xs):.2f} (rounds: {', '.join(f'{x:.2f}' for x in xs)})"
+
+    how = (
+        f"which reads {luma}-range luma only ({statistics.median(ratios('track', 'luma')):.2f}"
+        " of a luma-only decode)"
+        if luma
+        else "which reads BGR here as the labeler does"
+    )
+    return (
+        f"{name}: {what} / decode-only = {listed(ratios('labeler', 'decode'))} as the "
+        f"labeler's t, {listed(ratios('track', 'decode'))} as tuilabel track, {how}; "
+        f"target >= {target:.2f}"
+    )
 
 
 def opencv_full_frame(path: Path, cfg: TrackConfig) -> tuple[int, float]:
@@ -202,22 +249,23 @@ def main() -> None:
                 f"made {path.name} ({label}, {args.frames} frames, "
                 f"{path.stat().st_size / 1e6:.1f} MB) in {time.perf_counter() - t:.1f} s"
             )
-        ratios, cv_ratios = [], []
+        rounds, cv_ratios = [], []
         for r in range(args.rounds):
-            dec_fps, trk_fps, _, stops = interleaved(path, args.chunk)
+            fps, stops, _, luma = interleaved(path, args.chunk)
             n_cv, t_cv = opencv_full_frame(path, cfg)
             cv_fps = n_cv / t_cv
-            ratios.append(trk_fps / dec_fps)
-            cv_ratios.append(cv_fps / dec_fps)
+            rounds.append(fps)
+            cv_ratios.append(cv_fps / fps["decode"])
             print(
-                f"{label} round {r + 1}: decode-only {dec_fps:7.1f} frames/s | "
-                f"propagation (10 points, FB check) {trk_fps:7.1f} frames/s, {stops} stops | "
+                f"{label} round {r + 1}: decode-only {fps['decode']:7.1f} frames/s "
+                f"(luma only {fps['luma']:7.1f}) | propagation (10 points, FB check) as the "
+                f"labeler's t {fps['labeler']:7.1f} frames/s, {stops['labeler']} stops; as "
+                f"tuilabel track {fps['track']:7.1f} frames/s, {stops['track']} stops | "
                 f"OpenCV full-frame LK+FB {cv_fps:7.1f} frames/s"
             )
         print(
-            f"{label}: propagation / decode-only = {statistics.median(ratios):.2f} "
-            f"(rounds: {', '.join(f'{x:.2f}' for x in ratios)}; target >= 0.80); "
-            f"full-frame OpenCV / decode-only = {statistics.median(cv_ratios):.2f}"
+            summary(label, "propagation", rounds, 0.8, luma)
+            + f"; full-frame OpenCV / decode-only = {statistics.median(cv_ratios):.2f}"
         )
     real(args.real, args.rounds, args.chunk)
 
@@ -233,19 +281,18 @@ def real(walks: Path, rounds: int, chunk: int) -> None:
             print(f"{name}: {video} not found, skipped")
             continue
         lines = read_labels(truth_dir / f"{name}.truth.csv").frames
-        ratios = []
+        results = []
         for r in range(rounds):
-            dec_fps, trk_fps, n, stops = interleaved(video, chunk, TrackConfig.robust(), lines)
-            ratios.append(trk_fps / dec_fps)
+            fps, stops, n, luma = interleaved(video, chunk, TrackConfig.robust(), lines)
+            results.append(fps)
             print(
-                f"{name} round {r + 1}: decode-only {dec_fps:7.1f} frames/s | labeler's "
-                f"tracker (robust) {trk_fps:7.1f} frames/s ({1000 / trk_fps:.1f} ms/frame), "
-                f"{stops} stops"
+                f"{name} round {r + 1}: decode-only {fps['decode']:7.1f} frames/s (luma only "
+                f"{fps['luma']:7.1f}) | labeler's tracker (robust) as the labeler's t "
+                f"{fps['labeler']:7.1f} frames/s ({1000 / fps['labeler']:.1f} ms/frame), "
+                f"{stops['labeler']} stops; as tuilabel track {fps['track']:7.1f} frames/s "
+                f"({1000 / fps['track']:.1f} ms/frame), {stops['track']} stops"
             )
-        print(
-            f"{name}: robust / decode-only = {statistics.median(ratios):.2f} "
-            f"(rounds: {', '.join(f'{x:.2f}' for x in ratios)}; target >= 0.35)"
-        )
+        print(summary(name, "robust", results, 0.35, luma))
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from conftest import noise_frames, shared, write_video
 
+import tuilabel.core.frames as frames_mod
 from tuilabel.core.errors import FrameDecodeError, FrameSourceError
 from tuilabel.core.frames import ArrayFrames, FrameCache, ReadAhead, VideoFrames, open_frames
 
@@ -325,3 +326,92 @@ def test_read_ahead_decodes_two_frames_ahead_but_none_past_the_last():
         assert list(ahead._pending) == [20]
         assert int(ahead.gray(20, None)[0, 0]) == 20
     assert sorted(src.decoded) == [3, 20]
+
+
+def _written(path, fourcc, frames):
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*fourcc), 30.0, (320, 240))
+    if not writer.isOpened():
+        pytest.skip(f"OpenCV has no {fourcc} writer here")
+    for f in frames:
+        writer.write(f)
+    writer.release()
+    return path
+
+
+@pytest.mark.parametrize(
+    "fourcc, name, found",
+    [
+        ("mp4v", "limited.mp4", "limited"),  # MPEG-4 Part 2: luma in 16..235
+        ("MJPG", "full.avi", "full"),  # Motion JPEG: luma in 0..255
+        ("FFV1", "bgr.avi", None),  # lossless BGR: no luma plane to read
+    ],
+)
+@pytest.mark.parametrize("read", [frames_mod.LUMA_READ, ("limited", "full")])
+def test_gray_only_gives_the_gray_frames_bgr_decoding_gives(
+    tmp_path, monkeypatch, fourcc, name, found, read
+):
+    """``tuilabel track``'s source decodes luma and skips BGR where the luma plane is the
+    gray it would compute (to rounding), in the range it finds, and decodes BGR where it is
+    not or the range is not one it reads; sequential, random and cached reads, on the
+    read-ahead thread too, all give those frames."""
+    monkeypatch.setattr(frames_mod, "LUMA_READ", read)
+    frames = noise_frames(30)
+    frames[12] = np.zeros_like(frames[12])  # a flat frame: both tables fit it
+    path = _written(tmp_path / name, fourcc, frames)
+    assert frames_mod.luma_range(path, VideoFrames(path).info) == found
+    ref = VideoFrames(path, cache_bytes=0)
+    want = [ref.gray(i) for i in range(len(ref))]
+    src = VideoFrames(path, cache_bytes=3 * 320 * 240, gray_only=True)
+    luma = found in read
+    assert src.luma_range == (found if luma else None)
+    for idx in [*range(len(src)), 20, 3, 29, 0, 12, 13, 28]:
+        got = src.gray(idx)
+        assert got.shape == (240, 320) and got.dtype == np.uint8
+        diff = cv2.absdiff(got, want[idx])
+        assert diff.max() <= (4 if luma else 0) and diff.mean() < 2.0, idx
+        assert src.read(idx).shape == (240, 320, 3)
+    with ReadAhead(src) as ahead:  # decoded on the read-ahead thread, into evicted frames
+        held = ahead.gray(0, 1)
+        first = held.copy()
+        for i in range(1, len(src)):
+            got = ahead.gray(i, i + 1 if i + 1 < len(src) else None)
+            assert cv2.absdiff(got, want[i]).max() <= 4
+    assert np.array_equal(held, first)
+
+
+def test_gray_only_falls_back_to_bgr_when_the_luma_plane_is_not_the_gray(noise_video, monkeypatch):
+    """A luma plane that does not give the gray frames (here: every table made wrong) is
+    never used: the source decodes BGR and gives exactly the gray of the plain source."""
+    wrong = {k: (255 - v).astype(np.uint8) for k, v in frames_mod._LUMA_TABLES.items()}
+    monkeypatch.setattr(frames_mod, "_LUMA_TABLES", wrong)
+    src = VideoFrames(noise_video, gray_only=True)
+    ref = VideoFrames(noise_video)
+    assert src.luma_range is None
+    for i in (0, 9, 39, 5):
+        assert np.array_equal(src.gray(i), ref.gray(i))
+
+
+def test_gray_only_tracks_the_points_the_bgr_frames_give(noise_video):
+    """The point tracker and the labeler's tracker follow the same points from luma frames
+    as from BGR frames (the gray differs by rounding only)."""
+    from tuilabel.core.labels import FrameLabel
+    from tuilabel.core.track import TrackConfig, propagate
+
+    fast, ref = VideoFrames(noise_video, gray_only=True), VideoFrames(noise_video)
+    assert fast.luma_range == "limited"
+    start = FrameLabel.single(np.column_stack([np.linspace(150, 170, 6), np.linspace(160, 30, 6)]))
+    for cfg in (TrackConfig(), TrackConfig.robust()):
+        a, b = propagate(fast, 0, start, 39, cfg), propagate(ref, 0, start, 39, cfg)
+        assert a.stop is None and b.stop is None and set(a.frames) == set(b.frames)
+        gaps = [np.abs(a.frames[f].paths[0].xy - b.frames[f].paths[0].xy) for f in a.frames]
+        assert np.max(gaps) < 0.1, cfg.method
+
+
+def test_gray_only_decodes_the_real_walks_as_bgr():
+    """The GoPro walks are full range, which OpenCV converts slower than to BGR: tuilabel
+    track reads them as the labeler does, the same frames."""
+    path = shared("walks", "path-walk-a.mp4")
+    src = VideoFrames(path, gray_only=True)
+    assert frames_mod.luma_range(path, src.info) == "full"
+    assert src.luma_range is None
+    assert np.array_equal(src.gray(100), VideoFrames(path).gray(100))

@@ -162,7 +162,8 @@ def cmd_track(args: argparse.Namespace) -> int:
     if args.to is not None and args.frames is not None:
         raise TuilabelError("--frames and --to K exclude each other (--to tracks up to K)")
     label_path = Path(args.labels)
-    with open_frames(args.video) as src:
+    # Tracking wants gray frames only: decode the luma plane, not BGR (core.frames).
+    with open_frames(args.video, gray_only=True) as src:
         if not label_path.exists() and not journal_path(label_path).exists():
             raise TuilabelError(f"{label_path}: no such label file")
         n_frames = src.info.frame_count

@@ -164,8 +164,8 @@ class FrameSource:
             )
         return idx
 
-    def read(self, idx: int) -> np.ndarray:
-        """The frame at ``idx`` as a BGR array; raises FrameDecodeError if it cannot decode."""
+    def _frame(self, idx: int) -> np.ndarray:
+        """The frame at ``idx`` as decoded (BGR, or gray for a source that decodes gray)."""
         idx = self._check_index(idx)
         with self._lock:
             frame = self.cache.get(idx)
@@ -175,9 +175,15 @@ class FrameSource:
                 self.cache.put(idx, frame)
         return frame
 
+    def read(self, idx: int) -> np.ndarray:
+        """The frame at ``idx`` as a BGR array; raises FrameDecodeError if it cannot decode."""
+        frame = self._frame(idx)
+        return frame if frame.ndim == 3 else cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
+
     def gray(self, idx: int) -> np.ndarray:
         """The frame at ``idx`` as a single-channel uint8 array (for tracking)."""
-        return cv2.cvtColor(self.read(idx), cv2.COLOR_BGR2GRAY)
+        frame = self._frame(idx)
+        return frame if frame.ndim == 2 else cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
 
     def _decode(self, idx: int) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -250,13 +256,92 @@ class ReadAhead:
             self._pool = None
 
 
-class VideoFrames(FrameSource):
-    """Frames of a video file decoded by OpenCV (FFmpeg backend)."""
+#: Decoded luma (Y) to the gray ``cvtColor(BGR2GRAY)`` gives of the BGR frame FFmpeg makes
+#: from it: limited "TV" range (16..235, most encoders' default) is stretched to 0..255; full
+#: range (JPEG-style: Motion JPEG, GoPro's H.264) is Y itself.
+_LUMA_TABLES = {
+    "full": np.arange(256, dtype=np.uint8),
+    "limited": np.clip(np.round((np.arange(256) - 16) * 255 / 219), 0, 255).astype(np.uint8),
+}
+#: The ranges whose luma plane :class:`VideoFrames` reads for ``gray_only``. Not full range:
+#: OpenCV hands a full-range (yuvj) plane over through swscale, and on the shared GoPro walks
+#: that took 1.6-2.3 ms a frame against 0.5-0.8 ms for BGR and ``cvtColor``.
+LUMA_READ = ("limited",)
 
-    def __init__(self, path: str | os.PathLike[str], cache_bytes: int = DEFAULT_CACHE_BYTES):
+
+def _luma_agrees(luma: np.ndarray, gray: np.ndarray) -> float | None:
+    """Mean absolute difference when ``luma`` is ``gray`` up to rounding, else None: at most
+    2 levels on average and more than 4 levels at no more than 1 pixel in 1000."""
+    err = cv2.absdiff(luma, gray)
+    mean = float(err.mean())
+    if mean <= 2.0 and np.count_nonzero(err > 4) <= err.size // 1000:
+        return mean
+    return None
+
+
+def luma_range(path: str | os.PathLike[str], info: VideoInfo) -> str | None:
+    """Which of :data:`_LUMA_TABLES` takes this video's decoded luma plane to the gray its
+    BGR frames give, found by decoding frames both ways, or None when neither does (a pixel
+    format whose first plane is not 8-bit luma, or a colour matrix unlike both).
+
+    Frame 0 decides unless both tables fit it (a flat frame); then the middle frame does.
+    """
+    w, h = info.size_wh
+    caps = [
+        cv2.VideoCapture(str(path), cv2.CAP_FFMPEG),
+        cv2.VideoCapture(str(path), cv2.CAP_FFMPEG, [cv2.CAP_PROP_CONVERT_RGB, 0]),
+    ]
+    try:
+        if not all(c.isOpened() for c in caps):
+            return None
+        fits: dict[str, float] = {}
+        for idx in sorted({0, info.frame_count // 2}):
+            if idx:
+                for c in caps:
+                    c.set(cv2.CAP_PROP_POS_FRAMES, idx)
+            (ok_bgr, bgr), (ok_y, luma) = (c.read() for c in caps)
+            if not (ok_bgr and ok_y) or bgr is None or luma is None:
+                return None
+            if luma.shape != (h, w) or luma.dtype != np.uint8 or bgr.shape != (h, w, 3):
+                return None
+            gray = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
+            fits = {}
+            for name, table in _LUMA_TABLES.items():
+                mean = _luma_agrees(cv2.LUT(luma, table), gray)
+                if mean is not None:
+                    fits[name] = mean
+            if len(fits) != 2:
+                break
+        return min(fits, key=fits.__getitem__) if fits else None
+    finally:
+        for c in caps:
+            c.release()
+
+
+class VideoFrames(FrameSource):
+    """Frames of a video file decoded by OpenCV (FFmpeg backend).
+
+    ``gray_only``: for a reader that wants gray frames only (``tuilabel track``), decode the
+    luma plane and skip FFmpeg's conversion to BGR: on bench/track.py's 1280x720 clip, 1.6-1.8
+    ms of CPU a frame instead of 2.5-2.9 ms for BGR and ``cvtColor``. The gray frames are
+    those :meth:`gray` gives otherwise, to rounding: :func:`luma_range` checks it on the
+    video's own frames when it opens, and where they are not, or the range is not one of
+    :data:`LUMA_READ`, the source decodes BGR as usual. With luma, the cache holds gray
+    frames, three times as many in the same bytes, and :meth:`read` makes BGR from them.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        cache_bytes: int = DEFAULT_CACHE_BYTES,
+        gray_only: bool = False,
+    ):
         super().__init__(cache_bytes)
         self.path = Path(path)
         self._cap = cv2.VideoCapture(str(self.path), cv2.CAP_FFMPEG)
+        self.luma: np.ndarray | None = None  # the table in use, with luma_range
+        self._identity = False
+        self._raw: np.ndarray | None = None
         if not self._cap.isOpened():
             raise FrameSourceError(
                 f"{self.path}: cannot open as a video (not a format OpenCV/FFmpeg decodes, "
@@ -273,6 +358,17 @@ class VideoFrames(FrameSource):
             self._cap.release()
             raise FrameSourceError(f"{self.path}: the video has no decodable frames")
         self.info = VideoInfo(count, fps, (w, h))
+        #: The luma range read (gray_only, checked, one of LUMA_READ), else None: BGR.
+        self.luma_range: str | None = None
+        if gray_only and (found := luma_range(self.path, self.info)) in LUMA_READ:
+            luma_cap = cv2.VideoCapture(
+                str(self.path), cv2.CAP_FFMPEG, [cv2.CAP_PROP_CONVERT_RGB, 0]
+            )
+            if luma_cap.isOpened():
+                self._cap.release()
+                self._cap, self.luma_range = luma_cap, found
+                self.luma = _LUMA_TABLES[found]
+                self._identity = found == "full"
 
     def _count_by_decoding(self) -> int:
         n = 0
@@ -295,7 +391,15 @@ class VideoFrames(FrameSource):
                 return self._fail(idx, f"stream ended while skipping to it at frame {self._next}")
             self._next += 1
         w, h = self.info.size_wh
-        ok, frame = self._cap.read(self.cache.take_spare((h, w, 3), np.dtype(np.uint8)))
+        if self.luma is None:
+            ok, frame = self._cap.read(self.cache.take_spare((h, w, 3), np.dtype(np.uint8)))
+        else:
+            spare = self.cache.take_spare((h, w), np.dtype(np.uint8))
+            if self._identity:
+                ok, frame = self._cap.read(spare)
+            else:
+                ok, self._raw = self._cap.read(self._raw)
+                frame = cv2.LUT(self._raw, self.luma, dst=spare) if ok else None
         if not ok or frame is None:
             return self._fail(idx, "no data: the file may be truncated or corrupt")
         self._next = idx + 1
@@ -364,9 +468,10 @@ class ArrayFrames(FrameSource):
 
 
 def open_frames(
-    path: str | os.PathLike[str], cache_bytes: int = DEFAULT_CACHE_BYTES
+    path: str | os.PathLike[str], cache_bytes: int = DEFAULT_CACHE_BYTES, gray_only: bool = False
 ) -> FrameSource:
-    """Open a video file or a folder of images as a frame source.
+    """Open a video file or a folder of images as a frame source (``gray_only``: a video
+    decodes gray frames for a reader that wants nothing else, see :class:`VideoFrames`).
 
     Raises FrameSourceError with a one-line message naming the file when it is missing,
     not a video, or has no frames.
@@ -380,4 +485,4 @@ def open_frames(
         raise FrameSourceError(f"{p}: the file is empty")
     if not os.access(p, os.R_OK):
         raise FrameSourceError(f"{p}: permission denied")
-    return VideoFrames(p, cache_bytes=cache_bytes)
+    return VideoFrames(p, cache_bytes=cache_bytes, gray_only=gray_only)
