@@ -203,17 +203,22 @@ def _cut_avi(tmp_path):
     return path
 
 
-def test_truncated_video_reports_the_failing_frame(tmp_path):
+@pytest.mark.parametrize("gray_only", [False, True])
+def test_truncated_video_reports_the_failing_frame(tmp_path, monkeypatch, gray_only):
+    """Read as BGR, or as luma (the cut file is Motion JPEG, full range: read as luma here
+    for the test's sake), frames past the cut fail one by one, each named."""
+    monkeypatch.setattr(frames_mod, "LUMA_READ", ("limited", "full"))
     path = _cut_avi(tmp_path)
     try:
-        src = open_frames(path)
+        src = open_frames(path, gray_only=gray_only)
     except FrameSourceError as e:  # some builds refuse the cut file outright: also clear
         assert str(path) in str(e)
         return
+    assert src.luma_range == ("full" if gray_only else None)
     failures = []
     for i in range(src.info.frame_count):
         try:
-            src.read(i)
+            src.gray(i) if gray_only else src.read(i)
         except FrameDecodeError as e:
             failures.append(e.frame_idx)
             assert f"frame {i} failed to decode" in str(e)
