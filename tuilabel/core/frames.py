@@ -339,8 +339,9 @@ class VideoFrames(FrameSource):
         super().__init__(cache_bytes)
         self.path = Path(path)
         self._cap = cv2.VideoCapture(str(self.path), cv2.CAP_FFMPEG)
-        self.luma: np.ndarray | None = None  # the table in use, with luma_range
-        self._identity = False
+        #: The luma range read (gray_only, checked, one of LUMA_READ), else None: BGR.
+        self.luma_range: str | None = None
+        self._table: np.ndarray | None = None  # what makes the luma read gray (None: as is)
         self._raw: np.ndarray | None = None
         if not self._cap.isOpened():
             raise FrameSourceError(
@@ -358,8 +359,6 @@ class VideoFrames(FrameSource):
             self._cap.release()
             raise FrameSourceError(f"{self.path}: the video has no decodable frames")
         self.info = VideoInfo(count, fps, (w, h))
-        #: The luma range read (gray_only, checked, one of LUMA_READ), else None: BGR.
-        self.luma_range: str | None = None
         if gray_only and (found := luma_range(self.path, self.info)) in LUMA_READ:
             luma_cap = cv2.VideoCapture(
                 str(self.path), cv2.CAP_FFMPEG, [cv2.CAP_PROP_CONVERT_RGB, 0]
@@ -367,8 +366,7 @@ class VideoFrames(FrameSource):
             if luma_cap.isOpened():
                 self._cap.release()
                 self._cap, self.luma_range = luma_cap, found
-                self.luma = _LUMA_TABLES[found]
-                self._identity = found == "full"
+                self._table = None if found == "full" else _LUMA_TABLES[found]
 
     def _count_by_decoding(self) -> int:
         n = 0
@@ -391,15 +389,14 @@ class VideoFrames(FrameSource):
                 return self._fail(idx, f"stream ended while skipping to it at frame {self._next}")
             self._next += 1
         w, h = self.info.size_wh
-        if self.luma is None:
+        if self.luma_range is None:
             ok, frame = self._cap.read(self.cache.take_spare((h, w, 3), np.dtype(np.uint8)))
+        elif self._table is None:
+            ok, frame = self._cap.read(self.cache.take_spare((h, w), np.dtype(np.uint8)))
         else:
+            ok, self._raw = self._cap.read(self._raw)
             spare = self.cache.take_spare((h, w), np.dtype(np.uint8))
-            if self._identity:
-                ok, frame = self._cap.read(spare)
-            else:
-                ok, self._raw = self._cap.read(self._raw)
-                frame = cv2.LUT(self._raw, self.luma, dst=spare) if ok else None
+            frame = cv2.LUT(self._raw, self._table, dst=spare) if ok else None
         if not ok or frame is None:
             return self._fail(idx, "no data: the file may be truncated or corrupt")
         self._next = idx + 1
