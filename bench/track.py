@@ -108,14 +108,14 @@ SIDES = ("decode", "luma", "labeler", "track")
 
 def interleaved(
     path: Path, chunk: int, config: TrackConfig | None = None, lines=None
-) -> tuple[dict[str, float], dict[str, int], int]:
+) -> tuple[dict[str, float], dict[str, int], str | None]:
     """The :data:`SIDES` over the same video, taking turns every ``chunk`` frames.
 
     Taking turns at a fine grain keeps a shared machine's drifting load from favouring any
     side; the order of the turns rotates from chunk to chunk. ``lines`` (frame ->
     FrameLabel): where to place the points at the start and after a stop (default
-    :func:`start_points`). Returns (frames/s per side, stops per tracking side, frames,
-    the luma range the ``track`` side reads or None where it reads BGR).
+    :func:`start_points`). Returns (frames/s per side, stops per tracking side, the luma
+    range the ``track`` side reads or None where it reads BGR).
     """
     config = config or TrackConfig()
 
@@ -167,7 +167,7 @@ def interleaved(
     for src in sources.values():
         src.close()
     fps = {s: n / spent[s] for s in SIDES}
-    return fps, {s: v[2] for s, v in state.items()}, n, luma_range
+    return fps, {s: v[2] for s, v in state.items()}, luma_range
 
 
 def summary(
@@ -251,7 +251,7 @@ def main() -> None:
             )
         rounds, cv_ratios = [], []
         for r in range(args.rounds):
-            fps, stops, _, luma = interleaved(path, args.chunk)
+            fps, stops, luma = interleaved(path, args.chunk)
             n_cv, t_cv = opencv_full_frame(path, cfg)
             cv_fps = n_cv / t_cv
             rounds.append(fps)
@@ -283,7 +283,7 @@ def real(walks: Path, rounds: int, chunk: int) -> None:
         lines = read_labels(truth_dir / f"{name}.truth.csv").frames
         results = []
         for r in range(rounds):
-            fps, stops, n, luma = interleaved(video, chunk, TrackConfig.robust(), lines)
+            fps, stops, luma = interleaved(video, chunk, TrackConfig.robust(), lines)
             results.append(fps)
             print(
                 f"{name} round {r + 1}: decode-only {fps['decode']:7.1f} frames/s (luma only "

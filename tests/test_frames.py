@@ -43,8 +43,11 @@ def test_random_access_on_real_h264_walk():
         assert np.array_equal(src.read(idx), seq[idx]), idx
 
 
-def test_sequential_reads_never_seek(noise_video, monkeypatch):
-    src = VideoFrames(noise_video, cache_bytes=0)
+@pytest.mark.parametrize("gray_only", [False, True])
+def test_sequential_reads_never_seek(noise_video, monkeypatch, gray_only):
+    """Nor after the luma check has read from the decoder when the source opened."""
+    src = VideoFrames(noise_video, cache_bytes=0, gray_only=gray_only)
+    assert src.luma_range == ("limited" if gray_only else None)
     seeks = []
     real_set = src._cap.set
     monkeypatch.setattr(src, "_cap", _Spy(src._cap, seeks, real_set))

@@ -395,8 +395,10 @@ class VideoFrames(FrameSource):
             ok, frame = self._cap.read(self.cache.take_spare((h, w), np.dtype(np.uint8)))
         else:
             ok, self._raw = self._cap.read(self._raw)
-            spare = self.cache.take_spare((h, w), np.dtype(np.uint8))
-            frame = cv2.LUT(self._raw, self._table, dst=spare) if ok else None
+            frame = None
+            if ok:  # a spare only for a frame that came
+                spare = self.cache.take_spare((h, w), np.dtype(np.uint8))
+                frame = cv2.LUT(self._raw, self._table, dst=spare)
         if not ok or frame is None:
             return self._fail(idx, "no data: the file may be truncated or corrupt")
         self._next = idx + 1
