@@ -582,3 +582,25 @@ def test_export_draws_each_path_at_its_own_width_unless_width_is_given(tmp_path)
         right_shape = PathShape((320, 240), shape.horizon, right_width)
         assert np.array_equal(inst == 1, rasterize([left], left_shape) > 0)
         assert np.array_equal(inst == 2, (rasterize([right], right_shape) > 0) & (inst != 1))
+
+
+def test_keys_per_frame_beside_seconds_per_frame(tmp_path, capsys):
+    """Keys per frame pool the videos whose rows counted keys (a row from before the
+    column is left out of it, not read as zero); none counted: NA."""
+    f = tmp_path / "schema.csv"
+    write_schema(
+        f,
+        [
+            SchemaRow("ann", "a.mp4", 900, 900, 20, 300.0, keys=450),
+            SchemaRow("ann", "b.mp4", 300, 300, 5, 100.0, keys=30),
+            SchemaRow("ann", "c.mp4", 600, 600, 9, 200.0),  # written before the column
+            SchemaRow("bob", "a.mp4", 900, 900, 20, 300.0),
+        ],
+    )
+    t = st.time_table(st.by_annotator(st.load_rows([f]))).set_index("annotator")
+    assert t.loc["ann", "keys_per_frame"] == pytest.approx(480 / 1200)
+    assert t.loc["ann", "seconds_per_frame"] == pytest.approx(600 / 1800)
+    assert np.isnan(t.loc["bob", "keys_per_frame"])
+    assert main(["stats", str(f)]) == 0
+    out = capsys.readouterr().out
+    assert "keys_per_frame" in out and "0.40" in out

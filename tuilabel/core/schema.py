@@ -2,10 +2,12 @@
 
 One CSV per dataset folder, one row per (annotator, video)::
 
-    annotator,video,frames,labeled_frames,keyframes,active_seconds,issues,notes
+    annotator,video,frames,labeled_frames,keyframes,active_seconds,issues,notes,keys
 
 ``issues`` is a ``;``-separated list of the keys in :data:`ISSUES` (the thesis's Table 3.4
-categories), empty for none. Rows are updated in place and the file is written atomically.
+categories), empty for none. ``keys`` is the number of keys pressed in the labeler on the
+video, empty where it was not counted (rows written before the column, files without it).
+Rows are updated in place and the file is written atomically.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ COLUMNS = (
     "active_seconds",
     "issues",
     "notes",
+    "keys",
 )
 #: Issue key -> the thesis's name for it (Table 3.4).
 ISSUES = {
@@ -50,6 +53,8 @@ SCHEMA_NAME = "schema.csv"
 MAX_FRAMES = MAX_FRAME + 1
 #: Active time of one video is at most this (ten years: a larger number is a broken file).
 MAX_SECONDS = 3.2e8
+#: Keys pressed on one video is at most this (a hundred a second for ten years).
+MAX_KEYS = 32_000_000_000
 
 
 class SchemaError(LabelFileError):
@@ -66,11 +71,16 @@ class SchemaRow:
     active_seconds: float = 0.0
     issues: tuple[str, ...] = ()
     notes: str = ""
+    keys: int | None = None  # keys pressed in the labeler on this video (None: not counted)
 
     def __post_init__(self) -> None:
         # Text fields as the reader gives them back (it strips cells): what we write, we read.
         for name in ("annotator", "video", "notes"):
             object.__setattr__(self, name, getattr(self, name).strip())
+        if self.keys is not None and not (
+            isinstance(self.keys, int) and 0 <= self.keys <= MAX_KEYS
+        ):  # the reader refuses such a count: never write it
+            raise ValueError(f"keys {self.keys!r}: expected a whole number in [0, {MAX_KEYS}]")
         unknown = [i for i in self.issues if i not in ISSUES]
         if unknown:
             raise ValueError(f"unknown issue(s) {', '.join(unknown)}; expected {', '.join(ISSUES)}")
@@ -133,6 +143,8 @@ def parse_schema(text: str, p: Path) -> list[SchemaRow]:
                 number(get("active_seconds", "0") or "0", "active_seconds", lo=0, hi=MAX_SECONDS)
             )
             issues = tuple(i.strip() for i in get("issues").split(";") if i.strip())
+            keys = get("keys")
+            n_keys = int(number(keys, "keys", lo=0, hi=MAX_KEYS, integer=True)) if keys else None
             row = SchemaRow(
                 get("annotator"),
                 get("video"),
@@ -142,6 +154,7 @@ def parse_schema(text: str, p: Path) -> list[SchemaRow]:
                 secs,
                 issues,
                 get("notes"),
+                n_keys,
             )
         except (ValueError, BadValue) as e:
             raise SchemaError(f"{p}:{line}: {e}") from None
@@ -171,6 +184,7 @@ def format_schema(rows: list[SchemaRow]) -> str:
                 f"{r.active_seconds:.1f}",
                 ";".join(r.issues),
                 r.notes,
+                "" if r.keys is None else r.keys,
             ]
         )
     return out.getvalue()

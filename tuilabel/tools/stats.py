@@ -20,6 +20,8 @@ class AnnotatorStats:
     minutes: np.ndarray  # label time per video
     frames: np.ndarray
     issues: list[tuple[str, ...]]
+    #: Keys pressed per video (NaN where the schema row did not count them).
+    keys: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -47,6 +49,7 @@ def by_annotator(rows: list[SchemaRow]) -> list[AnnotatorStats]:
             np.array([r.active_seconds / 60 for r in rs]),
             np.array([r.frames for r in rs]),
             [r.issues for r in rs],
+            np.array([np.nan if r.keys is None else r.keys for r in rs], float),
         )
         for a, rs in sorted(groups.items())
     ]
@@ -65,7 +68,8 @@ def fisher_pearson(x: np.ndarray) -> float:
 
 
 def time_table(stats: list[AnnotatorStats]) -> pd.DataFrame:
-    """Table 3.2 (minutes per video) with seconds per frame."""
+    """Table 3.2 (minutes per video) with seconds per frame, and keys per frame over the
+    videos whose rows counted keys (NaN where none did)."""
     rows = []
     for s in stats:
         m = s.minutes
@@ -79,9 +83,17 @@ def time_table(stats: list[AnnotatorStats]) -> pd.DataFrame:
                 "min_min": float(np.min(m)),
                 "max_min": float(np.max(m)),
                 "seconds_per_frame": float(np.sum(m) * 60 / max(1, np.sum(s.frames))),
+                "keys_per_frame": _keys_per_frame(s),
             }
         )
     return pd.DataFrame(rows)
+
+
+def _keys_per_frame(s: AnnotatorStats) -> float:
+    counted = ~np.isnan(s.keys) if s.keys is not None else np.zeros(s.n, bool)
+    if not counted.any():
+        return math.nan
+    return float(np.sum(s.keys[counted]) / max(1, np.sum(s.frames[counted])))
 
 
 def skew_table(stats: list[AnnotatorStats]) -> pd.DataFrame:
