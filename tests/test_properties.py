@@ -156,6 +156,7 @@ schema_rows = st.builds(
         lambda xs: tuple(k for k in ISSUES if k in xs)
     ),
     notes=st.text(st.characters(blacklist_categories=("Cs", "Cc")), max_size=30).map(str.strip),
+    keys=st.none() | st.integers(0, 10**9),
 )
 
 
@@ -263,6 +264,7 @@ operations = st.one_of(
     st.tuples(st.just("switch_path"), st.sampled_from([1, -1])),
     st.tuples(st.just("delete_path")),
     st.tuples(st.just("width"), st.sampled_from([1, -1])),
+    st.tuples(st.just("shift"), st.floats(-400, 400)),  # '{' '}', past the sides too
 )
 
 
@@ -328,7 +330,8 @@ def test_any_labeling_sequence_leaves_files_our_reader_reads(ops, motion, tracke
                 getattr(s, {"extend": "extend_point", "insert": "insert_point", "grab": "grab",
                             "delete": "delete_point", "copy": "copy_previous", "undo": "undo",
                             "redo": "redo", "switch_path": "switch_path",
-                            "delete_path": "delete_path"}[name])(*args)  # fmt: skip
+                            "delete_path": "delete_path",
+                            "shift": "shift_line"}[name])(*args)  # fmt: skip
             # The journal, replayed as a crash would leave it, reads back into what we hold.
             replayed, _ = load_labels(path, SEQ_SIZE)
             assert _same_labels(replayed, s.labels, atol=6e-4)

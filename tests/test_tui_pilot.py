@@ -331,3 +331,79 @@ async def test_two_paths_made_switched_tracked_deleted_and_saved(video, tmp_path
     assert len(saved[end].paths[0]) == 0 and saved[end].paths[1].ids == saved[0].paths[1].ids
     row = read_schema(tmp_path / "schema.csv")[0]
     assert "two_paths" in row.issues
+
+
+async def test_line_shift_keys_move_the_line_or_its_far_part(video):
+    """'}' '}' shift the whole line right by two cells (nothing grabbed); with point 1
+    grabbed, '{' shifts points 1 and 2 left by a cell and the cursor stays on point 1; 'u'
+    undoes each run of presses as one step."""
+    app = make_app(video, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        s = app.session
+        screen = app.screen
+        await _place_three(pilot)
+        cell = screen._coarse()
+        placed = s.current_path().xy.copy()
+        await pilot.press("right_curly_bracket", "right_curly_bracket")
+        got = s.current_path().xy
+        assert got[:, 0] == pytest.approx(placed[:, 0] + 2 * cell)
+        assert got[:, 1] == pytest.approx(placed[:, 1])  # across only
+        assert s.current().is_keyframe
+        await pilot.press("tab", "tab", "left_curly_bracket")
+        got = s.current_path().xy
+        assert got[0, 0] == pytest.approx(placed[0, 0] + 2 * cell)
+        assert got[1:, 0] == pytest.approx(placed[1:, 0] + cell)
+        assert s.cursor == pytest.approx(got[1])
+        assert "point 1 grabbed" in str(screen.query_one("#status").render())
+        await pilot.press("u")
+        assert s.current_path().xy[:, 0] == pytest.approx(placed[:, 0] + 2 * cell)
+        await pilot.press("u")
+        assert s.current_path().xy == pytest.approx(placed)
+        await pilot.press("q")
+
+
+async def test_playback_speed_keys_and_the_review_after_track(video):
+    """'=' and '-' step the playback speed, shown in the status bar; with
+    review_after_track, 't' plays back what it tracked from the run's start by itself, at
+    that speed; any key but p and the speed keys stops a playback at once ('.' steps on
+    from where it stopped)."""
+    from tuilabel.tui.keymap import Config
+
+    app = make_app(video, "tester", config=Config({}, {"review_after_track": True}))
+    async with app.run_test(size=SIZE) as pilot:
+        s = app.session
+        screen = app.screen
+        status = screen.query_one("#status")
+        assert "play 1x" in str(status.render())
+        await pilot.press("equals_sign", "equals_sign")
+        assert s.settings.playback_speed == 2.0 and "play 2x" in str(status.render())
+        await pilot.press("minus", "minus", "minus")
+        assert s.settings.playback_speed == 0.5 and "play 0.5x" in str(status.render())
+        await pilot.press("e", "e", "e", "t")
+        await wait_idle(pilot, screen)
+        end = s.last_run[1]
+        assert end > 10
+        # The review is on: from frame 0 (at half speed it is far from done).
+        assert screen._play_timer is not None and s.frame < end
+        await pilot.pause(0.3)
+        at = s.frame
+        await pilot.press("full_stop")
+        assert screen._play_timer is None and s.frame == at + 1
+        await pilot.press("q")
+
+
+async def test_keys_pressed_are_saved_in_the_schema(video):
+    """Every key of the labeler counts, the go-to prompt's digits too; the count goes on
+    from the schema's row when the video is opened again."""
+    app = make_app(video, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("space", "k", "space", "g", "3", "enter", "q")
+        await pilot.pause()
+    (row,) = read_schema(video.parent / "schema.csv")
+    assert row.keys == 7
+    app = make_app(video, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("full_stop", "q")
+        await pilot.pause()
+    (row,) = read_schema(video.parent / "schema.csv")
+    assert row.keys == 9

@@ -47,6 +47,20 @@ KEYS: tuple[Key, ...] = (
     Key("jump_up", "ctrl+up", "jump(0,-1)", "five cells up", group="move"),
     Key("jump_down", "ctrl+down", "jump(0,1)", "five cells down", group="move"),
     Key(
+        "shift_left",
+        "left_curly_bracket",
+        "shift_line(-1)",
+        "shift the line a cell left (from the grabbed point on)",
+        group="move",
+    ),
+    Key(
+        "shift_right",
+        "right_curly_bracket",
+        "shift_line(1)",
+        "shift the line a cell right (from the grabbed point on)",
+        group="move",
+    ),
+    Key(
         "add_point", "space", "add_point", "add a point at the cursor (far end)", True, footer="add"
     ),
     Key(
@@ -95,6 +109,8 @@ KEYS: tuple[Key, ...] = (
         "navigate",
     ),
     Key("play", "p", "play", "play / pause", True, "navigate", footer="play"),
+    Key("slower", "minus", "speed(-1)", "slower playback and review", False, "navigate"),
+    Key("faster", "equals_sign", "speed(1)", "faster playback and review", False, "navigate"),
     Key(
         "review",
         "r",
@@ -146,6 +162,10 @@ _DISPLAY = {
     "left_square_bracket": "[",
     "right_square_bracket": "]",
     "question_mark": "?",
+    "left_curly_bracket": "{",
+    "right_curly_bracket": "}",
+    "minus": "-",
+    "equals_sign": "=",
 }
 
 
@@ -220,6 +240,7 @@ SETTING_RANGES: dict[str, tuple[float, float, bool]] = {
     "max_width": (10, 100_000, False),
     "width_step": (1, 10_000, False),
     "fine_palette_seconds": (0, 3_600, False),
+    "playback_speed": (0.1, 16, False),
 }
 
 

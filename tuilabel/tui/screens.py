@@ -22,7 +22,7 @@ from ..core.schema import ISSUES
 from ..core.track import backward_blend, propagate
 from .halfblock import StyleCache
 from .keymap import GROUPS, KEYS, bindings, key_display
-from .session import Session, issue_names
+from .session import Session, issue_names, speed_words
 from .widgets import FrameView, Loupe, StatusBar
 
 
@@ -64,6 +64,7 @@ class LabelScreen(Screen):
         self._play_f0 = 0
         self._play_end: int | None = None  # a review plays up to here
         self._goto: str | None = None  # digits typed after 'g', while going to a frame
+        self._review_next = False  # 't' finished: review what it tracked (settings)
 
     def compose(self) -> ComposeResult:
         g = self.app.graphics
@@ -135,6 +136,7 @@ class LabelScreen(Screen):
         text = (
             f" frame {s.frame}/{n - 1} {_fmt_stamp(t)} [{src}] | labeled "
             f"{s.labeled_fraction():.0%} | keyframes {len(s.labels.keyframes())} | {state} | "
+            f"play {speed_words(s.settings.playback_speed)} | "
             f"{_path_words(s)}width {_width(s):.0f} | "
             f"blend {'on' if s.settings.blend else 'off'} | "
             f"{s.annotator} {_fmt_time(s.timer.total)} | {self.app.render_choice.label}"
@@ -176,9 +178,15 @@ class LabelScreen(Screen):
 
     # ------------------------------------------------------------------ helpers
 
-    def _key(self) -> None:
+    def _key(self, keep_playing: bool = False) -> None:
+        """Every key of the labeler: the active time, the key count, the message cleared;
+        a playback stops (the keys that steer it, ``keep_playing``, excepted) so that no key
+        acts on a frame that is moving on."""
         self.session.timer.tick()
+        self.session.keys_pressed += 1
         self.session.last_message = ""
+        if not keep_playing:
+            self._stop_playing()
 
     def _editable(self) -> bool:
         if self.busy:
@@ -211,6 +219,19 @@ class LabelScreen(Screen):
     def action_move(self, dx: int, dy: int) -> None:
         step = self._coarse()
         self._move_by(dx * step, dy * step)
+
+    def action_shift_line(self, d: int) -> None:
+        step = self._coarse()
+        self._edit(lambda: self.session.shift_line(d * step))
+
+    def action_speed(self, d: int) -> None:
+        """Slower or faster playback; a running playback goes on from here at the new
+        speed."""
+        self._key(keep_playing=True)
+        self.session.change_speed(d)
+        if self._play_timer is not None:
+            self._play_t0, self._play_f0 = time.monotonic(), self.session.frame
+        self.update_status()
 
     def action_jump(self, dx: int, dy: int) -> None:
         self.action_move(dx * JUMP_CELLS, dy * JUMP_CELLS)
@@ -329,6 +350,7 @@ class LabelScreen(Screen):
             return
         event.stop()
         event.prevent_default()
+        self.session.keys_pressed += 1
         if event.character is not None and event.character.isdigit():
             if len(self._goto) < 10:
                 self._goto += event.character
@@ -349,7 +371,7 @@ class LabelScreen(Screen):
             self.update_status()
 
     def action_play(self) -> None:
-        self._key()
+        self._key(keep_playing=True)
         if self._stop_playing():
             self.update_status()
             return
@@ -373,6 +395,9 @@ class LabelScreen(Screen):
     def action_review(self) -> None:
         """Play the frames the last 't' tracked, from its start to its end (p stops)."""
         self._key()
+        self._review()
+
+    def _review(self) -> None:
         run = self.session.last_run
         if run is None:
             self.session.last_message = "nothing tracked yet to review"
@@ -388,11 +413,12 @@ class LabelScreen(Screen):
         # terminal has not yet shown the frames sent (a slow SSH link), frames are dropped
         # rather than queued.
         s = self.session
-        f = self._play_f0 + int((time.monotonic() - self._play_t0) * s.info.fps)
+        rate = s.info.fps * s.settings.playback_speed
+        f = self._play_f0 + int((time.monotonic() - self._play_t0) * rate)
         end = s.info.frame_count - 1 if self._play_end is None else self._play_end
-        if f >= end:
+        if f >= end:  # the end: stopped by itself (no key pressed)
             f = end
-            self.action_play()
+            self._stop_playing()
         elif self.app.terminal_behind():
             return
         if f != s.frame:
@@ -420,9 +446,11 @@ class LabelScreen(Screen):
         self.app.push_screen(IssuesScreen(ticked, self.session.schema_row.notes, suggested), done)
 
     def action_help(self) -> None:
+        self.session.keys_pressed += 1
         self.app.push_screen(HelpScreen())
 
     def action_quit_app(self) -> None:
+        self.session.keys_pressed += 1
         self.app.action_save_and_quit()
 
     def action_next_video(self) -> None:
@@ -462,10 +490,21 @@ class LabelScreen(Screen):
             self.query_one(ProgressBar).update, total=max(total, 1), progress=done
         )
 
+    def _tracked(self, run) -> None:
+        """A track is done: its frames applied; reviewed next where the settings say so
+        (not after esc cancelled it)."""
+        self.session.apply_track(run)
+        self._review_next = (
+            bool(run.frames) and self.session.settings.review_after_track and not self._cancel
+        )
+
     def _finish(self) -> None:
         self.busy = None
         self.query_one(ProgressBar).remove_class("busy")
         self.refresh_all()
+        if self._review_next:
+            self._review_next = False
+            self._review()
 
     @work(thread=True, exclusive=True, group="track")
     def run_track(self, req, blend_k: int | None) -> None:
@@ -495,7 +534,7 @@ class LabelScreen(Screen):
                 progress=self._progress,
                 cancel=lambda: self._cancel,
             )
-            self.app.call_from_thread(s.apply_track, run)
+            self.app.call_from_thread(self._tracked, run)
         except TuilabelError as e:
             self.app.call_from_thread(self.app.notify, str(e), severity="error")
         finally:

@@ -80,6 +80,14 @@ class Settings:
     #: Sixel: the frame is sent again with its own (finer) palette once it has been still
     #: this long; 0: never (the fixed palette only, ~2.7x fewer bytes: slow links).
     fine_palette_seconds: float = 0.4
+    #: Playback ('p') and review ('r') speed, times the video's frame rate ('-' / '=').
+    playback_speed: float = 1.0
+    #: 't' plays back what it tracked as soon as it is done, as 'r' would ('p' stops it).
+    review_after_track: bool = False
+
+
+#: The playback speeds '-' and '=' step through.
+SPEEDS = (0.25, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0)
 
 
 class ActiveTimer:
@@ -173,6 +181,8 @@ class Session:
         if several is not None and row is None:
             self.schema_row = self.schema_row.with_issue(TWO_PATHS, True)
         self.timer = ActiveTimer(self.settings.idle_seconds, self.schema_row.active_seconds)
+        #: Keys pressed in this video, over all sessions (the schema's ``keys``).
+        self.keys_pressed = self.schema_row.keys or 0
         self.shape = PathShape.for_size((w, h), max_width=self.settings.max_width)
         self.geom = TrackGeometry.for_size((w, h), config=self.config)
         self.last_velocity: tuple[int, dict] | None = None
@@ -401,6 +411,41 @@ class Session:
             merge_key=("move", self.frame, self.path_idx, path.ids[self.grabbed]),
         )
 
+    def shift_line(self, dx: float) -> bool:
+        """Move the active line across by ``dx`` source px: the whole line, or, with a
+        point grabbed, that point and every point after it (a drifted far end); each point
+        is kept inside the frame. The cursor stays on the grabbed point."""
+        path = self.current_path()
+        if path is None or len(path) == 0:
+            self.last_message = "no line on this frame to shift"
+            return False
+        start = self.grabbed if self.grabbed is not None and self.grabbed < len(path) else 0
+        w = self.info.size_wh[0]
+        pts = path.points[:start] + tuple(
+            (float(np.clip(x + dx, 0, w - 1)), y) for x, y in path.points[start:]
+        )
+        self._edit_path(
+            replace(path, points=pts),
+            "shift line" if start == 0 else f"shift line from point {start}",
+            merge_key=("shift", self.frame, self.path_idx, start),
+        )
+        if self.grabbed is not None:
+            self.cursor = np.array(pts[self.grabbed], float)
+        return True
+
+    def change_speed(self, step: int) -> float:
+        """The next slower (-1) or faster (1) playback speed of :data:`SPEEDS`."""
+        now = self.settings.playback_speed
+        if step > 0:
+            faster = [v for v in SPEEDS if v > now + 1e-9]
+            new = faster[0] if faster else SPEEDS[-1]
+        else:
+            slower = [v for v in SPEEDS if v < now - 1e-9]
+            new = slower[-1] if slower else SPEEDS[0]
+        self.settings.playback_speed = new
+        self.last_message = f"playback {speed_words(new)}"
+        return new
+
     def delete_point(self) -> None:
         path = self.current_path()
         if path is None or len(path) == 0:
@@ -611,6 +656,7 @@ class Session:
             labeled_frames=len(self.labels),
             keyframes=len(self.labels.keyframes()),
             active_seconds=round(self.timer.total, 1),
+            keys=self.keys_pressed,
         )
         update_schema(self.schema_file, self.schema_row)
 
@@ -659,3 +705,8 @@ def _kept_in_frame(run: TrackRun) -> str:
 def issue_names(keys) -> str:
     """Schema issue keys in words for the status line: ``motion blur, glare``."""
     return ", ".join(ISSUES.get(k, k).lower() for k in keys)
+
+
+def speed_words(speed: float) -> str:
+    """A playback speed as the status line shows it: ``2x``, ``0.5x``."""
+    return f"{speed:g}x"
