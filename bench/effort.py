@@ -67,6 +67,15 @@ from tuilabel.core.labels import Labels, read_labels  # noqa: E402
 from tuilabel.core.lk import TrackConfig  # noqa: E402
 from tuilabel.synth import TrailWalk, WalkSpec, write_walk  # noqa: E402
 from tuilabel.synth.annotator import Habits, SimulatedAnnotator, compare_with_truth  # noqa: E402
+from tuilabel.synth.timemodel import (  # noqa: E402
+    K_AVERAGE,
+    K_SKILLED,
+    M_MENTAL,
+    P_POINT,
+    THESIS_SECONDS_PER_FRAME,
+    Operators,
+    estimate,
+)
 
 CONFIGS = {"thesis": TrackConfig.thesis(), "points": TrackConfig(), "ours": TrackConfig.robust()}
 TROUBLES = {
@@ -132,6 +141,12 @@ def label_with_each_tracker(
                 keyframes=eff.keyframes,
                 moved=eff.points_moved,
                 keys=eff.keystrokes,
+                decisions=eff.decisions,
+                placed=eff.points_placed,
+                pointing=eff.pointing,
+                watched_s=round(eff.watched_s, 3),
+                seconds_per_frame=round(eff.time(Operators(K_AVERAGE)).per_frame, 4),
+                seconds_per_frame_skilled=round(eff.time(Operators(K_SKILLED)).per_frame, 4),
                 by_kind=eff.by_kind,
                 seconds=time.perf_counter() - t,
                 **q,
@@ -249,6 +264,53 @@ def summarise(rows: list[dict], target: float = 2.0) -> None:
             )
 
 
+def time_table(rows: list[dict]) -> None:
+    """A person's estimated time per tracker and walk (``tuilabel.synth.timemodel``): per
+    100 frames, the seconds of keystrokes, mental acts, pointing and watching; seconds per
+    frame at K = 0.28 (and at 0.20), and how many times faster than the thesis's 0.31."""
+    print(
+        f"\ntime (Keystroke-Level Model, Card, Moran & Newell 1980: K {K_AVERAGE:g} s a key, "
+        f"{K_SKILLED:g} skilled; M {M_MENTAL:g} s a decision; P {P_POINT:g} s a pointing "
+        "gesture; watching at the playback speed); seconds per 100 frames. M: one per "
+        "keyframe, per point moved, per line shifted; 'M placed': s/frame with an M for "
+        "every point placed too:"
+    )
+    print(
+        f"{'walks':11s} {'config':7s} {'keys':>5s} {'keys s':>6s} {'M':>5s} {'M s':>5s} "
+        f"{'P s':>4s} {'watch s':>7s} {'s/frame':>7s} {'K=0.20':>6s} {'x thesis':>8s} "
+        f"{'M placed':>9s}"
+    )
+    groups = list(dict.fromkeys(r["trouble"] for r in rows))
+    names = list(dict.fromkeys(r["config"] for r in rows))
+    for trouble in groups + (["both"] if len(groups) == 2 and "plain" not in groups else []):
+        for name in names:
+            sel = [
+                r
+                for r in rows
+                if r["trouble"] in (groups if trouble == "both" else [trouble])
+                and r["config"] == name
+            ]
+            frames = sum(r["frames"] for r in sel)
+            counts = dict(
+                frames=frames,
+                keystrokes=sum(r["keys"] for r in sel),
+                decisions=sum(r["decisions"] for r in sel),
+                pointing=sum(r["pointing"] for r in sel),
+                watched_s=sum(r["watched_s"] for r in sel),
+            )
+            avg, skilled = estimate(**counts), estimate(**counts, ops=Operators(K_SKILLED))
+            placed = sum(r["placed"] for r in sel)
+            strict = estimate(**{**counts, "decisions": counts["decisions"] + placed})
+            per = 100 / max(1, frames)
+            print(
+                f"{trouble:11s} {name:7s} {counts['keystrokes'] * per:5.1f} "
+                f"{avg.keys_s * per:6.2f} {counts['decisions'] * per:5.2f} "
+                f"{avg.mental_s * per:5.2f} {avg.pointing_s * per:4.2f} "
+                f"{avg.watching_s * per:7.2f} {avg.per_frame:7.3f} {skilled.per_frame:6.3f} "
+                f"{THESIS_SECONDS_PER_FRAME / avg.per_frame:8.2f} {strict.per_frame:9.3f}"
+            )
+
+
 IOU_FLOOR = 0.90  # the mean IoU with the truth polygons an operating point must keep
 
 
@@ -296,6 +358,12 @@ ROW_COLUMNS = (
     "keyframes",
     "moved",
     "keys",
+    "decisions",
+    "placed",
+    "pointing",
+    "watched_s",
+    "seconds_per_frame",
+    "seconds_per_frame_skilled",
     "mean_error_px",
     "p95_error_px",
     "mean_iou",
@@ -367,6 +435,7 @@ def main() -> None:
                 print(f"\nannotator's tolerance {tol:g} px")
             by_tolerance[tol] = run_real(args.walks, args.seeds, tol, args.lay, configs)
             summarise(by_tolerance[tol], target=5.0)  # issue 9: >= 5x fewer than the thesis
+            time_table(by_tolerance[tol])
         if len(by_tolerance) > 1:
             operating_points(by_tolerance)
         rows = [r for tol_rows in by_tolerance.values() for r in tol_rows]
@@ -376,6 +445,7 @@ def main() -> None:
             args.seconds, args.seeds, size = 1.0, [0], (320, 180)
         rows = run(args.seconds, args.seeds, size, args.lay, configs, args.troubles)
         summarise(rows)
+        time_table(rows)
     if args.rows is not None:
         write_rows(args.rows, rows)
         print(f"wrote {len(rows)} rows to {args.rows}")

@@ -11,7 +11,10 @@ seeds: for each walk (and for both real walks together) and tracker, this prints
 * keyframes per 100 frames before and after, and their difference (after - before);
 * a 95% bootstrap confidence interval of that difference, resampling the matched runs;
 * on how many runs after had more keyframes, and on how many fewer;
-* the mean IoU with the truth before and after, its difference and its interval.
+* the mean IoU with the truth before and after, its difference and its interval;
+* where both files carry it (``effort.py --rows`` since the time model), a person's
+  estimated seconds per frame (K = 0.28), pooled over the frames, with its difference and
+  interval.
 
 A difference whose interval holds 0 is one these seeds cannot tell from chance.
 """
@@ -28,6 +31,8 @@ import numpy as np
 
 KEY = ("trouble", "seed", "config", "tolerance", "lay")
 FIGURES = ("frames", "keyframes", "mean_iou")
+#: Figures compared where both files have them (older rows files do not).
+OPTIONAL = ("seconds_per_frame",)
 
 
 class RowsError(Exception):
@@ -48,6 +53,7 @@ def read_rows(path: Path) -> dict[tuple[str, ...], dict[str, float]]:
                 f"{path}: no column {', '.join(missing)} (expected the header that "
                 "bench/effort.py --rows writes)"
             )
+        have = FIGURES + tuple(c for c in OPTIONAL if c in (reader.fieldnames or ()))
         runs: dict[tuple[str, ...], dict[str, float]] = {}
         for row in reader:
             line = reader.line_num
@@ -55,7 +61,7 @@ def read_rows(path: Path) -> dict[tuple[str, ...], dict[str, float]]:
             if key in runs:
                 raise RowsError(f"{path}: line {line}: a second run of {', '.join(key)}")
             runs[key] = {}
-            for c in FIGURES:
+            for c in have:
                 try:
                     runs[key][c] = float(row[c])
                 except (TypeError, ValueError):
@@ -80,6 +86,9 @@ class Paired:
     iou_before: float
     iou_after: float
     iou_ci: tuple[float, float]
+    #: Seconds per frame (pooled over the frames) before, after, and the interval of the
+    #: difference; None where a run lacks the figure.
+    spf: tuple[float, float, tuple[float, float]] | None = None
 
     @property
     def kf_diff(self) -> float:
@@ -111,6 +120,17 @@ def compare(
     pick = rng.integers(0, len(frames), size=(resamples, len(frames)))
     kf_boot = 100 * (ka - kb)[pick].sum(axis=1) / frames[pick].sum(axis=1)
     iou_boot = (ia - ib)[pick].mean(axis=1)
+    spf = None
+    if all("seconds_per_frame" in r for r in before + after):
+        # Seconds, not seconds per frame, are what add up over runs.
+        sb = frames * np.array([r["seconds_per_frame"] for r in before])
+        sa = frames * np.array([r["seconds_per_frame"] for r in after])
+        boot = (sa - sb)[pick].sum(axis=1) / frames[pick].sum(axis=1)
+        spf = (
+            float(sb.sum() / frames.sum()),
+            float(sa.sum() / frames.sum()),
+            tuple(np.percentile(boot, [2.5, 97.5]).tolist()),
+        )
     return Paired(
         runs=len(frames),
         kf_before=100 * kb.sum() / frames.sum(),
@@ -121,6 +141,7 @@ def compare(
         iou_before=float(ib.mean()),
         iou_after=float(ia.mean()),
         iou_ci=tuple(np.percentile(iou_boot, [2.5, 97.5]).tolist()),
+        spf=spf,
     )
 
 
@@ -177,6 +198,12 @@ def main(argv: list[str] | None = None) -> int:
             f"[{p.kf_ci[0]:+6.2f}, {p.kf_ci[1]:+6.2f}] {p.worse:5d} {p.better:6d} "
             f"{p.iou_before:10.4f} {p.iou_after:6.4f} {p.iou_diff:+7.4f} "
             f"[{p.iou_ci[0]:+7.4f}, {p.iou_ci[1]:+7.4f}]"
+            + (
+                f"  s/frame {p.spf[0]:.3f} -> {p.spf[1]:.3f} {p.spf[1] - p.spf[0]:+.3f} "
+                f"[{p.spf[2][0]:+.3f}, {p.spf[2][1]:+.3f}]"
+                if p.spf is not None
+                else ""
+            )
         )
     if alone:
         print(f"{alone} run(s) in only one of the files, left out")

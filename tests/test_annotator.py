@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections import deque
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -82,6 +83,8 @@ def _replay(session: Session, keys: tuple[str, ...], cell: int) -> None:
             assert session.extend_point(), session.last_message
         elif key == "m":
             assert session.insert_point(), session.last_message
+        elif key in ("left_curly_bracket", "right_curly_bracket"):
+            assert session.shift_line(cell if key.startswith("right") else -cell)
         elif key == "tab":
             session.grab(1)
         elif key == "shift+tab":
@@ -94,22 +97,49 @@ def _replay(session: Session, keys: tuple[str, ...], cell: int) -> None:
             raise AssertionError(f"the annotator pressed a key the labeler lacks: {key}")
 
 
-def test_every_keyframe_replays_in_the_labeler_to_the_same_points(labeled_walk, tmp_path):
-    """The keys the annotator counts, pressed in a real labeling session, make exactly the
-    points it labeled: the keystroke figures of the benchmark are keys a person can press."""
-    ann, labels, effort, _, _ = labeled_walk
+@pytest.fixture(scope="module")
+def labeled_real_walk():
+    """The first 121 frames of path-walk-a with truth, labeled with seed 0 (its lines drift
+    across as a whole: the annotator shifts them)."""
+    import importlib.util
+
+    from conftest import shared
+
+    from tuilabel.core.labels import Labels
+
+    video = shared("walks", "path-walk-a.mp4")
+    spec = importlib.util.spec_from_file_location(
+        "bench_effort", Path(__file__).resolve().parents[1] / "bench" / "effort.py"
+    )
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    truth, dense = bench.real_truth("path-walk-a")
+    first = min(truth.frames)
+    span = Labels({f - first: truth[f] for f in truth.frames if f - first <= 120})
+    with open_frames(video) as v:
+        src = bench.FrameSpan(v, first, first + 120)
+        ann = SimulatedAnnotator(
+            Habits(seed=0), TrackConfig.robust(), {f - first: d for f, d in dense.items()}
+        )
+        labels, effort = ann.label(src, span)
+    return ann, labels, effort, src.info.size_wh
+
+
+def _replay_every_keyframe(ann, labels, effort, size_wh, tmp_path) -> set[str]:
+    """Each keyframe's keys pressed in a labeling session: exactly the annotator's points.
+    Returns the keys pressed."""
     assert len(ann.edits) == effort.keyframes >= 1
-    w, h = WALK.size_wh
+    w, h = size_wh
     counted = 0
     for edit in ann.edits:
-        store = LabelStore(tmp_path / f"r{edit.frame}.a.labels.csv", WALK.size_wh)
+        store = LabelStore(tmp_path / f"r{edit.frame}.a.labels.csv", size_wh)
         store.lock()
         frames = ArrayFrames([np.zeros((h, w, 3), np.uint8)])
         session = Session(frames, store, "a", "v.mp4", tmp_path / "schema.csv", Settings())
         if edit.start is not None:
             store.commit({0: FrameLabel((edit.start,))})
         session.cursor = edit.cursor.copy()
-        _replay(session, edit.keys, cell_px(WALK.size_wh))
+        _replay(session, edit.keys, cell_px(size_wh))
         got = session.current_path().xy
         assert got.shape == edit.points.shape
         np.testing.assert_allclose(got, edit.points, atol=1e-6)
@@ -118,6 +148,24 @@ def test_every_keyframe_replays_in_the_labeler_to_the_same_points(labeled_walk, 
         store.close()
     # Beyond the edits: one 't' per track, 'g' + frame number + enter per correction.
     assert effort.keystrokes >= counted + effort.track_presses
+    return {k for edit in ann.edits for k in edit.keys}
+
+
+def test_every_keyframe_replays_in_the_labeler_to_the_same_points(labeled_walk, tmp_path):
+    """The keys the annotator counts, pressed in a real labeling session, make exactly the
+    points it labeled: the keystroke figures of the benchmark are keys a person can press."""
+    ann, labels, effort, _, _ = labeled_walk
+    _replay_every_keyframe(ann, labels, effort, WALK.size_wh, tmp_path)
+
+
+@pytest.mark.realdata
+def test_keyframes_on_a_real_walk_replay_with_the_line_shift_keys(labeled_real_walk, tmp_path):
+    """On real footage the annotator shifts drifted lines across ('{' '}'); those keys
+    replay in the labeler to the same points as well."""
+    pressed = _replay_every_keyframe(*labeled_real_walk, tmp_path)
+    assert pressed & {"left_curly_bracket", "right_curly_bracket"}, pressed
+    ann, _, effort, _ = labeled_real_walk
+    assert effort.lines_shifted >= 1
 
 
 @pytest.mark.parametrize("lay", [0, 3, 6, 10])

@@ -16,6 +16,10 @@ def test_effort_benchmark_tiny_run_prints_its_table():
     assert out.returncode == 0, out.stderr
     lines = out.stdout.splitlines()
     assert lines[0].split()[:3] == ["walks", "config", "keyframes/100"]
+    cut = next(i for i, ln in enumerate(lines) if ln.startswith("time (Keystroke-Level Model"))
+    times, lines = lines[cut:], lines[:cut]
+    # The time table: one row per walk and tracker, seconds per frame > 0.
+    assert len([ln for ln in times if ln.split()[:1] in (["plain"], ["troubles"])]) == 6
     rows = [
         ln.split()
         for ln in lines

@@ -172,4 +172,44 @@ def test_effort_rows_are_read_back_and_match_its_table(tmp_path):
     table = next(ln.split() for ln in out.stdout.splitlines() if ln.startswith("plain     ours "))
     assert float(table[2]) == pytest.approx(100 * run["keyframes"] / run["frames"], abs=0.005)
     assert float(table[7]) == pytest.approx(run["mean_iou"], abs=0.0005)
+    # The time table: seconds per frame as the rows carry it, and its parts add up.
+    time = next(ln.split() for ln in out.stdout.splitlines() if ln.startswith("plain       ours "))
+    keys_s, mental_s, point_s, watch_s, per_frame = map(float, (time[3], time[5], *time[6:9]))
+    assert per_frame == pytest.approx(run["seconds_per_frame"], abs=0.0005)
+    assert (keys_s + mental_s + point_s + watch_s) / 100 == pytest.approx(per_frame, abs=0.001)
     assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_seconds_per_frame_pooled_over_the_frames_worked_by_hand():
+    """Runs of 100 and 300 frames at 0.30 and 0.20 s a frame before (90 s in 400 frames:
+    0.225), 0.10 and 0.10 after (0.100): -0.125. A resample is run 0 twice (-0.20), run 1
+    twice (-0.10) or one of each (-0.125): the interval is [-0.20, -0.10]. Rows without
+    the figure (older files) compare as before, without it."""
+    before = _runs([1, 3], [100, 300], [0.9, 0.8])
+    after = _runs([2, 9], [100, 300], [0.95, 0.8])
+    assert paired.compare(before, after).spf is None
+    for runs, spf in ((before, (0.3, 0.2)), (after, (0.1, 0.1))):
+        for r, s in zip(runs, spf, strict=True):
+            r["seconds_per_frame"] = s
+    b, a, ci = paired.compare(before, after).spf
+    assert b == pytest.approx(0.225) and a == pytest.approx(0.1)
+    assert ci == pytest.approx((-0.2, -0.1))
+
+
+def test_rows_files_with_and_without_the_time_column_pair(tmp_path):
+    old = _write(tmp_path / "old.csv", [("plain", 0, "ours", 10, 0, 100, 2, 0.9)])
+    new = tmp_path / "new.csv"
+    with open(new, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow((*COLUMNS, "seconds_per_frame"))
+        w.writerow(("plain", 0, "ours", 10, 0, 100, 1, 0.92, 0.2))
+    assert paired.read_rows(new)[("plain", "0", "ours", "10", "0")]["seconds_per_frame"] == 0.2
+    for a, b in ((old, new), (new, new)):
+        out = subprocess.run(
+            [sys.executable, str(BENCH / "paired.py"), str(a), str(b)],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert out.returncode == 0, out.stderr
+        assert ("s/frame 0.200 -> 0.200" in out.stdout) == (a == new)

@@ -33,6 +33,7 @@ from ..core.geometry import (
 from ..core.labels import EMPTY_PATH, MAX_POINTS, FrameLabel, Labels, PathLabel
 from ..core.lk import TrackConfig
 from ..core.track import backward_blend, propagate
+from .timemodel import AVERAGE, Operators, TimeEstimate, estimate
 
 #: The labeler's cursor steps: one cell (source px per column of the frame view, which is
 #: FRAME_COLUMNS wide beside the loupe in a 160x45 terminal: 10 px at 1280 wide, as the
@@ -62,6 +63,21 @@ class Habits:
     #: issue 9 lays ten points on each keyframe; one who mends only what drifted leaves a
     #: line of three that loses a point at the bottom within a few dozen frames.
     lay_points: int = 0
+    #: The labeler's playback speed while reviewing ('-' / '=' set it; 1: the video's own).
+    review_speed: float = 2.0
+    #: The review starts by itself when 't' is done (the labeler's review_after_track);
+    #: False: 'r' starts it.
+    review_after_track: bool = True
+    #: Correct the frame where 'p' stopped the review (the backward blend mends the frames
+    #: before it) when that frame needs mending too; False: step back (',') to the first
+    #: frame that does.
+    correct_where_stopped: bool = True
+    #: Shift a drifted line (or its part from a grabbed point on) across with '{' / '}'
+    #: where that costs less time than moving its points one by one.
+    shift_lines: bool = True
+    #: Press enter to release the grabbed point before 't' (the labeler releases it anyway
+    #: when it moves to another frame).
+    release_before_track: bool = False
 
 
 @dataclass
@@ -74,6 +90,14 @@ class Effort:
     points_placed: int = 0
     keystrokes: int = 0
     keyframe_frames: list[int] = field(default_factory=list)
+    #: Mental acts (KLM M) as issue 25 counts them: one per keyframe and one per point
+    #: moved or line shifted (a point placed is counted apart, ``points_placed``; see
+    #: :mod:`tuilabel.synth.timemodel`).
+    decisions: int = 0
+    lines_shifted: int = 0  # shift gestures ('{' '}' pressed once or more in a row)
+    pointing: int = 0  # mouse pointing gestures (KLM P)
+    watched_frames: int = 0  # frames played back while reviewing
+    watched_s: float = 0.0  # ... in seconds, at the playback speed
     #: Keystrokes by what they did: "t", "review" ('r', 'p'), "step" (. , > <), "goto",
     #: "e", "m", "tab", "arrows", "enter", "c".
     by_kind: dict[str, int] = field(default_factory=dict)
@@ -92,6 +116,17 @@ class Effort:
 
     def per_100(self, n: int) -> float:
         return 100.0 * n / max(1, self.frames)
+
+    def watch(self, frames: int, fps: float, speed: float) -> None:
+        """``frames`` frames played back at ``speed`` times the video's ``fps``."""
+        self.watched_frames += frames
+        self.watched_s += frames / (fps * speed)
+
+    def time(self, ops: Operators = AVERAGE) -> TimeEstimate:
+        """The person's time by the Keystroke-Level Model (:mod:`.timemodel`)."""
+        return estimate(
+            self.frames, self.keystrokes, self.decisions, self.pointing, self.watched_s, ops
+        )
 
 
 def _arc(line: np.ndarray) -> np.ndarray:
@@ -223,6 +258,7 @@ class SimulatedAnnotator:
         w, h = size
         self.cursor = np.array([w / 2.0, h * START_ROW])
         self._new_keyframe(labels, f, truth, size, effort, previous=None)
+        fps, speed = source.info.fps, self.habits.review_speed
         while f < n - 1:
             later = [k for k in labels.keyframes() if k > f]
             run = propagate(
@@ -233,14 +269,25 @@ class SimulatedAnnotator:
             tracked = sorted(run.frames)
             at = tracked[-1] if tracked else f  # where the view is after 't'
             bad = next((g for g in tracked if self._needs_fix(labels[g], truth.get(g), g)), None)
-            if tracked:
+            if tracked and not self.habits.review_after_track:
                 effort.press("review")  # 'r': play the tracked frames back
             if bad is not None:
-                # 'p' stops the review a reaction time late; ',' steps back to the frame.
-                at = min(bad + REACTION_FRAMES, tracked[-1])
+                # 'p' stops the review a reaction time late (later in frames when it plays
+                # faster); there they mend that frame, or step back (',') to the bad one.
+                at = min(bad + round(REACTION_FRAMES * speed), tracked[-1])
                 effort.press("review")
-                effort.press("step", at - bad)
-                at = bad
+                effort.watch(at - f, fps, speed)
+                if (
+                    self.habits.correct_where_stopped
+                    and truth.get(at) is not None
+                    and self._needs_fix(labels[at], truth[at], at)
+                ):
+                    bad = at
+                else:
+                    effort.press("step", at - bad)
+                    at = bad
+            elif tracked:
+                effort.watch(tracked[-1] - f, fps, speed)
             respace = False
             if bad is None and run.stop is not None and run.stop.frame < n:
                 bad = run.stop.frame  # tracking stopped: the person labels that frame
@@ -327,6 +374,7 @@ class SimulatedAnnotator:
         bottom row); a path on no trail any more is deleted ('s', 'D')."""
         t = truth[f]
         effort.keyframes += 1
+        effort.decisions += 1
         effort.keyframe_frames.append(f)
         keys = _Keys(self.cursor, effort, size)
         start_cursor = keys.cursor.copy()
@@ -362,7 +410,7 @@ class SimulatedAnnotator:
                 effort.points_placed += 1
             pts, ids = self._extend(pts, ids, line, labels, keys, effort, size, p)
             pts, ids = self._insert(pts, ids, line, labels, keys, effort, p)
-            if keys.grabbed is not None:
+            if keys.grabbed is not None and self.habits.release_before_track:
                 keys.press("enter")  # release the point
             out.append(PathLabel.from_xy(pts, ids, "manual"))
             if p == 0:
@@ -382,12 +430,7 @@ class SimulatedAnnotator:
         """Where a person puts a point that is at ``at``: on the trail, by the cheaper of a
         move across (same row) or to the nearest spot on it (cursor steps of ``cell`` px),
         with placement noise."""
-        options = [project_to_polyline(at[None], line).closest[0]]
-        row = _point_at_row(line, at[1])
-        if row is not None:
-            options.append(row)
-        best = min(options, key=lambda q: _cursor_keys(*(q - at), cell))
-        return best + self.rng.normal(0, self.habits.noise_px, 2)
+        return _aim(at, line, cell) + self.rng.normal(0, self.habits.noise_px, 2)
 
     def _mend(self, old: PathLabel, line: np.ndarray, keys: _Keys, effort: Effort, respace: bool):
         """Keep the points that are on the trail and move the ones that drifted onto it (tab
@@ -397,12 +440,11 @@ class SimulatedAnnotator:
         tol = self.habits.tolerance_px / 2
         pts = old.xy.copy()
         ids = list(old.ids)
-        off = project_to_polyline(pts, line).distance
+        if self.habits.shift_lines and not respace:
+            pts = self._shift(pts, line, keys, effort)
         spread = resample(line, len(pts)) if respace else None
-        for i in range(len(pts)):
-            bottom = i == 0 and pts[0, 1] < line[0, 1] - tol
-            if not (respace or bottom or off[i] > tol):
-                continue
+        need = range(len(pts)) if respace else _off_trail(pts, line, tol)
+        for i in need:
             if i == 0:  # the line's end: on the bottom row, where the trail leaves the image
                 dest = line[0] + (self.rng.normal(0, self.habits.noise_px), 0.0)
             elif spread is not None:  # spread out evenly along the trail again
@@ -412,7 +454,49 @@ class SimulatedAnnotator:
             keys.grab(i, pts)
             pts[i] = keys.move(_clip(dest, keys.size_wh))
             effort.points_moved += 1
+            effort.decisions += 1
         return pts, ids
+
+    def _shift(self, pts: np.ndarray, line: np.ndarray, keys: _Keys, effort: Effort) -> np.ndarray:
+        """Shift the line across by whole cells ('{' '}': nothing grabbed, the whole line;
+        a point grabbed, it and every point after it) where that, and then moving one by
+        one the points still off the trail, takes less time than moving the drifted points
+        one by one (the plan is timed with the Keystroke-Level Model's operators)."""
+        tol = self.habits.tolerance_px / 2
+        n, cell = len(pts), keys.cell
+        ops = AVERAGE
+
+        def one_by_one(p: np.ndarray, grabbed: int | None) -> float:
+            t = 0.0
+            for i in _off_trail(p, line, tol):
+                dest = line[0] if i == 0 else _aim(p[i], line, cell)
+                presses = _tab_presses(grabbed, i, n) + _cursor_keys(*(dest - p[i]), cell)
+                t += ops.mental + ops.keystroke * presses
+                grabbed = i
+            return t
+
+        best_t, best = one_by_one(pts, None), None
+        across = _across(pts, line)
+        for start in range(n):
+            # As far as lays the part on the trail best (not a cell short to save a key).
+            c = int(round(float(np.median(across[start:])) / cell))
+            if c == 0:
+                continue
+            moved = _shifted(pts, start, c * cell, keys.size_wh)
+            grab = _tab_presses(None, start, n) if start else 0
+            t = ops.mental + ops.keystroke * (grab + abs(c))
+            t += one_by_one(moved, start if start else None)
+            if t < best_t - 1e-9:
+                best_t, best = t, (start, c)
+        if best is None:
+            return pts
+        start, c = best
+        if start:
+            keys.grab(start, pts)
+        pts = keys.shift(c, pts, start)
+        effort.lines_shifted += 1
+        effort.decisions += 1
+        return pts
 
     def _insert(self, pts, ids, line, labels: Labels, keys: _Keys, effort: Effort, path: int = 0):
         """Where a segment cuts a bend, tab to its first point, insert one midway ('m') and
@@ -496,6 +580,7 @@ class _Keys:
 
     def press(self, key: str, n: int = 1) -> None:
         kind = "arrows" if key.rpartition("+")[2] in ("left", "right", "up", "down") else key
+        kind = "shift" if kind.endswith("_curly_bracket") else kind
         self.effort.press("tab" if kind == "shift+tab" else kind, n)
         self.log += [key] * n
 
@@ -515,17 +600,24 @@ class _Keys:
 
     def grab(self, i: int, pts: np.ndarray) -> None:
         """tab (forward) or shift+tab (backward) until point ``i`` is grabbed."""
-        n = len(pts)
-        if self.grabbed is None:
-            forward, backward = i + 1, n - i
-        else:
-            forward, backward = (i - self.grabbed) % n, (self.grabbed - i) % n
+        forward, backward = _tab_steps(self.grabbed, i, len(pts))
         if forward <= backward:
             self.press("tab", forward)
         else:
             self.press("shift+tab", backward)
         self.grabbed = i
         self.cursor = np.array(pts[i], float)
+
+    def shift(self, cells: int, pts: np.ndarray, start: int) -> np.ndarray:
+        """'}' (right) or '{' (left) ``|cells|`` times: the points from ``start`` on move
+        across by a cell each press (kept inside the frame); a grabbed point keeps the
+        cursor on it. Returns the points."""
+        key = "right_curly_bracket" if cells > 0 else "left_curly_bracket"
+        self.press(key, abs(cells))
+        out = _shifted(pts, start, cells * self.cell, self.size_wh)
+        if self.grabbed is not None:
+            self.cursor = np.array(out[self.grabbed], float)
+        return out
 
     def extend(self, at: np.ndarray, index: int) -> None:
         """'e': a new point at ``at``, grabbed, the cursor on it."""
@@ -539,6 +631,54 @@ class _Keys:
         self.grabbed = i + 1
         self.cursor = (np.asarray(pts[i], float) + pts[i + 1]) / 2
         return self.cursor.copy()
+
+
+def _tab_steps(grabbed: int | None, i: int, n: int) -> tuple[int, int]:
+    """tab presses forward, and shift+tab presses backward, from ``grabbed`` (None:
+    nothing grabbed) to point ``i`` of ``n``."""
+    if grabbed is None:
+        return i + 1, n - i
+    return (i - grabbed) % n, (grabbed - i) % n
+
+
+def _tab_presses(grabbed: int | None, i: int, n: int) -> int:
+    return min(_tab_steps(grabbed, i, n))
+
+
+def _shifted(pts: np.ndarray, start: int, dx: float, size_wh) -> np.ndarray:
+    """``pts`` with the points from ``start`` on moved across by ``dx``, inside the frame
+    (as the labeler's line shift keeps them)."""
+    out = np.array(pts, float)
+    out[start:, 0] = np.clip(out[start:, 0] + dx, 0, size_wh[0] - 1)
+    return out
+
+
+def _off_trail(pts: np.ndarray, line: np.ndarray, tol: float) -> list[int]:
+    """The points a person moves: off the trail by more than ``tol``, and the first one
+    when it is above the trail's bottom end by more than ``tol``."""
+    off = project_to_polyline(pts, line).distance
+    return [i for i in range(len(pts)) if off[i] > tol or (i == 0 and pts[0, 1] < line[0, 1] - tol)]
+
+
+def _aim(at: np.ndarray, line: np.ndarray, cell: int) -> np.ndarray:
+    """Where a point at ``at`` goes on the trail: the cheaper (in cursor keys) of the spot
+    across on its row and the nearest spot on the trail."""
+    options = [project_to_polyline(at[None], line).closest[0]]
+    row = _point_at_row(line, at[1])
+    if row is not None:
+        options.append(row)
+    return min(options, key=lambda q: _cursor_keys(*(q - at), cell))
+
+
+def _across(pts: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """How far across (x) the trail lies from each point, on the point's row (or, where
+    the trail does not cross that row, at its nearest spot)."""
+    out = np.empty(len(pts))
+    near = project_to_polyline(pts, line).closest
+    for i, p in enumerate(pts):
+        row = _point_at_row(line, p[1])
+        out[i] = (row[0] if row is not None else near[i][0]) - p[0]
+    return out
 
 
 def _chord_errors(pts: np.ndarray, line: np.ndarray, per_segment: bool = False) -> np.ndarray:
