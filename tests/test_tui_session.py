@@ -286,3 +286,20 @@ def test_a_path_that_ends_while_the_other_goes_on_is_a_stop_for_n(tmp_path):
         assert len(read_labels(tmp_path / "v.a.labels.csv")[3].paths) == 2
     finally:
         store.close()
+
+
+def test_a_line_shift_after_the_grabbed_point_went_shifts_the_whole_line(tmp_path):
+    """Point 1 grabbed, then 'c' copies a one-point line over it: the grab points past the
+    line's end, and '}' shifts the whole line (found by the labeling property test)."""
+    store = LabelStore(tmp_path / "v.a.labels.csv", (64, 48))
+    store.lock()
+    frames = ArrayFrames([np.zeros((48, 64, 3), np.uint8)] * 2)
+    s = Session(frames, store, "a", "v.mp4", tmp_path / "schema.csv", Settings())
+    store.commit({1: FrameLabel.single(np.array([[30.0, 47.0], [32.0, 30.0]]))})
+    s.goto(1)
+    s.grab(1)
+    s.grab(1)  # point 1 grabbed
+    store.commit({1: FrameLabel.single(np.array([[20.0, 47.0]]))})
+    assert s.shift_line(5.0)
+    assert s.current_path().xy.tolist() == [[25.0, 47.0]]
+    store.close()

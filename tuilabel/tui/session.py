@@ -419,7 +419,8 @@ class Session:
         if path is None or len(path) == 0:
             self.last_message = "no line on this frame to shift"
             return False
-        start = self.grabbed if self.grabbed is not None and self.grabbed < len(path) else 0
+        grabbed = self.grabbed if self.grabbed is not None and self.grabbed < len(path) else None
+        start = grabbed or 0
         w = self.info.size_wh[0]
         pts = path.points[:start] + tuple(
             (float(np.clip(x + dx, 0, w - 1)), y) for x, y in path.points[start:]
@@ -429,8 +430,8 @@ class Session:
             "shift line" if start == 0 else f"shift line from point {start}",
             merge_key=("shift", self.frame, self.path_idx, start),
         )
-        if self.grabbed is not None:
-            self.cursor = np.array(pts[self.grabbed], float)
+        if grabbed is not None:
+            self.cursor = np.array(pts[grabbed], float)
         return True
 
     def change_speed(self, step: int) -> float:
