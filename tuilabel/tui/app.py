@@ -10,8 +10,10 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from textual import constants, events
 from textual._compositor import ChopsUpdate
 from textual.app import App
+from textual.message import Message
 
 from ..core.errors import TuilabelError
 from ..core.frames import VIDEO_SUFFIXES, open_frames
@@ -22,13 +24,25 @@ from .graphics import Graphics
 from .halfblock import StyleCache
 from .keymap import Config
 from .probe import Choice
+from .replies import ReplyFilter
 from .screens import LabelScreen, VideoEntry, VideoListScreen
 from .session import Session, Settings, default_label_path, open_session
 
+#: How long a key that may begin a terminal reply is held for the rest of it (a reply's
+#: characters come in one burst; a person's next key comes far later).
+REPLY_WAIT = 0.05
 PING = "\x1b[6n"  # DSR: every terminal answers with the cursor position (CSI row;col R)
 #: Playback frames on their way to the terminal before the next is skipped: enough to keep
 #: a 40 ms link busy, few enough that a key is answered behind at most this many frames.
 MAX_IN_FLIGHT = 3
+
+
+class ReleaseHeld(Message):
+    """The wait for the rest of a terminal reply is over (``offered``: keys offered then)."""
+
+    def __init__(self, offered: int) -> None:
+        super().__init__()
+        self.offered = offered
 
 
 class LabelerApp(App):
@@ -61,6 +75,8 @@ class LabelerApp(App):
         self._pings_out = 0
         self._ping_at = 0.0
         self._ping_wanted = False
+        self._replies = ReplyFilter()  # terminal replies that came as keys (late, twice)
+        self._reply_timer = None
         if render is not None:
             self.use_renderer(render)
         self.path = Path(path)
@@ -91,6 +107,42 @@ class LabelerApp(App):
                 raise TuilabelError("--labels names one label file: give a video, not a folder")
         else:
             self._open(self.path)  # bad video or label file: one clear error, before start-up
+
+    async def on_event(self, event: events.Event) -> None:
+        """Keys from the terminal pass the reply filter first (:mod:`.replies`): a
+        terminal's reply that reached us as keys is dropped, on every screen."""
+        if (
+            isinstance(event, events.Key)
+            and not event.is_forwarded
+            and not self.is_headless  # the Pilot's keys: a test's, never a terminal's
+            and not getattr(event, "_tuilabel_passed", False)
+            and not self._replies.passes(event.character)
+        ):
+            if self._reply_timer is not None:
+                self._reply_timer.stop()
+                self._reply_timer = None
+            for key in self._replies.offer(event.character, event):
+                key._tuilabel_passed = True
+                await super().on_event(key)
+            if self._replies.held:
+                wait = self._replies.wait(REPLY_WAIT, constants.ESCAPE_DELAY)
+                self._reply_timer = self.set_timer(wait, self._wait_over)
+            return
+        await super().on_event(event)
+
+    def _wait_over(self) -> None:
+        # Through the app's queue, behind any keys that came meanwhile and wait there (a
+        # busy machine): those finish the reply first.
+        self._reply_timer = None
+        self.post_message(ReleaseHeld(self._replies.offered))
+
+    async def on_release_held(self, message: ReleaseHeld) -> None:
+        """No more keys came: the ones held were a person's."""
+        if message.offered != self._replies.offered:
+            return  # keys came after the wait began: they settled it, or a new wait runs
+        for key in self._replies.flush():
+            key._tuilabel_passed = True
+            await super().on_event(key)
 
     def on_mount(self) -> None:
         self._direct_halfblocks()
