@@ -5,7 +5,9 @@ from __future__ import annotations
 import asyncio
 import gc
 import os
+import select
 import signal
+import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -35,6 +37,25 @@ PING = "\x1b[6n"  # DSR: every terminal answers with the cursor position (CSI ro
 #: Playback frames on their way to the terminal before the next is skipped: enough to keep
 #: a 40 ms link busy, few enough that a key is answered behind at most this many frames.
 MAX_IN_FLIGHT = 3
+
+
+#: How often (seconds) the labeler looks whether its terminal is still there.
+TERMINAL_CHECK = 0.5
+
+
+def terminal_gone(stream) -> bool:
+    """Has the terminal behind ``stream`` gone (hung up, or its fd closed or in error)?"""
+    try:
+        fd = stream.fileno()
+    except (AttributeError, OSError, ValueError):
+        return False
+    poller = select.poll()
+    poller.register(fd, select.POLLIN)
+    try:
+        events = poller.poll(0)
+    except OSError:
+        return True
+    return any(ev & (select.POLLHUP | select.POLLERR | select.POLLNVAL) for _, ev in events)
 
 
 class ReleaseHeld(Message):
@@ -75,6 +96,7 @@ class LabelerApp(App):
         self._pings_out = 0
         self._ping_at = 0.0
         self._ping_wanted = False
+        self._terminal_gone = False
         self._replies = ReplyFilter()  # terminal replies that came as keys (late, twice)
         self._reply_timer = None
         if render is not None:
@@ -154,6 +176,8 @@ class LabelerApp(App):
         except (NotImplementedError, RuntimeError, ValueError):
             pass
         self.set_interval(60, self._autosave_schema)
+        if not self.is_headless:
+            self.set_interval(TERMINAL_CHECK, self._check_terminal)
         if self.project:
             self.push_screen(VideoListScreen())
         else:
@@ -365,6 +389,16 @@ class LabelerApp(App):
                 )
             )
         return out
+
+    def _check_terminal(self) -> None:
+        """The terminal went away without a hang-up signal (a labeler started on a pty
+        by a program that died: no controlling terminal, so no SIGHUP; its reads then end
+        or fail, and Textual's input loop would poll the dead terminal at full speed): save
+        and leave, as on hang-up."""
+        if self._terminal_gone or not terminal_gone(sys.__stdin__):
+            return
+        self._terminal_gone = True
+        self.action_save_and_quit()
 
     def _autosave_schema(self) -> None:
         if self.session is None:
