@@ -207,22 +207,26 @@ def run_real(
     return rows
 
 
+def _by_walk(rows: list[dict]):
+    """Each walk (or synthetic trouble) with its rows; then, for the two real walks, "both"
+    with the rows of both."""
+    groups = list(dict.fromkeys(r["trouble"] for r in rows))
+    for trouble in groups:
+        yield trouble, [r for r in rows if r["trouble"] == trouble]
+    if len(groups) == 2 and "plain" not in groups:
+        yield "both", list(rows)
+
+
 def summarise(rows: list[dict], target: float = 2.0) -> None:
     print(
         f"{'walks':9s} {'config':7s} {'keyframes/100':>13s} {'moved/100':>9s} "
         f"{'keys/frame':>10s} {'mean err':>8s} {'p95 err':>7s} {'IoU':>6s} {'IoU p5':>6s}"
     )
-    groups = list(dict.fromkeys(r["trouble"] for r in rows))
     names = list(dict.fromkeys(r["config"] for r in rows))
-    for trouble in groups + (["both"] if len(groups) == 2 and "plain" not in groups else []):
+    for trouble, walk_rows in _by_walk(rows):
         per = {}
         for name in names:
-            sel = [
-                r
-                for r in rows
-                if r["trouble"] in (groups if trouble == "both" else [trouble])
-                and r["config"] == name
-            ]
+            sel = [r for r in walk_rows if r["config"] == name]
             frames = sum(r["frames"] for r in sel)
             kf = 100 * sum(r["keyframes"] for r in sel) / frames
             per[name] = kf
@@ -237,12 +241,7 @@ def summarise(rows: list[dict], target: float = 2.0) -> None:
             )
         if "ours" not in per:
             continue
-        sel = [
-            r
-            for r in rows
-            if r["trouble"] in (groups if trouble == "both" else [trouble])
-            and r["config"] == "ours"
-        ]
+        sel = [r for r in walk_rows if r["config"] == "ours"]
         frames = sum(r["frames"] for r in sel)
         kinds: dict[str, int] = {}
         for r in sel:
@@ -280,16 +279,10 @@ def time_table(rows: list[dict]) -> None:
         f"{'P s':>4s} {'watch s':>7s} {'s/frame':>7s} {'K=0.20':>6s} {'x thesis':>8s} "
         f"{'M placed':>9s}"
     )
-    groups = list(dict.fromkeys(r["trouble"] for r in rows))
     names = list(dict.fromkeys(r["config"] for r in rows))
-    for trouble in groups + (["both"] if len(groups) == 2 and "plain" not in groups else []):
+    for trouble, walk_rows in _by_walk(rows):
         for name in names:
-            sel = [
-                r
-                for r in rows
-                if r["trouble"] in (groups if trouble == "both" else [trouble])
-                and r["config"] == name
-            ]
+            sel = [r for r in walk_rows if r["config"] == name]
             frames = sum(r["frames"] for r in sel)
             counts = dict(
                 frames=frames,
