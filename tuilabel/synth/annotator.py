@@ -70,8 +70,10 @@ class Habits:
     review_after_track: bool = True
     #: Correct the frame where 'p' stopped the review (the backward blend mends the frames
     #: before it) when that frame needs mending too; False: step back (',') to the first
-    #: frame that does.
-    correct_where_stopped: bool = True
+    #: frame that does. On the real walks it saves 0.033 s a frame (the steps back), but on
+    #: the rendered walks it costs IoU (fork -0.005, paired over six seeds): the blend
+    #: assumes drift that grows steadily, and a jolt's is sudden. So not by default.
+    correct_where_stopped: bool = False
     #: Shift a drifted line (or its part from a grabbed point on) across with '{' / '}'
     #: where that costs less time than moving its points one by one.
     shift_lines: bool = True
