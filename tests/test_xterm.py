@@ -271,3 +271,43 @@ def test_labeler_draws_sixel_frames_in_xterm(xterm):
     shot = xterm.settled()
     np.testing.assert_array_equal(region(shot, box), pic_now[box[1] : box[3], box[0] : box[2]])
     assert _origin(shot, pic_now, box) == origin  # nothing scrolled
+
+
+#: Queries written to the labeler's own tty: xterm answers each into the labeler's input,
+#: as a terminal does that answers twice, or after the probe's deadline.
+QUERIES = {
+    "DA1": b"\x1b[c",
+    "DSR status": b"\x1b[5n",
+    "DSR cursor": b"\x1b[6n",
+    "DECRQM 2026": b"\x1b[?2026$p",
+    "XTSMGRAPHICS": b"\x1b[?1;1;0S",
+    "CSI 14 t": b"\x1b[14t",
+    "XTVERSION": b"\x1b[>0q",
+    "OSC 11": b"\x1b]11;?\x1b\\",
+}
+
+
+def test_replies_xterm_sends_at_any_time_are_not_taken_for_keys(xterm):
+    """xterm's answers to every kind of query, arriving while the labeler runs, change
+    nothing: no screen opens (q still quits), no key is lost or added (the schema counts
+    the two keys pressed), and the label file holds just the point placed."""
+    _layout(xterm)
+    xterm.settled()
+    labeler = subprocess.run(
+        ["pgrep", "-P", str(xterm.proc.pid)], capture_output=True, text=True, check=True
+    ).stdout.split()[0]
+    tty = os.readlink(f"/proc/{labeler}/fd/0")
+    with open(tty, "wb", buffering=0) as out:
+        for query in QUERIES.values():
+            out.write(query)
+            time.sleep(0.05)
+    xterm.settled()
+    xterm.key("space", "q")
+    xterm.proc.wait(timeout=15)
+    from tuilabel.core.labels import read_labels
+    from tuilabel.core.schema import read_schema
+
+    labels = read_labels(xterm.video.parent / "trail.xt.labels.csv")
+    assert sorted(labels.frames) == [0] and len(labels[0].paths[0]) == 1
+    (row,) = read_schema(xterm.video.parent / "schema.csv")
+    assert row.keys == 2
