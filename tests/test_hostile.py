@@ -162,6 +162,8 @@ def _cases() -> list[Case]:
         Case(("agree", a, "{d}"), "give two label files, or two folders"),
         Case(("overlay", v, a), "give -o OUT.mp4 or --frames DIR"),
         Case(("overlay", v, a, "-o", "{d}/o.mp4", "--frames", "{d}/fr"), "one of them"),
+        Case(("overlay", v, a, "{d}/none.csv", "-o", "{d}/o.mp4"), "none.csv: no such label file"),
+        Case(("overlay", v, "{d}/none.csv", "--frames", "{d}/fr"), "none.csv: no such label file"),
         Case(("export", v, a, "-o", "{d}/ds", "--workers", "0"), "--workers: value '0'"),
         Case(("export", v, a, "-o", "{d}/ds", "--workers", "abc"), "--workers: value 'abc'"),
         Case(("export", v, a, "-o", "{d}/ds", "--image-format", "gif"), "invalid choice"),

@@ -8,6 +8,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from ..core.errors import TuilabelError
 from ..core.frames import open_frames
 from ..core.geometry import PathShape, rasterize
 from ..core.labels import Labels
@@ -55,7 +56,12 @@ def render_overlay(
     width: float | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> int:
-    """Write the overlay video (``out``) or PNG frames (``frames_dir``); returns frames."""
+    """Write the overlay video (``out``) or PNG frames (``frames_dir``); returns frames.
+    A label file that does not exist is an error (the labeler starts a new file there; a
+    reader has nothing to draw)."""
+    for p in (a, b):
+        if p is not None and not Path(p).exists():
+            raise TuilabelError(f"{p}: no such label file")
     with open_frames(video) as src:
         size = src.info.size_wh
         la = load_labels(a, size)[0]
