@@ -438,6 +438,38 @@ def test_labeler_sends_the_frame_as_a_sixel_picture(tmp_path):
     asyncio.run(run())
 
 
+def test_sixel_loupe_gets_the_finer_palette_when_still(tmp_path):
+    """Sixel, still for fine_palette_seconds: the frame and then the loupe are sent again
+    in their own palettes (colours off the fixed 6x6x6 grid); while moving, the loupe uses
+    the fixed palette, as the frame does."""
+    import asyncio
+
+    from tuilabel.tui.widgets import Loupe
+
+    app, sent = _app("sixel", tmp_path)
+    app.session.settings.fine_palette_seconds = 0.5
+    grid = {int(v) for v in sixel.shown_fixed(np.arange(256, dtype=np.uint8)[None, :, None]
+                                              .repeat(3, axis=2))[0, :, 0]}  # fmt: skip
+
+    def off_grid(rgb: np.ndarray) -> bool:
+        return bool(set(np.unique(rgb).tolist()) - grid)
+
+    async def run():
+        async with app.run_test(size=(120, 40)) as pilot:
+            await pilot.pause()
+            sent()  # start-up's pictures
+            await pilot.press("l")
+            await pilot.pause()
+            r = app.screen.query_one(Loupe).region
+            moving = [p for p in _pictures(sent()) if (p[0], p[1]) == (r.x, r.y)]
+            assert moving and not any(off_grid(p[2]) for p in moving)
+            await pilot.pause(1.0)
+            still = [p for p in _pictures(sent()) if (p[0], p[1]) == (r.x, r.y)]
+            assert still and off_grid(still[-1][2])
+
+    asyncio.run(run())
+
+
 def test_labeler_kitty_frames_by_id(tmp_path):
     import asyncio
 

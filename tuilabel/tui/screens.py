@@ -176,6 +176,13 @@ class LabelScreen(Screen):
             lines += ["", "[dim]suggested: " + ", ".join(ISSUES[i] for i in s.suggested) + "[/]"]
         self.query_one("#info", Static).update("\n".join(lines))
 
+    def on_frame_view_still(self, _message: FrameView.Still) -> None:
+        """Sixel: the view has been still a moment; the loupe gets its finer palette too."""
+        loupe = self.query_one(Loupe)
+        if loupe.graphics is not None:
+            loupe.show_picture(adaptive=True)
+            self.app.call_after_refresh(self.app.flush_graphics)
+
     # ------------------------------------------------------------------ helpers
 
     def _key(self, keep_playing: bool = False) -> None:

@@ -7,6 +7,7 @@ from rich.segment import Segment
 from rich.style import Style
 from textual.filter import ANSIToTruecolor, LineFilter
 from textual.geometry import Region
+from textual.message import Message
 from textual.strip import Strip
 from textual.widget import Widget
 from textual.widgets import Static
@@ -238,11 +239,16 @@ class FrameView(PixelWidget):
         if wait > 0 and self.graphics is not None and self.graphics.renderer == "sixel":
             self._still_timer = self.set_timer(wait, self._still)
 
+    class Still(Message):
+        """The frame has been still for ``fine_palette_seconds``: the pictures beside it
+        (the loupe) may go finer too."""
+
     def _still(self) -> None:
         """The frame has been still for a moment: the finer (adaptive) palette."""
         self._still_timer = None
         if self.graphics is not None and self.graphics.renderer == "sixel" and self.is_mounted:
             self.show_picture(adaptive=True)
+            self.post_message(self.Still())
 
     def text_written(self, spans: list[tuple[int, int, int]] | None) -> bool:
         return _text_written(self.region, spans)
@@ -365,7 +371,9 @@ class Loupe(PixelWidget):
                 self._strips = strips_from_keys(pack_keys(self._image), self.style_cache)
         return self._image
 
-    def show_picture(self) -> None:
+    def show_picture(self, adaptive: bool = False) -> None:
+        """Graphics modes: queue the loupe's picture (``adaptive``: in its own palette,
+        sixel's finer one, once the view is still)."""
         g = self.graphics
         if g is None:
             return
@@ -374,7 +382,7 @@ class Loupe(PixelWidget):
             g.forget("loupe")
             return
         r = self.region
-        g.show("loupe", (r.x, r.y, r.width, r.height), img, False)
+        g.show("loupe", (r.x, r.y, r.width, r.height), img, adaptive)
 
     def text_written(self, spans: list[tuple[int, int, int]] | None) -> bool:
         return _text_written(self.region, spans)
