@@ -98,7 +98,6 @@ class LabelerApp(App):
         self._ping_wanted = False
         self._terminal_gone = False
         self._replies = ReplyFilter()  # terminal replies that came as keys (late, twice)
-        self._reply_timer = None
         if render is not None:
             self.use_renderer(render)
         self.path = Path(path)
@@ -140,31 +139,27 @@ class LabelerApp(App):
             and not getattr(event, "_tuilabel_passed", False)
             and not self._replies.passes(event.character)
         ):
-            if self._reply_timer is not None:
-                self._reply_timer.stop()
-                self._reply_timer = None
-            for key in self._replies.offer(event.character, event):
-                key._tuilabel_passed = True
-                await super().on_event(key)
+            await self._pass_on(self._replies.offer(event.character, event))
             if self._replies.held:
+                # The release goes through the app's queue, behind any keys that came
+                # meanwhile and wait there (a busy machine): those finish the reply first.
                 wait = self._replies.wait(REPLY_WAIT, constants.ESCAPE_DELAY)
-                self._reply_timer = self.set_timer(wait, self._wait_over)
+                release = ReleaseHeld(self._replies.offered)
+                self.set_timer(wait, lambda: self.post_message(release))
             return
         await super().on_event(event)
 
-    def _wait_over(self) -> None:
-        # Through the app's queue, behind any keys that came meanwhile and wait there (a
-        # busy machine): those finish the reply first.
-        self._reply_timer = None
-        self.post_message(ReleaseHeld(self._replies.offered))
+    async def _pass_on(self, keys: list[events.Key]) -> None:
+        """Keys the reply filter let through, acted on (and not filtered again)."""
+        for key in keys:
+            key._tuilabel_passed = True
+            await super().on_event(key)
 
     async def on_release_held(self, message: ReleaseHeld) -> None:
         """No more keys came: the ones held were a person's."""
         if message.offered != self._replies.offered:
             return  # keys came after the wait began: they settled it, or a new wait runs
-        for key in self._replies.flush():
-            key._tuilabel_passed = True
-            await super().on_event(key)
+        await self._pass_on(self._replies.flush())
 
     def on_mount(self) -> None:
         self._direct_halfblocks()
