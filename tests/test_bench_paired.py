@@ -35,6 +35,16 @@ def _write(path: Path, runs: list[tuple]) -> Path:
     return path
 
 
+def _run_paired(before: Path, after: Path) -> subprocess.CompletedProcess:
+    """``bench/paired.py BEFORE AFTER`` as a person runs it."""
+    return subprocess.run(
+        [sys.executable, str(BENCH / "paired.py"), str(before), str(after)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+
+
 def _runs(kf: list[int], frames: list[int], iou: list[float]) -> list[dict]:
     return [
         dict(frames=f, keyframes=k, mean_iou=q) for k, f, q in zip(kf, frames, iou, strict=True)
@@ -94,12 +104,7 @@ def test_command_pairs_runs_and_pools_the_real_walks(tmp_path):
             ("path-walk-a", 1, "ours", 10.0, 0, 100, 2, 0.94),
         ],
     )
-    out = subprocess.run(
-        [sys.executable, str(BENCH / "paired.py"), str(before), str(after)],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    out = _run_paired(before, after)
     assert out.returncode == 0, out.stderr
     # walks (12 columns), then: tracker, tol, lay, runs, kf/100 before, after, diff, ...
     rows = {
@@ -128,12 +133,7 @@ def test_command_pairs_runs_and_pools_the_real_walks(tmp_path):
 def test_bad_rows_are_named_in_one_line(tmp_path, runs, expected):
     bad = _write(tmp_path / "bad.csv", runs)
     good = _write(tmp_path / "good.csv", [("plain", 0, "ours", 10, 0, 100, 1, 0.9)])
-    out = subprocess.run(
-        [sys.executable, str(BENCH / "paired.py"), str(good), str(bad)],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    out = _run_paired(good, bad)
     assert out.returncode == 2
     assert out.stderr.count("\n") == 1 and str(bad) in out.stderr and expected in out.stderr
 
@@ -205,11 +205,6 @@ def test_rows_files_with_and_without_the_time_column_pair(tmp_path):
         w.writerow(("plain", 0, "ours", 10, 0, 100, 1, 0.92, 0.2))
     assert paired.read_rows(new)[("plain", "0", "ours", "10", "0")]["seconds_per_frame"] == 0.2
     for a, b in ((old, new), (new, new)):
-        out = subprocess.run(
-            [sys.executable, str(BENCH / "paired.py"), str(a), str(b)],
-            capture_output=True,
-            text=True,
-            timeout=60,
-        )
+        out = _run_paired(a, b)
         assert out.returncode == 0, out.stderr
         assert ("s/frame 0.200 -> 0.200" in out.stdout) == (a == new)
