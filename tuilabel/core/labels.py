@@ -4,10 +4,12 @@ A label is, per frame, one or more paths; a path is an ordered list of up to ten
 (x, y in source pixels, origin top-left), the first nearest the camera. The file is CSV, one row
 per point::
 
-    frame,path,point,x,y,source,pid[,width]
+    frame,path,point,x,y,source,pid[,width][,decided]
 
 ``pid`` is a point's stable identity (tracking, blending and undo match points by it);
-``width`` an optional per-path max width. A file with only the first five columns reads too
+``width`` an optional per-path max width; ``decided`` (a consensus file, made by
+``tuilabel adjudicate``) how each frame was decided: one of :data:`DECISIONS`, the same on
+every row of a frame, empty where not yet decided. A file with only the first five columns reads too
 (``source`` defaults to manual, ``pid`` to the point's position).
 
 Writes are atomic (temp file in the same folder, flush + fsync, rename). :class:`LabelStore`
@@ -35,6 +37,9 @@ MAX_POINTS = 10
 SOURCES = ("manual", "tracked", "blended", "copied", "truth")
 #: Sources that make a frame a keyframe: a person put the points there.
 KEYFRAME_SOURCES = frozenset({"manual", "copied"})
+#: How a consensus file's frame was decided: A's paths, B's, their mean line, edited by the
+#: adjudicator, or the mean taken without a person (the two agreed well enough).
+DECISIONS = ("a", "b", "mean", "edited", "auto")
 REQUIRED_COLUMNS = ("frame", "path", "point", "x", "y")
 COLUMNS = ("frame", "path", "point", "x", "y", "source", "pid")
 #: How far (fraction of the frame's width/height) a point may lie outside the frame.
@@ -141,9 +146,14 @@ class FrameLabel:
 
 @dataclass
 class Labels:
-    """All the labels of one video: frame index -> FrameLabel. Frames absent are unlabeled."""
+    """All the labels of one video: frame index -> FrameLabel. Frames absent are unlabeled.
+
+    A consensus file (``with_decided``) also says, per frame, how it was decided
+    (``decided``: frame -> one of :data:`DECISIONS`; a frame absent is not decided yet)."""
 
     frames: dict[int, FrameLabel] = field(default_factory=dict)
+    decided: dict[int, str] = field(default_factory=dict)
+    with_decided: bool = False
 
     def __getitem__(self, idx: int) -> FrameLabel:
         return self.frames[idx]
@@ -163,12 +173,30 @@ class Labels:
     def set(self, idx: int, label: FrameLabel | None) -> None:
         if label is None or not label.paths:
             self.frames.pop(idx, None)
+            self.decided.pop(idx, None)  # no rows left to say it
         else:
             self.frames[int(idx)] = label
 
-    def update(self, edits: Mapping[int, FrameLabel | None]) -> None:
+    def decide(self, idx: int, how: str | None) -> None:
+        """Mark frame ``idx`` decided ``how`` (one of :data:`DECISIONS`; None: undecided);
+        the labels become a consensus file's."""
+        if how is not None and how not in DECISIONS:
+            raise ValueError(f"decided must be one of {', '.join(DECISIONS)}; got {how!r}")
+        self.with_decided = True
+        if how is None or idx not in self.frames:
+            self.decided.pop(idx, None)
+        else:
+            self.decided[int(idx)] = how
+
+    def update(
+        self,
+        edits: Mapping[int, FrameLabel | None],
+        decided: Mapping[int, str | None] | None = None,
+    ) -> None:
         for idx, label in edits.items():
             self.set(idx, label)
+        for idx, how in (decided or {}).items():
+            self.decide(idx, how)
 
     def keyframes(self) -> list[int]:
         return sorted(i for i, f in self.frames.items() if f.is_keyframe)
@@ -198,7 +226,7 @@ class Labels:
         return max(used) + 1 if used else 0
 
     def copy(self) -> Labels:
-        return Labels(dict(self.frames))
+        return Labels(dict(self.frames), dict(self.decided), self.with_decided)
 
 
 def copy_previous(labels: Labels, idx: int) -> FrameLabel | None:
@@ -421,6 +449,7 @@ def parse_labels(
     rows = {}
 
     lines_of: dict[tuple[int, int], list[tuple[int, tuple[str, ...]]]] = {}
+    decided_at: dict[int, tuple[str | None, int]] = {}  # frame -> (decided, first line)
 
     def bad(line: int, msg: str, fields=()) -> None:
         nonlocal n_errors
@@ -455,11 +484,26 @@ def parse_labels(
         except RowError as e:
             bad(line_no, str(e), row)
             continue
+        try:
+            how = check_decided(cell("decided"))
+        except RowError as e:
+            bad(line_no, str(e), row)
+            continue
+        if f in decided_at and decided_at[f][0] != how:
+            was, at = decided_at[f]
+            bad(
+                line_no,
+                f"decided {show(how or '')} but line {at} (frame {f}) says {show(was or '')}: "
+                "a frame is decided one way",
+                row,
+            )
+            continue
         key = (f, p, i)
         if key in seen:
             bad(line_no, f"duplicate of line {seen[key]} (frame {f}, path {p}, point {i})", row)
             continue
         seen[key] = line_no
+        decided_at.setdefault(f, (how, line_no))
         rows.setdefault((f, p), []).append((i, x, y, source, pid, width))
         lines_of.setdefault((f, p), []).append((line_no, tuple(row)))
 
@@ -481,12 +525,24 @@ def parse_labels(
                 bad_rows.append(BadRow(line_no, fields, f"frame {f}, path {p}: {e}"))
     for f in [f for f, paths in by_frame.items() if not paths]:
         del by_frame[f]
-    labels = Labels()
+    labels = Labels(with_decided="decided" in col)
     for f, paths in by_frame.items():
         # Path numbers are identities across frames: a frame without path 0 but with path 1
         # (path 0 lost there, or not yet drawn) keeps path 1 in its place, after an empty one.
         labels.frames[f] = FrameLabel.placed(paths.get(p) for p in range(max(paths) + 1))
+        how = decided_at.get(f, (None, 0))[0]
+        if how is not None:
+            labels.decided[f] = how
     return labels
+
+
+def check_decided(raw: object) -> str | None:
+    """A ``decided`` cell (or journal value): one of :data:`DECISIONS`, or None when empty."""
+    if raw is None or raw == "":
+        return None
+    if not isinstance(raw, str) or raw.strip().lower() not in DECISIONS:
+        raise RowError(f"decided {show(raw)} is not one of {', '.join(DECISIONS)} (or empty)")
+    return raw.strip().lower()
 
 
 def read_text_file(p: Path, what: str) -> str:
@@ -524,18 +580,21 @@ def read_labels(path: str | os.PathLike[str], size_wh: tuple[int, int] | None = 
 def format_labels(labels: Labels) -> str:
     """The CSV text of ``labels`` (rows sorted by frame, path, point)."""
     with_width = any(p.width is not None for f in labels.frames.values() for p in f.paths)
-    cols = COLUMNS + (("width",) if with_width else ())
+    with_decided = labels.with_decided or bool(labels.decided)
+    cols = COLUMNS + (("width",) if with_width else ()) + (("decided",) if with_decided else ())
     out = [",".join(cols)]
     for f in sorted(labels.frames):
+        dcol = "," + labels.decided.get(f, "") if with_decided else ""
         for p_idx, path in enumerate(labels.frames[f].paths):
             wcol = (
                 ("," + ("" if path.width is None else format_number(path.width)))
                 if with_width
                 else ""
             )
+            tail = wcol + dcol
             for i, ((x, y), pid) in enumerate(zip(path.points, path.ids, strict=True)):
                 out.append(
-                    f"{f},{p_idx},{i},{format_number(x)},{format_number(y)},{path.source},{pid}{wcol}"
+                    f"{f},{p_idx},{i},{format_number(x)},{format_number(y)},{path.source},{pid}{tail}"
                 )
     return "\n".join(out) + "\n"
 

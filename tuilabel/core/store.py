@@ -10,7 +10,10 @@ Journal lines::
 
     {"base": "<sha256 of the label file when the journal began>"}    (first line)
     {"frames": {"<frame>": [{"xy": [[x, y], ...], "ids": [...], "source": "...",
-                              "width": null}, ...] | null, ...}}
+                              "width": null}, ...] | null, ...},
+     "decided": {"<frame>": "a" | "b" | "mean" | "edited" | "auto" | null, ...}}
+
+(``decided`` only in a consensus file's journal: how those frames were decided.)
 
 Reading heals instead of refusing: a torn last line (a crash mid-append: that edit never
 returned) is dropped, a bad line anywhere else is skipped and, when the store takes the lock,
@@ -38,6 +41,7 @@ from .labels import (
     RowError,
     assemble_path,
     atomic_write_text,
+    check_decided,
     check_point,
     format_labels,
     fsync_dir,
@@ -127,12 +131,20 @@ def frame_from_json(
     return f, FrameLabel.placed(paths)
 
 
+@dataclass(frozen=True)
+class JournalEntry:
+    """One committed edit: frames set (None: cleared) and, in a consensus file, decisions."""
+
+    frames: dict[int, FrameLabel | None]
+    decided: dict[int, str | None] = field(default_factory=dict)
+
+
 @dataclass
 class JournalScan:
     """What a journal holds: its good entries, its bad lines, and where a torn tail starts."""
 
     base: str | None = None
-    entries: list[dict[int, FrameLabel | None]] = field(default_factory=list)
+    entries: list[JournalEntry] = field(default_factory=list)
     bad: list[tuple[int, bytes, str]] = field(default_factory=list)  # (line, raw, why)
     torn_at: int | None = None  # byte offset of an unterminated last line
 
@@ -165,7 +177,7 @@ def scan_journal(data: bytes, size_wh: tuple[int, int] | None) -> JournalScan:
     return scan
 
 
-def _entry(raw: bytes, size_wh) -> dict[int, FrameLabel | None] | str:
+def _entry(raw: bytes, size_wh) -> JournalEntry | str:
     if len(raw) > MAX_JOURNAL_LINE:
         raise RowError(f"a line of {len(raw)} bytes")
     try:
@@ -180,7 +192,47 @@ def _entry(raw: bytes, size_wh) -> dict[int, FrameLabel | None] | str:
         return obj["base"]
     if not isinstance(obj, dict) or not isinstance(obj.get("frames"), dict):
         raise RowError('expected {"frames": {...}}')
-    return dict(frame_from_json(k, v, size_wh) for k, v in obj["frames"].items())
+    frames = dict(frame_from_json(k, v, size_wh) for k, v in obj["frames"].items())
+    decided = obj.get("decided", {})
+    if not isinstance(decided, dict):
+        raise RowError('expected "decided": {"<frame>": "a" | ... | null}')
+    how: dict[int, str | None] = {}
+    for k, v in decided.items():
+        f = whole_number(k, "frame", MAX_FRAME)
+        how[f] = check_decided(v)
+    return JournalEntry(frames, how)
+
+
+#: A commit bigger than this (a blend over thousands of frames, a consensus file's first
+#: decisions) is journaled as several lines, each well under :data:`MAX_JOURNAL_LINE`.
+JOURNAL_CHUNK = 256 << 10
+
+
+def journal_lines(
+    edits: Mapping[int, FrameLabel | None], decided: Mapping[int, str | None]
+) -> list[str]:
+    """One commit as journal lines: one line, or, for a big commit, several (by frame)."""
+    items = [("frames", f, json.dumps(frame_to_json(v), separators=(",", ":")))
+             for f, v in edits.items()]  # fmt: skip
+    items += [("decided", f, json.dumps(v)) for f, v in decided.items()]
+    lines: list[str] = []
+    part: dict[str, list[str]] = {"frames": [], "decided": []}
+    size = 0
+
+    def flush() -> None:
+        line = '{"frames":{' + ",".join(part["frames"]) + "}"
+        if part["decided"]:
+            line += ',"decided":{' + ",".join(part["decided"]) + "}"
+        lines.append(line + "}")
+
+    for kind, f, text in items:
+        if size and size + len(text) > JOURNAL_CHUNK:
+            flush()
+            part, size = {"frames": [], "decided": []}, 0
+        part[kind].append(f'"{f}":{text}')
+        size += len(text) + 14
+    flush()
+    return lines
 
 
 # --------------------------------------------------------------------------- the store
@@ -261,8 +313,8 @@ class LabelStore:
             raise LabelFileError(f"{self.journal}: cannot read ({e.strerror or e})") from None
         if data:
             scan = scan_journal(data, self.size_wh)
-            for edits in scan.entries:
-                self.labels.update(edits)
+            for entry in scan.entries:
+                self.labels.update(entry.frames, entry.decided)
         self.recovered = len(scan.entries)
         self.notices = self._describe(scan)
         return scan
@@ -342,10 +394,15 @@ class LabelStore:
             self.close()  # an empty journal (made just now to lock) goes; a full one stays
             raise
 
-    def commit(self, edits: Mapping[int, FrameLabel | None]) -> None:
-        """Apply ``edits`` (frame -> label, None to clear) and make them durable (journal
-        line fsynced before returning). Takes the lock first if this store has not."""
-        if not edits:
+    def commit(
+        self,
+        edits: Mapping[int, FrameLabel | None],
+        decided: Mapping[int, str | None] | None = None,
+    ) -> None:
+        """Apply ``edits`` (frame -> label, None to clear) and, in a consensus file,
+        ``decided`` (frame -> how it was decided, None: undecided), and make them durable
+        (journal line fsynced before returning). Takes the lock first if this store has not."""
+        if not edits and not decided:
             return
         if not self.locked:
             self.lock()
@@ -353,13 +410,12 @@ class LabelStore:
         lines = []
         if os.fstat(self._fd).st_size == 0:
             lines.append(json.dumps({"base": self._digest}))
-        payload = {"frames": {str(k): frame_to_json(v) for k, v in edits.items()}}
-        lines.append(json.dumps(payload, separators=(",", ":")))
+        lines += journal_lines(edits, decided or {})
         data = memoryview(("\n".join(lines) + "\n").encode("utf-8"))
         while data:
             data = data[os.write(self._fd, data) :]
         os.fsync(self._fd)
-        self.labels.update(edits)
+        self.labels.update(edits, decided)
 
     def changed_on_disk(self) -> bool:
         """True when the label file is not the one this store read or last wrote."""
