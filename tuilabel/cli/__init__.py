@@ -10,7 +10,7 @@ import sys
 from collections.abc import Sequence
 
 from ..core.errors import TuilabelError
-from . import batch, hints, imports, label, synth, track
+from . import adjudicate, batch, hints, imports, label, synth, track
 from .common import EXIT_BAD_INPUT, EXIT_INTERRUPTED, OneLineParser, Progress
 
 __all__ = ["main", "build_parser", "Progress"]
@@ -26,6 +26,7 @@ def build_parser() -> OneLineParser:
     parser.add_argument("--version", action="version", version=f"tuilabel {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     label.add_parser(sub)
+    adjudicate.add_parser(sub)
     track.add_parser(sub)
     synth.add_parser(sub)
     batch.add_parsers(sub)

@@ -322,7 +322,12 @@ class LabelerApp(App):
             )
         for note in store.notices:
             self.notify(note, severity="warning", timeout=15)
-        self.push_screen(LabelScreen(self.session, self.style_cache, self.project))
+        self.push_screen(self.label_screen())
+
+    def label_screen(self) -> LabelScreen:
+        """The screen the open session is edited on."""
+        assert self.session is not None
+        return LabelScreen(self.session, self.style_cache, self.project)
 
     def close_session(self) -> None:
         """Save and close the open video. A save that fails (the label file changed on disk,
@@ -430,6 +435,14 @@ def _is_image_folder(path: Path) -> bool:
     return any(p.suffix.lower() in IMAGE_SUFFIXES for p in path.iterdir() if p.is_file())
 
 
+def settings_from(config: Config | None) -> Settings:
+    """The labeler's settings as the config's ``[settings]`` table sets them."""
+    settings = Settings()
+    for k, v in (config.settings if config is not None else {}).items():
+        setattr(settings, k, v)
+    return settings
+
+
 def make_app(
     path: str | os.PathLike[str],
     annotator: str,
@@ -440,12 +453,8 @@ def make_app(
     render: Choice | None = None,
 ) -> LabelerApp:
     """The app factory: the CLI and the tests build the labeler the same way."""
-    settings = Settings()
-    keymap: dict[str, str] = {}
-    if config is not None:
-        keymap = config.keymap
-        for k, v in config.settings.items():
-            setattr(settings, k, v)
+    settings = settings_from(config)
+    keymap = config.keymap if config is not None else {}
     return LabelerApp(
         Path(path),
         annotator,

@@ -143,6 +143,35 @@ KEYS: tuple[Key, ...] = (
     Key("next_video", "ctrl+n", "next_video", "next unfinished video (project)", False, "view"),
     Key("video_list", "ctrl+l", "video_list", "the video list (project)", False, "view"),
     Key("quit", "q", "quit_app", "save and quit", True, "view", footer="quit"),
+    # tuilabel adjudicate only (these keys act there instead of the labeler's)
+    Key("take_a", "1", "take('a')", "take A's paths for this frame", True, "adjudicate", "A"),
+    Key("take_b", "2", "take('b')", "take B's paths for this frame", True, "adjudicate", "B"),
+    Key(
+        "take_mean",
+        "3",
+        "take('mean')",
+        "take the mean line of A's and B's",
+        True,
+        "adjudicate",
+        "mean",
+    ),
+    Key(
+        "next_worst",
+        "n",
+        "worst(1)",
+        "next undecided frame, worst agreement first",
+        True,
+        "adjudicate",
+        "worst",
+    ),
+    Key(
+        "prev_worst",
+        "N",
+        "worst(-1)",
+        "previous undecided frame in that order",
+        False,
+        "adjudicate",
+    ),  # fmt: skip
 )
 
 GROUPS = {
@@ -151,7 +180,11 @@ GROUPS = {
     "track": "Tracking and path",
     "navigate": "Frames",
     "view": "View",
+    "adjudicate": "Adjudication (tuilabel adjudicate: n / N instead of attention)",
 }
+
+#: Groups whose keys act only on the adjudication screen.
+ADJUDICATION_GROUPS = frozenset({"adjudicate"})
 
 
 _DISPLAY = {
@@ -174,12 +207,14 @@ def key_display(keys: str) -> str:
     return "  ".join(_DISPLAY.get(k.strip(), k.strip()) for k in keys.split(","))
 
 
-def bindings() -> list[Binding]:
+def bindings(adjudication: bool = False) -> list[Binding]:
+    """The labeler's bindings; ``adjudication``: those the adjudication screen adds."""
     return [
         Binding(
             k.keys, k.action, k.footer or k.description, show=k.show, id=k.id, tooltip=k.description
         )
         for k in KEYS
+        if (k.group in ADJUDICATION_GROUPS) == adjudication
     ]
 
 

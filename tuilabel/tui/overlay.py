@@ -36,6 +36,10 @@ POINT = (255, 220, 0)
 SELECTED = (0, 255, 255)
 CURSOR = (255, 40, 40)
 HORIZON = (120, 200, 255)
+#: Adjudication: annotator A's paths, B's, and the consensus polygon's outline (RGB).
+A_COLOUR = (255, 80, 80)
+B_COLOUR = (70, 150, 255)
+CONSENSUS = (170, 255, 60)
 
 # A 3x5 pixel font for point numbers (rows top to bottom, 3 bits each).
 _DIGITS = {
@@ -123,24 +127,28 @@ def draw_labels(
     active_path: int = 0,
     widths: list[float | None] | None = None,
     px: int = 1,
+    outline: tuple[int, int, int] | None = None,
 ) -> None:
     """Tint, centre lines, numbered points and the horizon, drawn into ``img`` in place.
 
     Every path's polygon (at its own width, where ``widths`` gives one) is tinted once, as
-    their union; each line in its own colour (:data:`PATH_COLOURS`); the active path's
-    points numbered. ``px`` scales lines, dots and digits (graphics modes draw at the
+    their union (``outline``: drawn round in that colour instead, over the tints of
+    :func:`draw_reference`); each line in its own colour (:data:`PATH_COLOURS`); the active
+    path's points numbered. ``px`` scales lines, dots and digits (graphics modes draw at the
     terminal's pixels, several per half-block pixel)."""
     iw, ih = fit.image_wh
     ox, oy = fit.offset
     if paths_xy:
-        mask = np.zeros((ih, iw), bool)
-        for k, pts in enumerate(paths_xy):
-            w = widths[k] if widths is not None and k < len(widths) else None
-            own = shape if not w else replace(shape, max_width=float(w))
-            mask |= rasterize([pts], own, out_wh=(iw, ih)) > 0
+        mask = _union_mask(paths_xy, widths, shape, (iw, ih))
         region = img[oy : oy + ih, ox : ox + iw]
-        sel = region[mask].astype(np.float32)
-        region[mask] = (sel * 0.6 + TINT * 0.4).astype(np.uint8)
+        if outline is None:
+            sel = region[mask].astype(np.float32)
+            region[mask] = (sel * 0.6 + TINT * 0.4).astype(np.uint8)
+        else:
+            contours, _ = cv2.findContours(
+                mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE
+            )
+            cv2.drawContours(region, contours, -1, outline, px)
     hy = int(round(fit.to_view(np.array([0.0, shape.horizon]))[1]))
     img[hy : hy + px, ox : ox + iw : 3 * px] = HORIZON
     for p_idx, pts in enumerate(paths_xy):
@@ -158,6 +166,53 @@ def draw_labels(
             cv2.circle(img, (int(x), int(y)), (2 if is_sel else 1) * px, colour, -1)
             if p_idx == active_path:
                 draw_digit(img, str(i), int(x) + 3 * px, int(y) - 6 * px, colour, px)
+
+
+def _union_mask(paths_xy, widths, shape: PathShape, image_wh: tuple[int, int]) -> np.ndarray:
+    """The union of the paths' polygons (each at its own width, where it has one)."""
+    mask = np.zeros((image_wh[1], image_wh[0]), bool)
+    for k, pts in enumerate(paths_xy):
+        if len(pts) == 0:
+            continue
+        w = widths[k] if widths is not None and k < len(widths) else None
+        own = shape if not w else replace(shape, max_width=float(w))
+        mask |= rasterize([pts], own, out_wh=image_wh) > 0
+    return mask
+
+
+@dataclass(frozen=True)
+class Layer:
+    """Another annotator's paths of the frame, drawn under the ones being edited."""
+
+    paths_xy: list[np.ndarray]
+    widths: list[float | None]
+    colour: tuple[int, int, int]
+
+
+def draw_reference(img: np.ndarray, fit: Fit, layers: list[Layer], shape: PathShape,
+                   px: int = 1) -> None:  # fmt: skip
+    """Each layer's polygons tinted in its colour (where two overlap, their mix) and its
+    centre lines and points in that colour, into ``img`` in place."""
+    iw, ih = fit.image_wh
+    ox, oy = fit.offset
+    region = img[oy : oy + ih, ox : ox + iw]
+    masks = [_union_mask(layer.paths_xy, layer.widths, shape, (iw, ih)) for layer in layers]
+    tint = np.zeros(region.shape, np.float32)
+    count = np.zeros(region.shape[:2], np.float32)
+    for layer, mask in zip(layers, masks, strict=True):
+        tint[mask] += np.array(layer.colour, np.float32)
+        count[mask] += 1
+    hit = count > 0
+    mix = tint[hit] / count[hit, None]
+    region[hit] = (region[hit].astype(np.float32) * 0.55 + mix * 0.45).astype(np.uint8)
+    for layer in layers:
+        for pts in layer.paths_xy:
+            if len(pts) == 0:
+                continue
+            vi = np.round(fit.to_view(pts)).astype(np.int32)
+            cv2.polylines(img, [vi.reshape(-1, 1, 2)], False, layer.colour, px)
+            for x, y in vi:
+                cv2.circle(img, (int(x), int(y)), px, layer.colour, -1)
 
 
 def draw_cursor(
@@ -189,6 +244,7 @@ def loupe_image(
     zoom: int,
     paths_xy: list[np.ndarray],
     selected: tuple[int, int] | None,
+    layers: list[Layer] = (),
 ) -> np.ndarray:
     """A magnified full-resolution crop centred on the cursor (RGB, ``view_wh`` pixels).
 
@@ -210,6 +266,13 @@ def loupe_image(
     def to_loupe(p):
         return (np.asarray(p, float) - (x0, y0)) * zoom
 
+    for layer in layers:  # other annotators' lines, under the ones being edited
+        for pts in layer.paths_xy:
+            if len(pts):
+                v = np.round(to_loupe(pts)).astype(np.int32)
+                cv2.polylines(big, [v.reshape(-1, 1, 2)], False, layer.colour, 1)
+                for x, y in v:
+                    cv2.circle(big, (int(x), int(y)), 2, layer.colour, 1)
     for p_idx, pts in enumerate(paths_xy):
         if len(pts) == 0:
             continue

@@ -133,8 +133,10 @@ class LabelScreen(Screen):
             state = f"point {s.grabbed} grabbed"
         lab = s.current()
         src = lab.source if lab else "unlabeled"
+        mode = s.mode_words()
         text = (
-            f" frame {s.frame}/{n - 1} {_fmt_stamp(t)} [{src}] | labeled "
+            f" frame {s.frame}/{n - 1} {_fmt_stamp(t)} [{src}] | {mode + ' | ' if mode else ''}"
+            "labeled "
             f"{s.labeled_fraction():.0%} | keyframes {len(s.labels.keyframes())} | {state} | "
             f"play {speed_words(s.settings.playback_speed)} | "
             f"{_path_words(s)}width {_width(s):.0f} | "
@@ -148,15 +150,14 @@ class LabelScreen(Screen):
             text += f" | {s.last_message}"
         self.query_one(StatusBar).update(text)
         path = s.current_path()
-        lines = [
-            f"[b]{escape(s.video_name)}[/b]",
-            f"cursor {s.cursor[0]:.1f}, {s.cursor[1]:.1f}",
-            "",
-        ]
+        lines = [f"[b]{escape(s.video_name)}[/b]"]
+        for (r, g, b), words in s.legend():
+            lines.append(f"[rgb({r},{g},{b})]━━[/] {escape(words)}")
+        lines += [f"cursor {s.cursor[0]:.1f}, {s.cursor[1]:.1f}", ""]
         numbers = s.path_numbers()
         if len(numbers) > 1 or s.path_idx:
             lines.insert(
-                2,
+                len(lines) - 1,
                 "paths "
                 + " ".join(f"[b]{i}[/b]" if i == s.path_idx else str(i) for i in numbers)
                 + ("" if s.path_idx in numbers else f" (active {s.path_idx}: empty here)"),

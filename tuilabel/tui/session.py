@@ -136,6 +136,20 @@ class UndoStep:
     what: str
     changes: dict[int, tuple[FrameLabel | None, FrameLabel | None]]
     merge_key: object = None  # consecutive steps with the same key merge (point drags)
+    #: A consensus file: how the frames were decided, before and after.
+    decided: dict[int, tuple[str | None, str | None]] = field(default_factory=dict)
+
+    def before(self) -> tuple[dict[int, FrameLabel | None], dict[int, str | None]]:
+        return (
+            {f: b for f, (b, _) in self.changes.items()},
+            {f: b for f, (b, _) in self.decided.items()},
+        )
+
+    def after(self) -> tuple[dict[int, FrameLabel | None], dict[int, str | None]]:
+        return (
+            {f: a for f, (_, a) in self.changes.items()},
+            {f: a for f, (_, a) in self.decided.items()},
+        )
 
 
 @dataclass
@@ -216,16 +230,44 @@ class Session:
     def labeled_fraction(self) -> float:
         return len(self.labels) / max(1, self.info.frame_count)
 
+    def reference_layers(self) -> list:
+        """Other annotators' paths drawn under this frame's (the adjudicator's A and B);
+        none when labeling."""
+        return []
+
+    def mode_words(self) -> str:
+        """What the status line says first about this kind of session; nothing here."""
+        return ""
+
+    def legend(self) -> list[tuple[tuple[int, int, int], str]]:
+        """(colour, words) for the side panel: what the colours of the other layers are."""
+        return []
+
     # ------------------------------------------------------------------ edits
 
+    def _decisions(self, changes: dict[int, FrameLabel | None]) -> dict[int, str | None]:
+        """A consensus file's frames an edit changes are decided ``edited`` (as any edit
+        of one, in the labeler or the adjudicator); other label files have no decisions."""
+        if not self.labels.with_decided:
+            return {}
+        return {f: "edited" for f, lab in changes.items() if lab is not None}
+
     def _apply(
-        self, changes: dict[int, FrameLabel | None], what: str, merge_key: object = None
+        self,
+        changes: dict[int, FrameLabel | None],
+        what: str,
+        merge_key: object = None,
+        decided: dict[int, str | None] | None = None,
     ) -> None:
-        """Commit ``changes`` (journaled before returning) as one undoable step."""
+        """Commit ``changes`` (journaled before returning) as one undoable step; in a
+        consensus file with the frames' decisions (``decided``, else :meth:`_decisions`)."""
         if not changes:
             return
+        if decided is None:
+            decided = self._decisions(changes)
         before = {f: self.labels.get(f) for f in changes}
-        self.store.commit(changes)
+        was = {f: self.labels.decided.get(f) for f in decided}
+        self.store.commit(changes, decided)
         if not self._several_paths_seen:
             several = [f for f, lab in changes.items() if lab is not None and len(lab.drawn) >= 2]
             if several:
@@ -236,12 +278,20 @@ class Session:
                         f"frame {min(several)} has two paths: issue {TWO_PATHS} ticked "
                         "(the issues panel unticks it)"
                     )
-        step = UndoStep(what, {f: (before[f], changes[f]) for f in changes}, merge_key)
+        step = UndoStep(
+            what,
+            {f: (before[f], changes[f]) for f in changes},
+            merge_key,
+            {f: (was[f], self.labels.decided.get(f)) for f in decided},
+        )
         top = self.undo_stack[-1] if self.undo_stack else None
         if merge_key is not None and top is not None and top.merge_key == merge_key:
             for f, (_, after) in step.changes.items():
                 old_before = top.changes[f][0] if f in top.changes else before[f]
                 top.changes[f] = (old_before, after)
+            for f, (_, after) in step.decided.items():
+                old_before = top.decided[f][0] if f in top.decided else was[f]
+                top.decided[f] = (old_before, after)
         else:
             self.undo_stack.append(step)
         self.redo_stack.clear()
@@ -489,7 +539,7 @@ class Session:
             self.last_message = "nothing to undo"
             return False
         step = self.undo_stack.pop()
-        self.store.commit({f: before for f, (before, _) in step.changes.items()})
+        self.store.commit(*step.before())
         self.redo_stack.append(step)
         self.grabbed = None
         self.last_message = f"undid: {step.what}"
@@ -500,7 +550,7 @@ class Session:
             self.last_message = "nothing to redo"
             return False
         step = self.redo_stack.pop()
-        self.store.commit({f: after for f, (_, after) in step.changes.items()})
+        self.store.commit(*step.after())
         self.undo_stack.append(step)
         self.last_message = f"redid: {step.what}"
         return True

@@ -15,7 +15,15 @@ from textual.widgets import Static
 from ..core.errors import TuilabelError
 from .graphics import Graphics
 from .halfblock import StyleCache, pack_keys, strips_from_keys
-from .overlay import Fit, draw_cursor, draw_labels, frame_image, loupe_image
+from .overlay import (
+    CONSENSUS,
+    Fit,
+    draw_cursor,
+    draw_labels,
+    draw_reference,
+    frame_image,
+    loupe_image,
+)
 from .session import Session
 
 MIN_COLS, MIN_ROWS = 40, 12
@@ -272,7 +280,11 @@ class FrameView(PixelWidget):
             paths = [p.xy for p in lab.paths] if lab else []
             sel = (s.path_idx, s.grabbed) if s.grabbed is not None else None
             widths = [p.width for p in lab.paths] if lab else None
-            draw_labels(img, fit, paths, s.shape, sel, s.path_idx, widths, self._px)
+            layers = s.reference_layers()
+            if layers:  # adjudication: A's and B's paths under the consensus, outlined
+                draw_reference(img, fit, layers, s.shape, self._px)
+            outline = CONSENSUS if layers else None
+            draw_labels(img, fit, paths, s.shape, sel, s.path_idx, widths, self._px, outline)
         self._base = img
         if self.graphics is not None:
             return
@@ -366,7 +378,8 @@ class Loupe(PixelWidget):
                 view, zoom = g.pixel_size(w, h), LOUPE_ZOOM_PX
             else:
                 view, zoom = (w, h * 2), self.ZOOM
-            self._image = loupe_image(frame, s.cursor, view, zoom, paths, sel)
+            layers = s.reference_layers()
+            self._image = loupe_image(frame, s.cursor, view, zoom, paths, sel, layers)
             if g is None:
                 self._strips = strips_from_keys(pack_keys(self._image), self.style_cache)
         return self._image

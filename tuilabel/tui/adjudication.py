@@ -1,0 +1,260 @@
+"""Adjudication: two annotators' paths side by side, worst frames first, one consensus file.
+
+``tuilabel adjudicate VIDEO A B`` opens the labeler on a consensus label file (OUT) with A's
+and B's paths drawn under it. On opening, every frame A or B labeled that OUT lacks gets the
+mean line (:mod:`tuilabel.core.consensus`); where A and B agree (IoU at or above the
+threshold) it is decided ``auto``, elsewhere it waits for a person. ``n`` / ``N`` visit the
+undecided frames worst first; ``1`` / ``2`` / ``3`` take A's paths, B's, or the mean; any
+edit key edits the frame as the labeler does (tracking included) and decides it ``edited``.
+OUT is an ordinary label file with a trailing ``decided`` column.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..core.consensus import consensus_start, frame_ious, mean_frame, worst_first
+from ..core.errors import TuilabelError
+from ..core.labels import FrameLabel, Labels
+from ..core.lk import TrackConfig
+from ..core.schema import schema_path
+from ..core.store import LabelStore, load_labels
+from .app import LabelerApp
+from .keymap import bindings
+from .overlay import A_COLOUR, B_COLOUR, CONSENSUS, Layer
+from .screens import LabelScreen
+from .session import Session, Settings, SharedFrames, check_annotator
+
+#: Frames at or above this IoU of A and B are decided without a person (``--below``).
+DEFAULT_BELOW = 0.9
+#: The schema row of an adjudication: the adjudicator's name and this, so that its time is
+#: not added to their own labeling of the video.
+SCHEMA_SUFFIX = ".adjudication"
+
+CHOICES = {"a": "A's paths", "b": "B's paths", "mean": "the mean line"}
+
+
+def consensus_path(video: Path) -> Path:
+    """``<folder>/<video stem>.consensus.labels.csv``, beside the video."""
+    video = Path(video)
+    stem = video.name if video.is_dir() else video.stem
+    return video.parent / f"{stem}.consensus.labels.csv"
+
+
+@dataclass
+class AdjudicationSession(Session):
+    """A labeling session on a consensus file, with the two annotators' labels beside it."""
+
+    a: Labels = field(default_factory=Labels)
+    b: Labels = field(default_factory=Labels)
+    names: tuple[str, str] = ("A", "B")
+    below: float = DEFAULT_BELOW
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        # The same width and horizon as `tuilabel agree` scores frames with.
+        self.ious = frame_ious(self.a, self.b, self.shape)
+        self.order = worst_first(self.ious)
+        self.rank = {f: i for i, f in enumerate(self.order)}
+        edits, decided = consensus_start(
+            self.a, self.b, self.labels, self.ious, self.below, self.shape
+        )
+        self.labels.with_decided = True
+        if edits or decided:
+            self.store.commit(edits, decided)
+        self.store.save()  # OUT covers every frame from the start (and says so on disk)
+        pending = self.pending()
+        self.frame = pending[0] if pending else (self.order[0] if self.order else 0)
+        self.path_idx = min(self.path_numbers(), default=0)
+
+    # ------------------------------------------------------------------ state
+
+    def pending(self) -> list[int]:
+        """Frames still to decide, worst first."""
+        decided = self.labels.decided
+        return [f for f in self.order if f not in decided]
+
+    def left(self) -> int:
+        decided = self.labels.decided
+        return len(self.ious) - sum(1 for f in decided if f in self.ious)
+
+    def reference_layers(self) -> list[Layer]:
+        out = []
+        for labels, colour in ((self.a, A_COLOUR), (self.b, B_COLOUR)):
+            lab = labels.get(self.frame)
+            if lab is not None:
+                out.append(Layer([p.xy for p in lab.paths], [p.width for p in lab.paths], colour))
+        return out
+
+    def legend(self) -> list[tuple[tuple[int, int, int], str]]:
+        how = self.labels.decided.get(self.frame)
+        return [
+            (A_COLOUR, f"A {self.names[0]}"),
+            (B_COLOUR, f"B {self.names[1]}"),
+            (CONSENSUS, f"consensus: {how or 'undecided'}"),
+        ]
+
+    def mode_words(self) -> str:
+        f = self.frame
+        if f in self.ious:
+            agree = f"A|B IoU {self.ious[f]:.2f} (rank {self.rank[f] + 1}/{len(self.order)})"
+        else:
+            agree = "A|B: neither labeled this frame"
+        how = self.labels.decided.get(f)
+        state = f"decided {how}" if how else ("undecided" if f in self.labels else "unlabeled")
+        return f"{agree} | {state} | {self.left()} to decide"
+
+    # ------------------------------------------------------------------ deciding
+
+    def take(self, which: str) -> bool:
+        """Decide this frame: A's paths (``a``), B's (``b``) or their mean (``mean``)."""
+        f = self.frame
+        la, lb = self.a.get(f), self.b.get(f)
+        if which == "a":
+            chosen: FrameLabel | None = la
+        elif which == "b":
+            chosen = lb
+        else:
+            chosen = mean_frame(la, lb, self.shape)
+        if chosen is None or not chosen.drawn:
+            who = {"a": self.names[0], "b": self.names[1]}.get(which, "neither annotator")
+            self.last_message = (
+                f"{who} has no path on frame {f}: a label file cannot hold a frame decided "
+                "empty (take the other, or edit)"
+            )
+            return False
+        self._apply({f: chosen}, f"take {which} on frame {f}", decided={f: which})
+        self.pending_blend = None  # a choice is not a keyframe edit to blend back from
+        self.grabbed = None
+        self.path_idx = min(self.path_numbers(), default=0)
+        self.last_message = f"frame {f}: {CHOICES[which]} taken ({self.left()} to decide)"
+        return True
+
+    def edit_frame(self, label: FrameLabel) -> None:
+        """This frame's paths replaced as the editor's keys would (decided ``edited``)."""
+        self._apply({self.frame: label}, f"edit frame {self.frame}")
+
+    def next_worst(self, direction: int) -> int | None:
+        """The next (1) or previous (-1) undecided frame in order of rising IoU from this
+        one; past the end, round from the other end. None when every frame is decided."""
+        pending = self.pending()
+        if not pending:
+            self.last_message = f"every frame is decided ({len(self.order)} frames)"
+            return None
+        here = self.rank.get(self.frame)
+        if here is None:
+            return pending[0] if direction > 0 else pending[-1]
+        if direction > 0:
+            ahead = [f for f in pending if self.rank[f] > here]
+            if ahead:
+                return ahead[0]
+            self.last_message = "round to the worst undecided frame"
+            return pending[0]
+        behind = [f for f in pending if self.rank[f] < here]
+        if behind:
+            return behind[-1]
+        self.last_message = "round to the best undecided frame"
+        return pending[-1]
+
+    def track_request(self):
+        """Tracking in a consensus file stops before a frame a person decided (and at
+        keyframes, as ever): it never carries a line over a decision."""
+        req = super().track_request()
+        if req is not None:
+            people = [f for f, how in self.labels.decided.items() if how != "auto"]
+            req.stop_at = sorted(set(req.stop_at) | {f for f in people if f > req.start})
+        return req
+
+
+class AdjudicationScreen(LabelScreen):
+    """The labeler's screen with the adjudication keys (``n``/``N`` go worst first)."""
+
+    BINDINGS = bindings(adjudication=True)
+
+    def action_take(self, which: str) -> None:
+        self._edit(lambda: self.session.take(which))
+
+    def action_worst(self, d: int) -> None:
+        self._key()
+        f = self.session.next_worst(d)
+        if f is not None:
+            message = self.session.last_message
+            self.go(f)
+            self.session.path_idx = min(self.session.path_numbers(), default=0)
+            self.session.last_message = message
+        self.update_status()
+
+
+class AdjudicatorApp(LabelerApp):
+    """``tuilabel adjudicate``: the labeler on a consensus file."""
+
+    def __init__(
+        self,
+        video: Path,
+        a: Path,
+        b: Path,
+        out: Path | None,
+        annotator: str,
+        below: float = DEFAULT_BELOW,
+        settings: Settings | None = None,
+        keymap: dict[str, str] | None = None,
+        config: TrackConfig | None = None,
+    ) -> None:
+        self.a_path, self.b_path = Path(a), Path(b)
+        self.out_path = Path(out) if out else consensus_path(video)
+        self.below = below
+        check_inputs(Path(video), self.a_path, self.b_path, self.out_path)
+        settings = settings or Settings()
+        settings.blend = False  # a blend would rewrite the frames decided between keyframes
+        super().__init__(video, annotator, self.out_path, settings, keymap, config)
+
+    def _open(self, video: Path) -> None:
+        from ..core.frames import open_frames
+
+        source = open_frames(video)
+        try:
+            size = source.info.size_wh
+            a, _ = load_labels(self.a_path, size)
+            b, _ = load_labels(self.b_path, size)
+            store = LabelStore(self.out_path, size, lock=True, set_aside=self.set_aside)
+        except BaseException:
+            source.close()
+            raise
+        try:
+            self.session = AdjudicationSession(
+                SharedFrames(source),
+                store,
+                check_annotator(self.annotator + SCHEMA_SUFFIX),
+                Path(video).name,
+                schema_path(Path(video).parent),
+                self.settings,
+                self.track_config,
+                a=a,
+                b=b,
+                names=(self.a_path.name, self.b_path.name),
+                below=self.below,
+            )
+        except BaseException:
+            store.close()
+            source.close()
+            raise
+
+    def label_screen(self) -> LabelScreen:
+        assert self.session is not None
+        return AdjudicationScreen(self.session, self.style_cache, False)
+
+
+def check_inputs(video: Path, a: Path, b: Path, out: Path) -> None:
+    """One-line errors before anything opens: inputs that do not exist, an OUT that is A or
+    B (it would be written over)."""
+    if not video.exists():
+        raise TuilabelError(f"{video}: no such video or image folder")
+    for p in (a, b):
+        if not p.is_file():
+            raise TuilabelError(f"{p}: no such label file")
+    for p, name in ((a, "A"), (b, "B")):
+        if out.exists() and out.resolve() == p.resolve() or out.absolute() == p.absolute():
+            raise TuilabelError(
+                f"-o {out}: is {name}'s label file; the consensus goes to a file of its own"
+            )
