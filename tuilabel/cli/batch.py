@@ -60,6 +60,12 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     _pair_arguments(p)
     p.add_argument("--width", type=WIDTH, help="max width, source px (300 at 1280 wide)")
     p.add_argument("--per-frame", type=Path, metavar="OUT.csv")
+    p.add_argument(
+        "--worst",
+        type=arg_number(1, 10_000_000, integer=True),
+        metavar="N",
+        help="also list the N frames of lowest IoU (video, frame, IoU, A's and B's areas)",
+    )
     p.set_defaults(func=cmd_agree)
 
     p = sub.add_parser(
@@ -132,7 +138,15 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
 def cmd_agree(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from ..tools.agree import agree_all, path_summary, per_frame_csv, per_path_csv, total_iou
+    from ..tools.agree import (
+        agree_all,
+        path_summary,
+        per_frame_csv,
+        per_path_csv,
+        total_iou,
+        worst_frames,
+        worst_table,
+    )
     from ..tools.pairs import pair_label_files
 
     pairs, unpaired = pair_label_files(Path(args.a), Path(args.b))
@@ -164,6 +178,10 @@ def cmd_agree(args: argparse.Namespace) -> int:
     if args.per_path:
         every = [m for r in results for _, m in (r.per_path or [[]])[0]]
         print(f"all: per path: {_path_words(path_summary(every))}")
+    if args.worst:
+        rows = worst_frames(results, args.worst)
+        print(f"the {len(rows)} worst frame(s):")
+        print(worst_table(rows))
     if args.per_frame:
         write_output(args.per_frame, per_frame_csv(results), _pair_inputs(pairs, args))
         print(f"wrote {args.per_frame}")

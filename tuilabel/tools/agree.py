@@ -192,6 +192,46 @@ def per_frame_csv(results: list[VideoAgreement], width_idx: int = 0) -> str:
     return out.getvalue()
 
 
+@dataclass(frozen=True)
+class WorstFrame:
+    video: str
+    frame: int
+    iou: float
+    area_a: float
+    area_b: float
+
+
+def worst_frames(results: list[VideoAgreement], n: int, width_idx: int = 0) -> list[WorstFrame]:
+    """The ``n`` frames of lowest IoU over all videos (worst first; ties by video and
+    frame); frames skipped (``--empty skip``) are not among them."""
+    rows = [
+        WorstFrame(
+            r.key,
+            int(f),
+            float(r.iou[k, width_idx]),
+            float(r.area_a[k, width_idx]),
+            float(r.area_b[k, width_idx]),
+        )
+        for r in results
+        for k, f in enumerate(r.frames)
+        if not np.isnan(r.iou[k, width_idx])
+    ]
+    rows.sort(key=lambda w: (w.iou, w.video, w.frame))
+    return rows[:n]
+
+
+def worst_table(rows: list[WorstFrame]) -> str:
+    """The worst frames as aligned text: video, frame, IoU, A's and B's areas (px²)."""
+    name_w = max([len("video")] + [len(r.video) for r in rows])
+    lines = [f"{'video':<{name_w}}  {'frame':>7}  {'iou':>6}  {'area_a':>10}  {'area_b':>10}"]
+    for r in rows:
+        lines.append(
+            f"{r.video:<{name_w}}  {r.frame:>7}  {r.iou:>6.4f}  {r.area_a:>10.0f}  "
+            f"{r.area_b:>10.0f}"
+        )
+    return "\n".join(lines)
+
+
 # --------------------------------------------------------------------------- widths & knee
 
 
