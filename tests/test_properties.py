@@ -94,7 +94,12 @@ def test_label_reader_raises_only_our_errors(data):
         assert "\n" not in str(e) and str(f) in str(e)
         return
     write_labels(f, labels)  # whatever we accepted, we write and read back the same
-    assert _same_labels(read_labels(f, SIZE), labels)
+    back = read_labels(f, SIZE)
+    assert _same_labels(back, labels)
+    assert back.extra_columns == labels.extra_columns
+    live = {(fr, p, pid) for fr, lab in labels.frames.items() for p, path in enumerate(lab.paths)
+            for pid in path.ids}  # fmt: skip
+    assert back.extra == {k: v for k, v in labels.extra.items() if k in live}
 
 
 @FUZZ
@@ -358,3 +363,139 @@ def test_cvat_export_reads_back_as_the_same_labels(labels):
     f.write_text(cvat_video_xml(labels, "v", n, SIZE))
     back = read_cvat(f, n, SIZE).labels
     assert _same_labels(back, labels, atol=6e-4)
+
+
+# --------------------------------------------------------------------------- the fast path
+
+
+def _header(text: str) -> list[str]:
+    """The header as the reader takes it (its first row, universal newlines)."""
+    from tuilabel.core.labels import csv_rows
+
+    try:
+        first = next(csv_rows(text, "x.csv"), (1, []))[1]
+    except TuilabelError:
+        return []
+    return [h.strip().lower() for h in first]
+
+
+MUTATIONS = st.sampled_from(
+    ["none", "cell", "drop_field", "extra_field", "dup_line", "spaces", "crlf", "blank",
+     "decided", "bad_decided", "width", "empty_pid", "plus", "big_frame", "team_column"]
+)  # fmt: skip
+TOKENS = st.sampled_from(["", " ", "x", "-1", "1e3", "nan", "inf", "3.5", "+2", "10",
+                          "99999999999999", "MANUAL", " tracked ", "copied", "auto", "0x10",
+                          "1_0", "-0"])  # fmt: skip
+
+
+@st.composite
+def label_files(draw) -> str:
+    """A label file we wrote, then perhaps one thing done to it (as people and tools do)."""
+    from tuilabel.core.labels import format_slow
+
+    labels = draw(labels_strategy)
+    text = format_slow(labels)
+    lines = text.rstrip("\n").split("\n")
+    what = draw(MUTATIONS)
+    i = draw(st.integers(1, max(1, len(lines) - 1))) if len(lines) > 1 else 0
+    if what == "cell" and i:
+        cells = lines[i].split(",")
+        cells[draw(st.integers(0, len(cells) - 1))] = draw(TOKENS)
+        lines[i] = ",".join(cells)
+    elif what == "drop_field" and i:
+        lines[i] = lines[i].rsplit(",", 1)[0]
+    elif what == "extra_field" and i:
+        lines[i] += ",7"
+    elif what == "dup_line" and i:
+        lines.insert(i, lines[i])
+    elif what == "spaces" and i:
+        lines[i] = lines[i].replace(",", " , ", 1)
+    elif what == "crlf":
+        return "\r\n".join(lines) + "\r\n"
+    elif what == "blank" and i:
+        lines.insert(i, draw(st.sampled_from(["", ",,,,,,", "  "])))
+    elif what in ("decided", "bad_decided"):
+        lines[0] += ",decided"
+        for k in range(1, len(lines)):
+            frame = lines[k].split(",")[0]
+            how = ["a", "b", "mean", "", "auto"][hash(frame) % 5]
+            if what == "bad_decided" and k == i:
+                how = draw(st.sampled_from(["maybe", "A", "b", "edited"]))
+            lines[k] += "," + how
+    elif what == "width" and "width" not in lines[0]:
+        lines[0] += ",width"
+        lines[1:] = [
+            ln + "," + draw(st.sampled_from(["", "100", "-3", "x", "0"])) for ln in lines[1:]
+        ]
+    elif what == "empty_pid" and i:
+        cells = lines[i].split(",")
+        cells[6] = ""
+        lines[i] = ",".join(cells)
+    elif what == "plus" and i:
+        lines[i] = "+" + lines[i]
+    elif what == "big_frame" and i:
+        lines[i] = "2147483647" + lines[i][lines[i].index(",") :]
+    elif what == "team_column":
+        lines[0] += ",note,Checked"
+        lines[1:] = [ln + "," + draw(st.sampled_from(["ok", "", "x y", '"a,b"'])) + ",1"
+                     for ln in lines[1:]]  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
+@FUZZ
+@given(st.one_of(label_files(), label_text))
+def test_fast_reader_reads_exactly_what_the_row_reader_reads(text):
+    """Where the fast path answers, its labels are the row-by-row reader's, to the bit; it
+    never accepts a file the row-by-row reader refuses (that one names the bad lines)."""
+    from tuilabel.core.labelcsv import read_fast
+    from tuilabel.core.labels import parse_labels
+
+    if "\x00" in text:
+        return
+    try:
+        slow = parse_labels(text, "x.csv", SIZE)  # small: the row-by-row reader
+    except TuilabelError:
+        slow = None
+    header = _header(text) if text.strip() else []
+    if not header or not {"frame", "path", "point", "x", "y"} <= set(header):
+        return
+    fast = read_fast(text, header, SIZE)
+    if fast is None:
+        return
+    assert slow is not None, "the fast path accepted a file the reader refuses"
+    assert fast.frames == slow.frames
+    assert fast.decided == slow.decided and fast.with_decided == slow.with_decided
+    assert fast.extra_columns == slow.extra_columns and fast.extra == slow.extra
+
+
+half = st.integers(-10_000, 600_000).map(lambda k: k / 1000 + 0.0005)  # printf's edge
+any_x = st.one_of(coord_x, st.floats(-12, 651, allow_nan=False), half.filter(lambda v: v < 651))
+
+
+@st.composite
+def raw_labels(draw) -> Labels:
+    out = Labels()
+    for f in draw(st.lists(st.integers(0, 10**6), max_size=6, unique=True)):
+        paths = []
+        for _ in range(draw(st.integers(1, 3))):
+            n = draw(st.integers(0, 4))
+            pts = tuple((draw(any_x), draw(coord_y)) for _ in range(n))
+            w = draw(st.none() | st.floats(0, 5000))
+            paths.append(
+                PathLabel(pts, tuple(range(n)), draw(st.sampled_from(("manual", "tracked"))), w)
+            )
+        lab = FrameLabel.placed(paths)
+        if lab is not None:
+            out.set(f, lab)
+            if draw(st.booleans()):
+                out.decide(f, draw(st.sampled_from(("a", "b", "mean", "edited", "auto"))))
+    return out
+
+
+@FUZZ
+@given(raw_labels())
+def test_fast_writer_writes_the_row_writers_text(labels):
+    from tuilabel.core.labelcsv import format_fast
+    from tuilabel.core.labels import format_slow
+
+    assert format_fast(labels) == format_slow(labels)

@@ -42,6 +42,8 @@ KEYFRAME_SOURCES = frozenset({"manual", "copied"})
 DECISIONS = ("a", "b", "mean", "edited", "auto")
 REQUIRED_COLUMNS = ("frame", "path", "point", "x", "y")
 COLUMNS = ("frame", "path", "point", "x", "y", "source", "pid")
+#: The columns the reader knows; any other is a team's own, kept as it is.
+KNOWN_COLUMNS = COLUMNS + ("width", "decided")
 #: How far (fraction of the frame's width/height) a point may lie outside the frame.
 OUTSIDE_MARGIN_FRAC = 0.02
 #: At most this many bad rows are named in one error message.
@@ -78,6 +80,21 @@ class PathLabel:
         pts = tuple((float(x), float(y)) for x, y in np.asarray(points_xy, float).reshape(-1, 2))
         pid = tuple(int(i) for i in ids) if ids is not None else tuple(range(len(pts)))
         return cls(pts, pid, source, width)
+
+    @classmethod
+    def trusted(
+        cls,
+        points: tuple[tuple[float, float], ...],
+        ids: tuple[int, ...],
+        source: str,
+        width: float | None,
+    ) -> PathLabel:
+        """A path from a reader that has already checked every rule of ``__post_init__``
+        (counts, unique ids, source) for a whole file at once: five times quicker."""
+        obj = object.__new__(cls)
+        d = obj.__dict__
+        d["points"], d["ids"], d["source"], d["width"] = points, ids, source, width
+        return obj
 
     @property
     def xy(self) -> np.ndarray:
@@ -154,6 +171,11 @@ class Labels:
     frames: dict[int, FrameLabel] = field(default_factory=dict)
     decided: dict[int, str] = field(default_factory=dict)
     with_decided: bool = False
+    #: A file's own further columns (a team's flags or notes), in their order, and their
+    #: cells by point: (frame, path, pid) -> the row's cells. Every rewrite keeps them for
+    #: the points still there; a new point's are empty.
+    extra_columns: tuple[str, ...] = ()
+    extra: dict[tuple[int, int, int], tuple[str, ...]] = field(default_factory=dict)
 
     def __getitem__(self, idx: int) -> FrameLabel:
         return self.frames[idx]
@@ -226,7 +248,13 @@ class Labels:
         return max(used) + 1 if used else 0
 
     def copy(self) -> Labels:
-        return Labels(dict(self.frames), dict(self.decided), self.with_decided)
+        return Labels(
+            dict(self.frames),
+            dict(self.decided),
+            self.with_decided,
+            self.extra_columns,
+            dict(self.extra),
+        )
 
 
 def copy_previous(labels: Labels, idx: int) -> FrameLabel | None:
@@ -430,7 +458,8 @@ def parse_labels(
     clash, e.g. repeated ids, is set aside whole)."""
     # Universal newlines: a lone CR (an old Mac, a broken editor) ends a line like LF does.
     reader = csv_rows(text, name)
-    _, header = next(reader, (1, None))
+    first = text[: text.find("\n") + 1]
+    _, header = next(csv_rows(text if not first or '"' in first else first, name), (1, None))
     if header is None:
         return Labels()
     header = [h.strip().lower() for h in header]
@@ -441,7 +470,16 @@ def parse_labels(
             f"{name}:1: header lacks column(s) {', '.join(missing)}; expected "
             f"{','.join(COLUMNS)} (got {got})"
         )
+    if bad_rows is None and len(text) >= FAST_MIN_BYTES:
+        from .labelcsv import read_fast
+
+        fast = read_fast(text, header, size_wh)
+        if fast is not None:
+            return fast
+    next(reader, None)  # the header, read above
     col = {c: header.index(c) for c in header if c}
+    extra_columns = tuple(dict.fromkeys(c for c in header if c and c not in KNOWN_COLUMNS))
+    extra: dict[tuple[int, int, int], tuple[str, ...]] = {}
     errors: list[str] = []
     n_errors = 0
     seen: dict[tuple[int, int, int], int] = {}
@@ -504,6 +542,10 @@ def parse_labels(
             continue
         seen[key] = line_no
         decided_at.setdefault(f, (how, line_no))
+        if extra_columns:
+            cells = tuple(row[col[c]] for c in extra_columns)
+            if any(cells):
+                extra[(f, p, pid if pid is not None else i)] = cells
         rows.setdefault((f, p), []).append((i, x, y, source, pid, width))
         lines_of.setdefault((f, p), []).append((line_no, tuple(row)))
 
@@ -525,7 +567,7 @@ def parse_labels(
                 bad_rows.append(BadRow(line_no, fields, f"frame {f}, path {p}: {e}"))
     for f in [f for f, paths in by_frame.items() if not paths]:
         del by_frame[f]
-    labels = Labels(with_decided="decided" in col)
+    labels = Labels(with_decided="decided" in col, extra_columns=extra_columns, extra=extra)
     for f, paths in by_frame.items():
         # Path numbers are identities across frames: a frame without path 0 but with path 1
         # (path 0 lost there, or not yet drawn) keeps path 1 in its place, after an empty one.
@@ -577,12 +619,39 @@ def read_labels(path: str | os.PathLike[str], size_wh: tuple[int, int] | None = 
     return parse_labels(read_text_file(p, "label file"), str(p), size_wh)
 
 
+#: From this many frames on, labels are read and written by the vectorised fast path
+#: (:mod:`.labelcsv`): same labels, same text.
+FAST_MIN_BYTES = 200_000
+FAST_MIN_FRAMES = 2_000
+
+
 def format_labels(labels: Labels) -> str:
     """The CSV text of ``labels`` (rows sorted by frame, path, point)."""
+    text = checked_text(labels, None)
+    assert text is not None
+    return text
+
+
+def checked_text(labels: Labels, size_wh: tuple[int, int] | None) -> str | None:
+    """:func:`format_labels`, or None when a point lies where the reader refuses it in a
+    ``size_wh`` frame (:func:`unreadable_rows` says which): checked on the way."""
+    if len(labels.frames) >= FAST_MIN_FRAMES and not labels.extra_columns:
+        from .labelcsv import format_fast
+
+        return format_fast(labels, size_wh)
+    if unreadable_rows(labels, size_wh):
+        return None
+    return format_slow(labels)
+
+
+def format_slow(labels: Labels) -> str:
+    """:func:`format_labels` row by row (the reference the fast path is tested against)."""
     with_width = any(p.width is not None for f in labels.frames.values() for p in f.paths)
     with_decided = labels.with_decided or bool(labels.decided)
     cols = COLUMNS + (("width",) if with_width else ()) + (("decided",) if with_decided else ())
-    out = [",".join(cols)]
+    extras = labels.extra_columns
+    out = [",".join(cols + tuple(quote_cell(c) for c in extras))]
+    blank = "," * len(extras)
     for f in sorted(labels.frames):
         dcol = "," + labels.decided.get(f, "") if with_decided else ""
         for p_idx, path in enumerate(labels.frames[f].paths):
@@ -593,10 +662,23 @@ def format_labels(labels: Labels) -> str:
             )
             tail = wcol + dcol
             for i, ((x, y), pid) in enumerate(zip(path.points, path.ids, strict=True)):
+                more = ""
+                if extras:
+                    cells = labels.extra.get((f, p_idx, pid))
+                    more = "," + ",".join(map(quote_cell, cells)) if cells else blank
                 out.append(
-                    f"{f},{p_idx},{i},{format_number(x)},{format_number(y)},{path.source},{pid}{tail}"
+                    f"{f},{p_idx},{i},{format_number(x)},{format_number(y)},{path.source},{pid}"
+                    f"{tail}{more}"
                 )
     return "\n".join(out) + "\n"
+
+
+def quote_cell(text: str) -> str:
+    """A cell as CSV writes it: quoted (quotes doubled) when it holds a comma, a quote or a
+    line end, else as it is."""
+    if any(c in text for c in ',"\n\r'):
+        return '"' + text.replace('"', '""') + '"'
+    return text
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:

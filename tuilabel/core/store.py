@@ -43,7 +43,7 @@ from .labels import (
     atomic_write_text,
     check_decided,
     check_point,
-    format_labels,
+    checked_text,
     fsync_dir,
     parse_labels,
     read_text_file,
@@ -437,14 +437,13 @@ class LabelStore:
                 f"overwritten: this session's edits are kept in {self.journal.name} and are "
                 "applied over the new file when it is opened again"
             )
-        bad = unreadable_rows(self.labels, self.size_wh)
-        if bad:  # what we write, we read back: never a file our own reader refuses
+        text = checked_text(self.labels, self.size_wh)
+        if text is None:  # what we write, we read back: never a file our own reader refuses
             raise LabelFileError(
                 f"{self.path}: not written, it would hold rows the reader refuses ("
-                + "; ".join(bad)
+                + "; ".join(unreadable_rows(self.labels, self.size_wh))
                 + "); the file on disk is unchanged"
             )
-        text = format_labels(self.labels)
         atomic_write_text(self.path, text)
         self._disk = _signature(self.path)
         self._digest = _digest(text.encode("utf-8"))

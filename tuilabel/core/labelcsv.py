@@ -1,0 +1,365 @@
+"""The label file's fast path: a million rows read and written in about a second.
+
+:func:`read_fast` parses a label file with pandas' C reader and checks every row with
+vectorised rules that accept a subset of what :func:`~tuilabel.core.labels.parse_labels`
+accepts, giving the same labels; a file it is not sure of (a bad row, quotes, a lone CR,
+blank cells, an unusual header …) gets ``None`` and goes to the row-by-row reader, which
+reads it or names its bad lines exactly as always. :func:`format_fast` writes the text
+:func:`~tuilabel.core.labels.format_labels` writes, byte for byte, from arrays.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import gc
+import io
+import re
+
+import numpy as np
+
+from .labels import (
+    DECISIONS,
+    KNOWN_COLUMNS,
+    MAX_FRAME,
+    MAX_POINTS,
+    SOURCES,
+    FrameLabel,
+    Labels,
+    PathLabel,
+    format_number,
+    frame_box,
+    inside_frame,
+)
+
+KNOWN = KNOWN_COLUMNS
+_INT_COLUMNS = ("frame", "path", "point", "pid")
+
+
+def read_fast(text: str, header: list[str], size_wh: tuple[int, int] | None) -> Labels | None:
+    """The labels of a label file's ``text`` (``header``: its first line's cells, lower
+    case, stripped), or None where the row-by-row reader must decide."""
+    if '"' in text or len(set(header)) != len(header) or not all(header):
+        return None
+    if "\r" in text:
+        text = text.replace("\r\n", "\n")
+        if "\r" in text:
+            return None
+    text = text.rstrip("\n") + "\n"  # blank lines at the end: the reader skips them too
+    if "\n\n" in text or not _plain_fields(text, header):
+        return None
+    import pandas as pd
+
+    dtype: dict[str, object] = {c: np.int64 for c in _INT_COLUMNS if c in header}
+    dtype.update({c: np.float64 for c in ("x", "y") if c in header})
+    dtype.update({c: str for c in header if c not in dtype})
+    try:
+        df = pd.read_csv(
+            io.StringIO(text),
+            header=None,
+            skiprows=1,
+            names=header,
+            dtype=dtype,
+            na_filter=False,
+            engine="c",
+            skip_blank_lines=True,
+        )
+    except (ValueError, pd.errors.ParserError, OverflowError):
+        return None
+    if len(df) == 0:
+        return None
+    cols = {c: df[c].to_numpy() for c in header if c in KNOWN}
+    extra_columns = tuple(c for c in header if c not in KNOWN)
+    frame, path, point = cols["frame"], cols["path"], cols["point"]
+    x, y = cols["x"], cols["y"]
+    ok = (
+        (frame >= 0).all()
+        and (frame <= MAX_FRAME).all()
+        and (path >= 0).all()
+        and (path <= 999).all()
+        and (point >= 0).all()
+        and (point < MAX_POINTS).all()
+        and np.isfinite(x).all()
+        and np.isfinite(y).all()
+    )
+    if not ok:
+        return None
+    if size_wh is not None:
+        x0, x1, y0, y1 = frame_box(size_wh)
+        if not ((x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)).all():
+            return None
+    source = _codes(df["source"], SOURCES, "manual") if "source" in header else None
+    if "source" in header and source is None:
+        return None
+    decided = _codes(df["decided"], DECISIONS, "") if "decided" in header else None
+    if "decided" in header and decided is None:
+        return None
+    pid = cols.get("pid")
+    if pid is not None and ((pid < 0).any() or (pid > 2**31 - 1).any()):
+        return None
+    width = None
+    if "width" in header:
+        width = _widths(df["width"])
+        if width is None:
+            return None
+
+    order = np.lexsort((point, path, frame))
+    frame, path, point, x, y = frame[order], path[order], point[order], x[order], y[order]
+    same = (frame[1:] == frame[:-1]) & (path[1:] == path[:-1])
+    if (same & (point[1:] == point[:-1])).any():
+        return None  # a duplicate row
+    ids = pid[order] if pid is not None else point
+    starts = np.flatnonzero(np.concatenate([[True], ~same]))
+    ends = np.append(starts[1:], len(frame))
+    group = np.repeat(np.arange(len(starts)), ends - starts)
+    # Ids repeated within a path: the row-by-row reader names them.
+    by_id = np.lexsort((ids, group))
+    if ((group[by_id][1:] == group[by_id][:-1]) & (ids[by_id][1:] == ids[by_id][:-1])).any():
+        return None
+    if decided is not None:
+        decided = decided[order]
+        fstart = np.flatnonzero(np.concatenate([[True], frame[1:] != frame[:-1]]))
+        first = np.repeat(decided[fstart], np.diff(np.append(fstart, len(frame))))
+        if (first != decided).any():
+            return None  # a frame decided two ways
+    src = source[order] if source is not None else np.zeros(len(frame), np.int64)
+    path_src = _path_sources(src, starts)
+    path_width = _first_width(width[order], starts) if width is not None else None
+
+    g_frame, g_path = frame[starts].tolist(), path[starts].tolist()
+    widths = (
+        [None if np.isnan(w) else float(w) for w in path_width.tolist()]
+        if path_width is not None
+        else [None] * len(starts)
+    )
+    names = [SOURCES[i] for i in path_src]
+    with _no_gc():  # a million new objects: the collector would scan them again and again
+        labels = _assemble(x, y, ids, starts, ends, names, widths, g_frame, g_path, decided,
+                           frame)  # fmt: skip
+        if extra_columns:
+            cells = [df[c].to_numpy()[order] for c in extra_columns]
+            some = np.zeros(len(frame), bool)
+            for v in cells:
+                some |= v != ""
+            keys = zip(frame[some].tolist(), path[some].tolist(), ids[some].tolist(), strict=True)
+            rows = zip(*(v[some].tolist() for v in cells), strict=True)
+            labels.extra = dict(zip(keys, rows, strict=True))
+            labels.extra_columns = extra_columns
+    return labels
+
+
+@contextlib.contextmanager
+def _no_gc():
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
+def _assemble(x, y, ids, starts, ends, names, widths, g_frame, g_path, decided, frame):
+    """The labels from the sorted rows' groups (one group a path)."""
+    xy = list(zip(x.tolist(), y.tolist(), strict=True))
+    id_list = ids.tolist()
+    by_frame: dict[int, dict[int, PathLabel]] = {}
+    new = PathLabel.trusted
+    made = [
+        new(tuple(xy[a:b]), tuple(id_list[a:b]), names[g], widths[g])
+        for g, (a, b) in enumerate(zip(starts.tolist(), ends.tolist(), strict=True))
+    ]
+    labels = Labels(with_decided=decided is not None)
+    if len(set(g_frame)) == len(g_frame) and not any(g_path):  # one path a frame, path 0
+        labels.frames = {f: FrameLabel((p,)) for f, p in zip(g_frame, made, strict=True)}
+    else:
+        for f, p, lab in zip(g_frame, g_path, made, strict=True):
+            by_frame.setdefault(f, {})[p] = lab
+        for f, paths in by_frame.items():
+            labels.frames[f] = FrameLabel.placed(paths.get(p) for p in range(max(paths) + 1))
+    if decided is not None:
+        fstart = np.flatnonzero(np.concatenate([[True], frame[1:] != frame[:-1]]))
+        for f, code in zip(frame[fstart].tolist(), decided[fstart].tolist(), strict=True):
+            if code > 0:
+                labels.decided[f] = DECISIONS[code - 1]
+    return labels
+
+
+#: A coordinate of at most this many characters (digits, a point, a sign: fewer than 16
+#: digits, below 2**53) is parsed by pandas exactly as by Python's float().
+MAX_COORD_CHARS = 16
+
+
+def _plain_fields(text: str, header: list[str]) -> bool:
+    """Whether every row has the header's number of fields, the whole-number columns hold
+    digits only, and the coordinates only digits, a point and a sign, short enough to be
+    parsed exactly (pandas takes "1e3" and "1.0" for whole numbers; the reader does not).
+    One regular expression over the rows, which C runs at ~100 MB/s."""
+    # Possessive quantifiers (Python 3.11): nothing to backtrack into, twice as quick.
+    field = {c: rb"\d++" for c in _INT_COLUMNS}
+    field.update({c: rb"[\d.+-]{1,%d}+" % MAX_COORD_CHARS for c in ("x", "y")})
+    row = b",".join(field.get(c, rb"[^,\n]*+") for c in header)
+    body = text.encode("utf-8")
+    body = body[body.index(b"\n") + 1 :] if b"\n" in body else b""
+    return re.fullmatch(rb"(?:" + row + rb"\n)+", body) is not None
+
+
+def _codes(column, allowed: tuple[str, ...], empty: str) -> np.ndarray | None:
+    """Each cell's index in ``allowed`` (an empty cell is ``empty``; for ``decided``,
+    0 is empty and 1.. the decisions), or None when a cell is none of them."""
+    import pandas as pd
+
+    cat = pd.Categorical(column)
+    table = []
+    for c in cat.categories:
+        v = str(c).strip().lower()
+        if empty == "":  # decided: 0 undecided, then DECISIONS from 1
+            if v and v not in allowed:
+                return None
+            table.append(allowed.index(v) + 1 if v else 0)
+        else:
+            v = v or empty
+            if v not in allowed:
+                return None
+            table.append(allowed.index(v))
+    codes = np.asarray(cat.codes)
+    if (codes < 0).any():
+        return None
+    return np.asarray(table, np.int64)[codes] if table else codes.astype(np.int64)
+
+
+def _widths(column) -> np.ndarray | None:
+    """Per-row widths (NaN where empty), or None where a cell is not a number >= 0."""
+    import pandas as pd
+
+    cat = pd.Categorical(column)
+    table = []
+    for c in cat.categories:
+        v = str(c).strip()
+        if not v:
+            table.append(np.nan)
+            continue
+        try:
+            w = float(v)
+        except ValueError:
+            return None
+        if not np.isfinite(w) or w < 0:
+            return None
+        table.append(w)
+    codes = np.asarray(cat.codes)
+    if (codes < 0).any():
+        return None
+    return np.asarray(table, float)[codes] if table else np.full(len(codes), np.nan)
+
+
+def _path_sources(src: np.ndarray, starts: np.ndarray) -> list[int]:
+    """A path's source, as the row-by-row reader has it: manual if any point says so,
+    else copied if any does, else its first point's."""
+    manual, copied = SOURCES.index("manual"), SOURCES.index("copied")
+    any_manual = np.maximum.reduceat((src == manual).astype(np.int8), starts)
+    any_copied = np.maximum.reduceat((src == copied).astype(np.int8), starts)
+    out = np.where(any_manual > 0, manual, np.where(any_copied > 0, copied, src[starts]))
+    return out.tolist()
+
+
+def _first_width(width: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """Each path's first width given (by point order), NaN where none is."""
+    idx = np.arange(len(width))
+    have = np.where(np.isnan(width), len(width), idx)
+    first = np.minimum.reduceat(have, starts)
+    out = np.full(len(starts), np.nan)
+    found = first < len(width)
+    out[found] = width[first[found]]
+    return out
+
+
+# --------------------------------------------------------------------------- writing
+
+
+def format_fast(labels: Labels, size_wh: tuple[int, int] | None = None) -> str | None:
+    """:func:`~tuilabel.core.labels.format_labels`'s text, from arrays; None when, with
+    ``size_wh``, a point lies where the reader would refuse it (or a frame number)."""
+    from .labels import COLUMNS
+
+    with_width = any(p.width is not None for f in labels.frames.values() for p in f.paths)
+    with_decided = labels.with_decided or bool(labels.decided)
+    cols = COLUMNS + (("width",) if with_width else ()) + (("decided",) if with_decided else ())
+    head = ",".join(cols) + "\n"
+    g_frame, g_path, g_n, g_tail, g_src = [], [], [], [], []
+    pts: list[tuple[float, float]] = []
+    pids: list[int] = []
+    for f in sorted(labels.frames):
+        how = labels.decided.get(f, "")
+        for p_idx, path in enumerate(labels.frames[f].paths):
+            n = len(path.points)
+            if not n:
+                continue
+            g_frame.append(f)
+            g_path.append(p_idx)
+            g_n.append(n)
+            g_src.append(path.source)
+            tail = ""
+            if with_width:
+                tail += "," + ("" if path.width is None else format_number(path.width))
+            if with_decided:
+                tail += "," + how
+            g_tail.append(tail)
+            pts.extend(path.points)
+            pids.extend(path.ids)
+    if not pts:
+        return head
+    n = np.asarray(g_n)
+    starts = np.concatenate([[0], np.cumsum(n)[:-1]])
+    point = np.arange(len(pts)) - np.repeat(starts, n)
+    xy = np.asarray(pts, float)
+    if size_wh is not None:
+        frames = np.asarray(g_frame, np.int64)
+        if not inside_frame(xy, size_wh).all() or (frames < 0).any() or (frames > MAX_FRAME).any():
+            return None
+    # Bytes throughout (numpy's string ufuncs join fixed-width byte strings in C).
+    before = np.repeat(
+        np.array([f"{f},{p},".encode() for f, p in zip(g_frame, g_path, strict=True)]), n
+    )
+    src = np.repeat(np.array([("," + v + ",").encode() for v in g_src]), n)
+    after = np.repeat(np.array([t.encode() for t in g_tail]), n)
+    add = np.strings.add
+    row = add(before, _ints(point))
+    row = add(add(row, b","), _coords(xy[:, 0]))
+    row = add(add(row, b","), _coords(xy[:, 1]))
+    row = add(add(add(row, src), _ints(np.asarray(pids, np.int64))), after)
+    return head + b"\n".join(row.tolist()).decode() + "\n"
+
+
+def _ints(v: np.ndarray) -> np.ndarray:
+    """Whole numbers as byte strings, by a table of the values present."""
+    lo, hi = int(v.min()), int(v.max())
+    if hi - lo > 4 * len(v) + 1024:
+        return np.array([str(i).encode() for i in v.tolist()])
+    table = np.array([str(i).encode() for i in range(lo, hi + 1)])
+    return table[v - lo]
+
+
+_FRACTIONS = np.array([("." + f"{i:03d}".rstrip("0")).encode() if i else b"" for i in range(1000)])
+
+
+def _coords(v: np.ndarray) -> np.ndarray:
+    """Coordinates as :func:`~tuilabel.core.labels.format_number` writes them (thousandths,
+    trailing zeros dropped, no ``-0``), as byte strings. Values within a hair of a
+    half-thousandth, where the product's rounding could differ from printf's, are formatted
+    by it."""
+    scaled = v * 1000.0
+    q = np.rint(scaled)
+    near_half = np.abs(np.abs(scaled - np.floor(scaled)) - 0.5) < 1e-6
+    big = np.abs(q) >= 2**52
+    mag = np.abs(q).astype(np.int64)
+    whole, frac = np.divmod(mag, 1000)
+    out = np.strings.add(_ints(whole), _FRACTIONS[frac])
+    neg = (q < 0) & (mag > 0)
+    if neg.any():
+        out = np.where(neg, np.strings.add(b"-", out), out)
+    odd = np.flatnonzero(near_half | big)
+    if len(odd):
+        out = out.astype(object)
+        for i in odd.tolist():
+            out[i] = format_number(float(v[i])).encode()
+        out = out.astype(bytes)
+    return out
