@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 
+import numpy as np
 import pytest
 
 from tuilabel.core.errors import LabelFileError, OutputError
@@ -294,3 +295,26 @@ def test_second_session_on_the_same_file_is_refused(tmp_path):
     third = LabelStore(f)
     third.lock()  # free again
     third.close()
+
+
+def test_kept_keyframes_and_next_id_follow_every_edit():
+    """Labels keeps its keyframe list and next point id between edits (an hour of video:
+    100,000 frames a key); after any edits they equal those made afresh."""
+    rng = np.random.default_rng(5)
+    labels = Labels()
+    labels.keyframes(), labels.next_point_id(0)
+    for _ in range(400):
+        f = int(rng.integers(0, 40))
+        if rng.random() < 0.2:
+            labels.set(f, None)
+        else:
+            n = int(rng.integers(1, 4))
+            ids = rng.choice(60, n, replace=False)
+            src = ("manual", "tracked", "copied", "blended")[int(rng.integers(0, 4))]
+            labels.set(f, FrameLabel.single(rng.uniform(0, 100, (n, 2)), ids, src))
+        fresh = Labels(dict(labels.frames))
+        assert labels.keyframes() == fresh.keyframes()
+        # The kept id may stay above the fresh one (an id once used is never reused).
+        assert labels.next_point_id(0) >= fresh.next_point_id(0)
+        used = {i for lab in labels.frames.values() for i in lab.paths[0].ids}
+        assert labels.next_point_id(0) not in used

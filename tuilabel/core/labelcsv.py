@@ -1,10 +1,11 @@
 """The label file's fast path: a million rows read and written in about a second.
 
-:func:`read_fast` parses a label file with pandas' C reader and checks every row with
-vectorised rules that accept a subset of what :func:`~tuilabel.core.labels.parse_labels`
-accepts, giving the same labels; a file it is not sure of (a bad row, quotes, a lone CR,
-blank cells, an unusual header …) gets ``None`` and goes to the row-by-row reader, which
-reads it or names its bad lines exactly as always. :func:`format_fast` writes the text
+:func:`read_fast` parses a label file with Apache Arrow's CSV reader (strict whole numbers,
+correctly rounded floats) and checks every row with vectorised rules that accept a subset of
+what :func:`~tuilabel.core.labels.parse_labels` accepts, giving the same labels; a file it
+is not sure of (a bad row, quotes, a lone CR, blank cells, an unusual header …) gets
+``None`` and goes to the row-by-row reader, which reads it or names its bad lines exactly as
+always. :func:`format_fast` writes the text
 :func:`~tuilabel.core.labels.format_labels` writes, byte for byte, from arrays.
 """
 
@@ -12,8 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import gc
-import io
-import re
+from itertools import chain
 
 import numpy as np
 
@@ -33,6 +33,7 @@ from .labels import (
 
 KNOWN = KNOWN_COLUMNS
 _INT_COLUMNS = ("frame", "path", "point", "pid")
+_TEXT = ("source", "decided", "width")  # text columns, read as their distinct values
 
 
 def read_fast(text: str, header: list[str], size_wh: tuple[int, int] | None) -> Labels | None:
@@ -40,34 +41,33 @@ def read_fast(text: str, header: list[str], size_wh: tuple[int, int] | None) -> 
     case, stripped), or None where the row-by-row reader must decide."""
     if '"' in text or len(set(header)) != len(header) or not all(header):
         return None
+    if "0x" in text or "0X" in text:  # Arrow reads hexadecimal whole numbers; we do not
+        return None
     if "\r" in text:
         text = text.replace("\r\n", "\n")
         if "\r" in text:
             return None
-    text = text.rstrip("\n") + "\n"  # blank lines at the end: the reader skips them too
-    if "\n\n" in text or not _plain_fields(text, header):
-        return None
-    import pandas as pd
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
 
-    dtype: dict[str, object] = {c: np.int64 for c in _INT_COLUMNS if c in header}
-    dtype.update({c: np.float64 for c in ("x", "y") if c in header})
-    dtype.update({c: str for c in header if c not in dtype})
+    types = {c: pa.int64() for c in _INT_COLUMNS if c in header}
+    types.update({c: pa.float64() for c in ("x", "y") if c in header})
+    types.update({c: pa.string() for c in header if c not in types})
     try:
-        df = pd.read_csv(
-            io.StringIO(text),
-            header=None,
-            skiprows=1,
-            names=header,
-            dtype=dtype,
-            na_filter=False,
-            engine="c",
-            skip_blank_lines=True,
+        table = pacsv.read_csv(
+            pa.py_buffer(text.encode("utf-8")),
+            read_options=pacsv.ReadOptions(column_names=header, skip_rows=1),
+            # No cell is null: an empty whole number or coordinate is an error here, and
+            # the row-by-row reader names it.
+            convert_options=pacsv.ConvertOptions(
+                column_types=types, null_values=[], strings_can_be_null=False
+            ),
         )
-    except (ValueError, pd.errors.ParserError, OverflowError):
+    except (pa.ArrowInvalid, pa.ArrowTypeError, OverflowError):
+        return None  # a row of fields too many or too few, a cell not a number, ...
+    if table.num_rows == 0:
         return None
-    if len(df) == 0:
-        return None
-    cols = {c: df[c].to_numpy() for c in header if c in KNOWN}
+    cols = {c: table.column(c).to_numpy() for c in header if c in types and c not in _TEXT}
     extra_columns = tuple(c for c in header if c not in KNOWN)
     frame, path, point = cols["frame"], cols["path"], cols["point"]
     x, y = cols["x"], cols["y"]
@@ -87,10 +87,10 @@ def read_fast(text: str, header: list[str], size_wh: tuple[int, int] | None) -> 
         x0, x1, y0, y1 = frame_box(size_wh)
         if not ((x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)).all():
             return None
-    source = _codes(df["source"], SOURCES, "manual") if "source" in header else None
+    source = _codes(table.column("source"), SOURCES, "manual") if "source" in header else None
     if "source" in header and source is None:
         return None
-    decided = _codes(df["decided"], DECISIONS, "") if "decided" in header else None
+    decided = _codes(table.column("decided"), DECISIONS, "") if "decided" in header else None
     if "decided" in header and decided is None:
         return None
     pid = cols.get("pid")
@@ -98,7 +98,7 @@ def read_fast(text: str, header: list[str], size_wh: tuple[int, int] | None) -> 
         return None
     width = None
     if "width" in header:
-        width = _widths(df["width"])
+        width = _widths(table.column("width"))
         if width is None:
             return None
 
@@ -136,7 +136,7 @@ def read_fast(text: str, header: list[str], size_wh: tuple[int, int] | None) -> 
         labels = _assemble(x, y, ids, starts, ends, names, widths, g_frame, g_path, decided,
                            frame)  # fmt: skip
         if extra_columns:
-            cells = [df[c].to_numpy()[order] for c in extra_columns]
+            cells = [table.column(c).to_numpy()[order] for c in extra_columns]
             some = np.zeros(len(frame), bool)
             for v in cells:
                 some |= v != ""
@@ -184,34 +184,19 @@ def _assemble(x, y, ids, starts, ends, names, widths, g_frame, g_path, decided, 
     return labels
 
 
-#: A coordinate of at most this many characters (digits, a point, a sign: fewer than 16
-#: digits, below 2**53) is parsed by pandas exactly as by Python's float().
-MAX_COORD_CHARS = 16
-
-
-def _plain_fields(text: str, header: list[str]) -> bool:
-    """Whether every row has the header's number of fields, the whole-number columns hold
-    digits only, and the coordinates only digits, a point and a sign, short enough to be
-    parsed exactly (pandas takes "1e3" and "1.0" for whole numbers; the reader does not).
-    One regular expression over the rows, which C runs at ~100 MB/s."""
-    # Possessive quantifiers (Python 3.11): nothing to backtrack into, twice as quick.
-    field = {c: rb"\d++" for c in _INT_COLUMNS}
-    field.update({c: rb"[\d.+-]{1,%d}+" % MAX_COORD_CHARS for c in ("x", "y")})
-    row = b",".join(field.get(c, rb"[^,\n]*+") for c in header)
-    body = text.encode("utf-8")
-    body = body[body.index(b"\n") + 1 :] if b"\n" in body else b""
-    return re.fullmatch(rb"(?:" + row + rb"\n)+", body) is not None
+def _categories(column) -> tuple[list[str], np.ndarray]:
+    """A text column as its distinct values and each row's index into them."""
+    encoded = column.dictionary_encode().combine_chunks()
+    return encoded.dictionary.to_pylist(), encoded.indices.to_numpy(zero_copy_only=False)
 
 
 def _codes(column, allowed: tuple[str, ...], empty: str) -> np.ndarray | None:
     """Each cell's index in ``allowed`` (an empty cell is ``empty``; for ``decided``,
     0 is empty and 1.. the decisions), or None when a cell is none of them."""
-    import pandas as pd
-
-    cat = pd.Categorical(column)
+    values, codes = _categories(column)
     table = []
-    for c in cat.categories:
-        v = str(c).strip().lower()
+    for c in values:
+        v = c.strip().lower()
         if empty == "":  # decided: 0 undecided, then DECISIONS from 1
             if v and v not in allowed:
                 return None
@@ -221,20 +206,15 @@ def _codes(column, allowed: tuple[str, ...], empty: str) -> np.ndarray | None:
             if v not in allowed:
                 return None
             table.append(allowed.index(v))
-    codes = np.asarray(cat.codes)
-    if (codes < 0).any():
-        return None
     return np.asarray(table, np.int64)[codes] if table else codes.astype(np.int64)
 
 
 def _widths(column) -> np.ndarray | None:
     """Per-row widths (NaN where empty), or None where a cell is not a number >= 0."""
-    import pandas as pd
-
-    cat = pd.Categorical(column)
+    values, codes = _categories(column)
     table = []
-    for c in cat.categories:
-        v = str(c).strip()
+    for c in values:
+        v = c.strip()
         if not v:
             table.append(np.nan)
             continue
@@ -245,9 +225,6 @@ def _widths(column) -> np.ndarray | None:
         if not np.isfinite(w) or w < 0:
             return None
         table.append(w)
-    codes = np.asarray(cat.codes)
-    if (codes < 0).any():
-        return None
     return np.asarray(table, float)[codes] if table else np.full(len(codes), np.nan)
 
 
@@ -284,33 +261,33 @@ def format_fast(labels: Labels, size_wh: tuple[int, int] | None = None) -> str |
     with_decided = labels.with_decided or bool(labels.decided)
     cols = COLUMNS + (("width",) if with_width else ()) + (("decided",) if with_decided else ())
     head = ",".join(cols) + "\n"
-    g_frame, g_path, g_n, g_tail, g_src = [], [], [], [], []
-    pts: list[tuple[float, float]] = []
-    pids: list[int] = []
-    for f in sorted(labels.frames):
-        how = labels.decided.get(f, "")
-        for p_idx, path in enumerate(labels.frames[f].paths):
-            n = len(path.points)
-            if not n:
-                continue
-            g_frame.append(f)
-            g_path.append(p_idx)
-            g_n.append(n)
-            g_src.append(path.source)
-            tail = ""
-            if with_width:
-                tail += "," + ("" if path.width is None else format_number(path.width))
-            if with_decided:
-                tail += "," + how
-            g_tail.append(tail)
-            pts.extend(path.points)
-            pids.extend(path.ids)
-    if not pts:
+    frames = labels.frames
+    items = [
+        (f, p_idx, path)
+        for f in sorted(frames)
+        for p_idx, path in enumerate(frames[f].paths)
+        if path.points
+    ]
+    if not items:
         return head
+    g_frame = [f for f, _, _ in items]
+    g_path = [p for _, p, _ in items]
+    g_n = [len(path.points) for _, _, path in items]
+    g_src = [path.source for _, _, path in items]
+    g_tail = [""] * len(items)
+    if with_width or with_decided:
+        g_tail = [
+            ("," + ("" if path.width is None else format_number(path.width)) if with_width else "")
+            + ("," + labels.decided.get(f, "") if with_decided else "")
+            for f, _, path in items
+        ]
+    total = sum(g_n)
+    flat = chain.from_iterable(chain.from_iterable(path.points for _, _, path in items))
+    xy = np.fromiter(flat, float, count=2 * total).reshape(-1, 2)
+    pids = np.fromiter(chain.from_iterable(path.ids for _, _, path in items), np.int64, total)
     n = np.asarray(g_n)
     starts = np.concatenate([[0], np.cumsum(n)[:-1]])
-    point = np.arange(len(pts)) - np.repeat(starts, n)
-    xy = np.asarray(pts, float)
+    point = np.arange(total) - np.repeat(starts, n)
     if size_wh is not None:
         frames = np.asarray(g_frame, np.int64)
         if not inside_frame(xy, size_wh).all() or (frames < 0).any() or (frames > MAX_FRAME).any():
@@ -325,7 +302,7 @@ def format_fast(labels: Labels, size_wh: tuple[int, int] | None = None) -> str |
     row = add(before, _ints(point))
     row = add(add(row, b","), _coords(xy[:, 0]))
     row = add(add(row, b","), _coords(xy[:, 1]))
-    row = add(add(add(row, src), _ints(np.asarray(pids, np.int64))), after)
+    row = add(add(add(row, src), _ints(pids)), after)
     return head + b"\n".join(row.tolist()).decode() + "\n"
 
 

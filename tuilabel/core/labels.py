@@ -19,6 +19,7 @@ appended and fsynced before the call returns, and the next load replays it.
 
 from __future__ import annotations
 
+import bisect
 import csv
 import io
 import math
@@ -141,7 +142,7 @@ class FrameLabel:
     def is_keyframe(self) -> bool:
         """True when a person placed (or copied) the points of any path here (an empty path,
         holding an ended path's place, has no source of its own)."""
-        return any(p.source in KEYFRAME_SOURCES for p in self.drawn.values())
+        return any(p.points and p.source in KEYFRAME_SOURCES for p in self.paths)
 
     @property
     def source(self) -> str:
@@ -176,6 +177,10 @@ class Labels:
     #: the points still there; a new point's are empty.
     extra_columns: tuple[str, ...] = ()
     extra: dict[tuple[int, int, int], tuple[str, ...]] = field(default_factory=dict)
+    #: Edits through :meth:`set` so far (the keyframe list is kept until the next one).
+    _version: int = field(default=0, repr=False, compare=False)
+    _keyframes: tuple[object, list[int]] = field(default=(None, []), repr=False, compare=False)
+    _next_id: tuple[object, int, int] = field(default=(None, 0, 0), repr=False, compare=False)
 
     def __getitem__(self, idx: int) -> FrameLabel:
         return self.frames[idx]
@@ -192,12 +197,35 @@ class Labels:
     def __iter__(self) -> Iterator[int]:
         return iter(sorted(self.frames))
 
+    def _key(self) -> tuple[int, int, int]:
+        """What the kept keyframes and next id are valid for (direct writes to ``frames``,
+        as the readers make while building, change the count)."""
+        return (self._version, len(self.frames), id(self.frames))
+
     def set(self, idx: int, label: FrameLabel | None) -> None:
+        was = self._key()
         if label is None or not label.paths:
             self.frames.pop(idx, None)
             self.decided.pop(idx, None)  # no rows left to say it
         else:
             self.frames[int(idx)] = label
+        self._version += 1
+        now = self._key()
+        if self._keyframes[0] == was:  # kept up to date, not made again: one edit, O(log n)
+            kf = self._keyframes[1]
+            at = bisect.bisect_left(kf, idx)
+            there = at < len(kf) and kf[at] == idx
+            if label is not None and label.is_keyframe and idx in self.frames:
+                if not there:
+                    kf.insert(at, int(idx))
+            elif there:
+                del kf[at]
+            self._keyframes = (now, kf)
+        key, path_idx, value = self._next_id
+        if key == was:  # an id once used stays used: the highest can only grow
+            if label is not None and len(label.paths) > path_idx and label.paths[path_idx].ids:
+                value = max(value, max(label.paths[path_idx].ids) + 1)
+            self._next_id = (now, path_idx, value)
 
     def decide(self, idx: int, how: str | None) -> None:
         """Mark frame ``idx`` decided ``how`` (one of :data:`DECISIONS`; None: undecided);
@@ -221,7 +249,12 @@ class Labels:
             self.decide(idx, how)
 
     def keyframes(self) -> list[int]:
-        return sorted(i for i, f in self.frames.items() if f.is_keyframe)
+        """The keyframes, in order (kept up to date by :meth:`set`: the status line asks
+        on every key, and an hour of video has 100,000 frames)."""
+        key = self._key()
+        if self._keyframes[0] != key:
+            self._keyframes = (key, sorted(i for i, f in self.frames.items() if f.is_keyframe))
+        return list(self._keyframes[1])
 
     def first_with_several_paths(self) -> int | None:
         """The first frame holding two paths or more (with points): the schema's two_paths."""
@@ -239,13 +272,17 @@ class Labels:
         return max(before) if before else None
 
     def next_point_id(self, path_idx: int = 0) -> int:
-        """An id no point of path ``path_idx`` has used in any frame."""
-        used = [
-            max(f.paths[path_idx].ids)
-            for f in self.frames.values()
-            if len(f.paths) > path_idx and f.paths[path_idx].ids
-        ]
-        return max(used) + 1 if used else 0
+        """An id no point of path ``path_idx`` has used in any frame (the highest kept
+        between edits, as the keyframes are)."""
+        key = self._key()
+        if self._next_id[:2] != (key, path_idx):
+            used = [
+                max(f.paths[path_idx].ids)
+                for f in self.frames.values()
+                if len(f.paths) > path_idx and f.paths[path_idx].ids
+            ]
+            self._next_id = (key, path_idx, max(used) + 1 if used else 0)
+        return self._next_id[2]
 
     def copy(self) -> Labels:
         return Labels(
