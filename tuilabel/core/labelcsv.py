@@ -262,12 +262,13 @@ def format_fast(labels: Labels, size_wh: tuple[int, int] | None = None) -> str |
     cols = COLUMNS + (("width",) if with_width else ()) + (("decided",) if with_decided else ())
     head = ",".join(cols) + "\n"
     frames = labels.frames
-    items = [
-        (f, p_idx, path)
-        for f in sorted(frames)
-        for p_idx, path in enumerate(frames[f].paths)
-        if path.points
-    ]
+    with _no_gc():
+        items = [
+            (f, p_idx, path)
+            for f in sorted(frames)
+            for p_idx, path in enumerate(frames[f].paths)
+            if path.points
+        ]
     if not items:
         return head
     g_frame = [f for f, _, _ in items]
@@ -303,7 +304,8 @@ def format_fast(labels: Labels, size_wh: tuple[int, int] | None = None) -> str |
     row = add(add(row, b","), _coords(xy[:, 0]))
     row = add(add(row, b","), _coords(xy[:, 1]))
     row = add(add(add(row, src), _ints(pids)), after)
-    return head + b"\n".join(row.tolist()).decode() + "\n"
+    with _no_gc():  # a million byte strings, freed at once: nothing for the collector
+        return head + b"\n".join(row.tolist()).decode() + "\n"
 
 
 def _ints(v: np.ndarray) -> np.ndarray:
