@@ -256,3 +256,31 @@ def test_a_bad_header_is_not_set_aside(tmp_path):
         LabelStore(f, (100, 100), lock=True, set_aside=True)
     assert f.read_text() == "frame,x,y\n0,1,2\n"
     assert not list(tmp_path.glob("*.bad-rows*"))
+
+
+def test_a_store_with_nothing_changed_does_not_write_its_file_again(tmp_path):
+    """Opened, looked at, quit: the file is left as it is (an hour's file takes a second to
+    write); any edit, an undo included, or a decision makes the next save write (a new file,
+    renamed over the old: a new inode)."""
+    p = tmp_path / "v.a.labels.csv"
+    write_labels(p, Labels({0: _line(), 3: _line(100)}))
+
+    def stamp():
+        st = p.stat()
+        return st.st_ino, st.st_mtime_ns
+
+    before = stamp()
+    s = LabelStore(p, (320, 240), lock=True)
+    s.save()
+    assert stamp() == before
+    s.commit({4: _line()})
+    s.commit({4: None})  # and undone: the same labels, but edited: written
+    s.save()
+    assert stamp() != before
+    before = stamp()
+    s.save()
+    assert stamp() == before
+    s.labels.decide(0, "a")  # a consensus decision, set directly
+    s.save()
+    assert stamp() != before and "decided" in p.read_text().splitlines()[0]
+    s.close()

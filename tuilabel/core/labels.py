@@ -181,6 +181,7 @@ class Labels:
     _version: int = field(default=0, repr=False, compare=False)
     _keyframes: tuple[object, list[int]] = field(default=(None, []), repr=False, compare=False)
     _next_id: tuple[object, int, int] = field(default=(None, 0, 0), repr=False, compare=False)
+    _decisions: int = field(default=0, repr=False, compare=False)  # decide() calls so far
 
     def __getitem__(self, idx: int) -> FrameLabel:
         return self.frames[idx]
@@ -196,6 +197,11 @@ class Labels:
 
     def __iter__(self) -> Iterator[int]:
         return iter(sorted(self.frames))
+
+    def state(self) -> tuple:
+        """Changes whenever :meth:`set` or :meth:`decide` does anything (a store that
+        wrote or read these labels in this state need not write them again)."""
+        return (*self._key(), self._decisions, self.with_decided, self.extra_columns)
 
     def _key(self) -> tuple[int, int, int]:
         """What the kept keyframes and next id are valid for (direct writes to ``frames``,
@@ -233,6 +239,7 @@ class Labels:
         if how is not None and how not in DECISIONS:
             raise ValueError(f"decided must be one of {', '.join(DECISIONS)}; got {how!r}")
         self.with_decided = True
+        self._decisions += 1
         if how is None or idx not in self.frames:
             self.decided.pop(idx, None)
         else:

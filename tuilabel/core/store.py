@@ -317,6 +317,8 @@ class LabelStore:
                 self.labels.update(entry.frames, entry.decided)
         self.recovered = len(scan.entries)
         self.notices = self._describe(scan)
+        # What the file on disk holds (a journal replayed over it is not on disk yet).
+        self._on_disk = self.labels.state() if not scan.entries else None
         return scan
 
     def _write_aside(self, text: str, bad: list[BadRow]) -> None:
@@ -431,6 +433,14 @@ class LabelStore:
         """
         if not self.locked:
             raise RuntimeError(f"{self.path}: save() needs the writer's lock; call lock() first")
+        unchanged = self._disk is not None and self._on_disk == self.labels.state()
+        if unchanged and not self.changed_on_disk() and self.set_aside_to is None:
+            # Nothing to write (opened, looked at, quit: an hour's file is not rewritten).
+            assert self._fd is not None
+            if os.fstat(self._fd).st_size:
+                os.ftruncate(self._fd, 0)
+                os.fsync(self._fd)
+            return
         if self.changed_on_disk():
             raise LabelFileChangedError(
                 f"{self.path}: changed on disk while open here (not by tuilabel); not "
@@ -447,6 +457,7 @@ class LabelStore:
         atomic_write_text(self.path, text)
         self._disk = _signature(self.path)
         self._digest = _digest(text.encode("utf-8"))
+        self._on_disk = self.labels.state()
         assert self._fd is not None
         os.ftruncate(self._fd, 0)
         os.fsync(self._fd)
