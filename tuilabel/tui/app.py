@@ -208,13 +208,22 @@ class LabelerApp(App):
 
     def _end_update(self) -> None:
         # Inside the synchronized update that wrote the text: the pictures it erased, and
-        # those queued since, go in the same write.
+        # those queued since, go in the same write. Not kitty's: kitty holds a synchronized
+        # update's bytes in a buffer of its own and gives up on it when a frame's picture
+        # (megabytes) is in it ("too much data in pending mode", in its log). Its pictures
+        # go right after the update, over cells the text left blank.
+        after = b""
         if self.graphics is not None and self._driver is not None:
             update, self._last_update = self._last_update, None
             self._pictures_after(update)
             if self.graphics.pending:
-                self._driver.write(self.graphics.take().decode())
+                if self.graphics.renderer == "kitty":
+                    after = self.graphics.take()
+                else:
+                    self._driver.write(self.graphics.take().decode())
         super()._end_update()
+        if after:
+            self._driver.write(after.decode())
         self._send_ping()
 
     def on_cursor_position(self, _event) -> None:
@@ -276,6 +285,10 @@ class LabelerApp(App):
             return
         if not isinstance(self.screen, LabelScreen):
             g.hide()
+        if g.renderer == "kitty":  # never inside a synchronized update (see _end_update)
+            self._driver.write(g.take().decode())
+            self._driver.flush()
+            return
         self._begin_update()
         self._driver.write(g.take().decode())
         self._last_update = None

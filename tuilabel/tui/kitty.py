@@ -3,8 +3,11 @@
 An image goes as ``ESC _ G <keys> ; <base64 payload> ESC \\`` in chunks of at most 4096
 payload bytes (``m=1`` on every chunk but the last). We send zlib-compressed raw pixels
 (``f=24`` RGB, or ``f=32`` RGBA when some pixels must stay transparent), ``q=2`` so that the
-terminal never answers, ``C=1`` so that the cursor stays where it was, ``z=-1`` so that text
-(a notification over the frame) is drawn above the image.
+terminal never answers, ``C=1`` so that the cursor stays where it was. Pictures lie above the
+text (z-index 0), over cells the app leaves blank; cells another widget covers (a
+notification over the frame) are sent transparent. Not below it (a negative z-index): a real
+kitty (0.26, Mesa's software OpenGL) then drew every cell with a background of its own in
+dark red and left old glyphs under new ones.
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ def transmit(
         pixels, fmt = rgb, 24
     data = base64.standard_b64encode(zlib.compress(np.ascontiguousarray(pixels).tobytes(), level))
     chunks = [data[i : i + CHUNK] for i in range(0, len(data), CHUNK)] or [b""]
-    first = f"a=T,f={fmt},o=z,s={w},v={h},i={image_id},p=1,q=2,C=1,z=-1"
+    first = f"a=T,f={fmt},o=z,s={w},v={h},i={image_id},p=1,q=2,C=1"
     out = []
     for n, chunk in enumerate(chunks):
         more = 1 if n < len(chunks) - 1 else 0
@@ -44,7 +47,7 @@ def transmit(
 
 def place(image_id: int) -> bytes:
     """Show again, at the cursor, an image the terminal keeps."""
-    return _apc(f"a=p,i={image_id},p=1,q=2,C=1,z=-1")
+    return _apc(f"a=p,i={image_id},p=1,q=2,C=1")
 
 
 def hide(image_id: int) -> bytes:

@@ -384,6 +384,14 @@ class Loupe(PixelWidget):
                 self._strips = strips_from_keys(pack_keys(self._image), self.style_cache)
         return self._image
 
+    def on_resize(self) -> None:
+        """Laid out (or resized): the picture for its new size. At start-up the screen asks
+        for it before the loupe has a size; in kitty, where nothing else sends it again,
+        the loupe stayed black until the first edit."""
+        if self.graphics is not None:
+            self.show_picture()
+            self.app.call_after_refresh(self.app.flush_graphics)
+
     def show_picture(self, adaptive: bool = False) -> None:
         """Graphics modes: queue the loupe's picture (``adaptive``: in its own palette,
         sixel's finer one, once the view is still)."""
