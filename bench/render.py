@@ -1,6 +1,7 @@
 """Labeler drawing speed, end to end: the real command in a pseudo-terminal.
 
-    python bench/render.py [--steps 120] [--video sample_data/trail.mp4] [--only halfblock|sixel]
+    python bench/render.py [--steps 120] [--video sample_data/trail.mp4]
+                           [--only halfblock|sixel|full]
 
 Half blocks: for each terminal size (160x45 and 240x67 cells) it starts ``tuilabel label
 --render halfblock`` in a pty of that size (TERM=xterm-256color, COLORTERM=truecolor).
@@ -15,7 +16,9 @@ comes after the sixel image in the same update), so it covers key parsing, our r
 encoding, Textual's compositor and the escape codes; bytes are what the app wrote for that
 update. Prints median and p90 per key. Targets (issue 10): half blocks, a frame step under
 40 ms median at 160x45 and under 90 ms at 240x67; sixel at 640x360, a frame step under 60 ms,
-a cursor move under 25 ms, at most 160 KiB per frame.
+a cursor move under 25 ms, at most 160 KiB per frame. ``full`` (issue 27): half blocks and
+sixel in a 200x50-cell terminal of 7x14-px cells, where the sixel frame picture is 1162x672
+(targets: a sixel step at most 1.5x the half-block step, at most 200 KiB).
 """
 
 from __future__ import annotations
@@ -128,11 +131,20 @@ def pct(xs: list[float], q: float) -> float:
 
 
 def measure(
-    video: Path, size: tuple[int, int], steps: int, sixel: bool = False
+    video: Path,
+    size: tuple[int, int],
+    steps: int,
+    sixel: bool = False,
+    cell_px: tuple[int, int] | None = None,
 ) -> dict[str, tuple]:
     cmd = [sys.executable, "-m", "tuilabel", "label", str(video), "--annotator", "bench"]
     if sixel:
-        term = Pty(cmd, size, video.parent, CELL_PX, XTERM_SIXEL)
+        cell = cell_px or CELL_PX
+        # xterm's answer, with a graphics geometry as large as the window (its default
+        # 1000x1000 would cap a full-screen picture).
+        geometry = b"\x1b[?2;0;%d;%dS" % (size[0] * cell[0], size[1] * cell[1])
+        reply = XTERM_SIXEL.replace(b"\x1b[?2;0;1000;1000S", geometry)
+        term = Pty(cmd, size, video.parent, cell, reply)
     else:
         term = Pty(cmd + ["--render", "halfblock"], size, video.parent)
     try:
@@ -162,6 +174,9 @@ def measure(
 
 
 CELL_PX = (8, 16)
+#: A full-screen terminal: 200x50 cells of 7x14 px; the frame view is 166x48 cells,
+#: a 1162x672-px picture.
+FULL_SIZE, FULL_CELL_PX = (200, 50), (7, 14)
 #: Terminal size for the sixel run: the frame view is 80x23 cells = 640x368 pixels.
 SIXEL_SIZE = (114, 25)
 
@@ -170,7 +185,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, default=120)
     ap.add_argument("--video", type=Path, default=ROOT / "sample_data" / "trail.mp4")
-    ap.add_argument("--only", choices=("halfblock", "sixel"))
+    ap.add_argument("--only", choices=("halfblock", "sixel", "full"))
     args = ap.parse_args()
     runs = []
     if args.only in (None, "halfblock"):
@@ -180,17 +195,25 @@ def main() -> None:
         ]
     if args.only in (None, "sixel"):
         runs += [("sixel", SIXEL_SIZE, True, 60, 25)]
+    if args.only in (None, "full"):
+        # Issue 27: 200x50 cells of 7x14 px (1400x700), the frame picture 1162x672; the
+        # half-block step in the same terminal is the yardstick (sixel <= 1.5x, <= 200 KiB).
+        runs += [
+            ("half blocks", FULL_SIZE, False, None, None),
+            ("sixel", FULL_SIZE, True, None, None),
+        ]
     for label, size, sixel, step_goal, move_goal in runs:
         with tempfile.TemporaryDirectory() as tmp:
             video = Path(tmp) / args.video.name
             shutil.copy(args.video, video)
-            res = measure(video, size, args.steps, sixel)
+            cell = FULL_CELL_PX if size == FULL_SIZE else None
+            res = measure(video, size, args.steps, sixel, cell)
         for name, (med, p90, nbytes) in res.items():
             goal = step_goal if name == "frame step" else move_goal
+            target = f" (target < {goal} ms median)" if goal else ""
             print(
                 f"{label} {size[0]}x{size[1]} {name:11s}: median {med:6.1f} ms, p90 "
-                f"{p90:6.1f} ms (target < {goal} ms median); {nbytes / 1024:6.1f} KiB written "
-                "per update"
+                f"{p90:6.1f} ms{target}; {nbytes / 1024:6.1f} KiB written per update"
             )
 
 
