@@ -407,3 +407,18 @@ async def test_keys_pressed_are_saved_in_the_schema(video):
         await pilot.pause()
     (row,) = read_schema(video.parent / "schema.csv")
     assert row.keys == 9
+
+
+async def test_go_to_counts_one_key_and_takes_the_digits_typed_right_after(video):
+    app = make_app(video, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        s = app.session
+        before = s.keys_pressed
+        await pilot.press("g", "5", "0", "enter")
+        await pilot.pause()
+        assert s.frame == 50 and s.keys_pressed == before + 4
+        await pilot.press("g", "escape", "full_stop")
+        await pilot.pause()
+        assert s.frame == 51
+        await pilot.press("q")
+        await pilot.pause()

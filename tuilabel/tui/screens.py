@@ -342,9 +342,17 @@ class LabelScreen(Screen):
     def action_goto(self) -> None:
         """Go to a frame typed in the status line (digits, enter; esc cancels): no dialog,
         so the keys typed right after enter are the labeler's, however fast."""
+        if self._goto is not None:  # begun already, by on_key (see there)
+            return
         self._key()
         self._goto = ""
         self._goto_prompt()
+
+    def _goto_keys(self) -> set[str]:
+        """The keys bound to go-to (``g``, or as the config remaps it)."""
+        keymap = getattr(self.app, "keymap", {}) or {}
+        keys = keymap.get("goto") or next(k.keys for k in KEYS if k.id == "goto")
+        return {k.strip() for k in keys.split(",")}
 
     def _goto_prompt(self) -> None:
         n = self.session.info.frame_count
@@ -355,6 +363,14 @@ class LabelScreen(Screen):
 
     def on_key(self, event: events.Key) -> None:
         if self._goto is None:
+            # The go-to key begins its prompt here, in the screen's own order of keys: as a
+            # binding its action ran later, in the app, and a digit typed fast after it
+            # (at start-up, while the app was busy) could reach this handler first and be
+            # lost (1 in 10 runs of "g 5 0 enter" 20 ms apart, right after the first frame).
+            if event.key in self._goto_keys():
+                event.stop()
+                event.prevent_default()
+                self.action_goto()
             return
         event.stop()
         event.prevent_default()
