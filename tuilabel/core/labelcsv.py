@@ -53,10 +53,14 @@ def read_fast(text: str, header: list[str], size_wh: tuple[int, int] | None) -> 
     types = {c: pa.int64() for c in _INT_COLUMNS if c in header}
     types.update({c: pa.float64() for c in ("x", "y") if c in header})
     types.update({c: pa.string() for c in header if c not in types})
+    data = text.encode("utf-8")
+    # One block: one chunk per column, handed to numpy without a copy (37 blocks of the
+    # default size cost 0.32 s a million rows to join; one block parses 0.1 s slower).
+    block = min(len(data) + 1, 2**31 - 1)
     try:
         table = pacsv.read_csv(
-            pa.py_buffer(text.encode("utf-8")),
-            read_options=pacsv.ReadOptions(column_names=header, skip_rows=1),
+            pa.py_buffer(data),
+            read_options=pacsv.ReadOptions(column_names=header, skip_rows=1, block_size=block),
             # No cell is null: an empty whole number or coordinate is an error here, and
             # the row-by-row reader names it.
             convert_options=pacsv.ConvertOptions(

@@ -265,7 +265,7 @@ class Labels:
 
     def first_with_several_paths(self) -> int | None:
         """The first frame holding two paths or more (with points): the schema's two_paths."""
-        several = [i for i, f in self.frames.items() if len(f.drawn) >= 2]
+        several = [i for i, f in self.frames.items() if len(f.paths) >= 2 and len(f.drawn) >= 2]
         return min(several) if several else None
 
     def previous_keyframe(self, idx: int) -> int | None:
