@@ -422,3 +422,41 @@ async def test_go_to_counts_one_key_and_takes_the_digits_typed_right_after(video
         assert s.frame == 51
         await pilot.press("q")
         await pilot.pause()
+
+
+async def test_stepping_back_draws_from_the_views_own_cache_and_the_loupe_stays_exact(video):
+    """A frame seen at this size is drawn again without the decoder (at 4K the frame cache
+    holds ~20 frames; this one holds hundreds); the loupe still shows the source pixels, from
+    those kept around the cursor, the same as from the decoded frame."""
+    import numpy as np
+
+    from tuilabel.tui.overlay import loupe_image
+    from tuilabel.tui.widgets import Loupe
+
+    app = make_app(video, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        screen = app.screen
+        await pilot.press(*["full_stop"] * 4)
+        await pilot.pause()
+        assert screen.view.frame_bgr is not None  # decoded: a frame not seen before
+        seen = len(screen.view.views)
+        await pilot.press("comma", "comma")
+        await pilot.pause()
+        s = app.session
+        assert s.frame == 2 and screen.view.frame_bgr is None  # drawn from the view cache
+        assert len(screen.view.views) == seen
+        loupe = screen.query_one(Loupe)
+        got = loupe._loupe_image()
+        decoded = s.source.read(2)
+        want = loupe_image(decoded, s.cursor, (loupe.size.width, loupe.size.height * 2),
+                           Loupe.ZOOM, [], None)  # fmt: skip
+        np.testing.assert_array_equal(got, want)
+        # The cursor far from where the frame was seen: the loupe decodes it, still exact.
+        await pilot.press(*["l"] * 40)
+        await pilot.pause()
+        got = loupe._loupe_image()
+        want = loupe_image(decoded, s.cursor, (loupe.size.width, loupe.size.height * 2),
+                           Loupe.ZOOM, [], None)  # fmt: skip
+        np.testing.assert_array_equal(got, want)
+        await pilot.press("q")
+        await pilot.pause()

@@ -237,6 +237,51 @@ def draw_cursor(
     return y_offset + y - hi, y_offset + y + hi
 
 
+def loupe_window(
+    cursor_xy: np.ndarray, view_wh: tuple[int, int], zoom: int
+) -> tuple[int, int, int, int]:
+    """The source pixels a loupe of ``view_wh`` at ``zoom`` shows: (x0, y0, width, height)."""
+    vw, vh = view_wh
+    cw, ch = -(-vw // zoom), -(-vh // zoom)
+    cx, cy = int(np.floor(cursor_xy[0])), int(np.floor(cursor_xy[1]))
+    return cx - cw // 2, cy - ch // 2, cw, ch
+
+
+#: Source pixels kept around the cursor with each frame's view: enough for the loupe to
+#: follow the cursor this far without the frame being decoded again.
+NEAR_PX = 96
+
+
+@dataclass(frozen=True)
+class Neighbourhood:
+    """A frame's source pixels around a spot (those of the frame inside ``origin`` ..
+    ``origin`` + their size), and the frame's size."""
+
+    pixels: np.ndarray
+    origin: tuple[int, int]
+    frame_wh: tuple[int, int]
+
+    def holds(self, x0: int, y0: int, cw: int, ch: int) -> bool:
+        """Whether the window's pixels inside the frame are all here."""
+        w, h = self.frame_wh
+        ox, oy = self.origin
+        ph, pw = self.pixels.shape[:2]
+        sx0, sy0, sx1, sy1 = max(0, x0), max(0, y0), min(w, x0 + cw), min(h, y0 + ch)
+        if sx0 >= sx1 or sy0 >= sy1:
+            return True  # nothing of the frame in it
+        return ox <= sx0 and oy <= sy0 and sx1 <= ox + pw and sy1 <= oy + ph
+
+
+def neighbourhood(frame_bgr: np.ndarray, at_xy: np.ndarray, radius: int = NEAR_PX) -> Neighbourhood:
+    """The frame's pixels within ``radius`` of ``at_xy`` (a copy: the frame may go)."""
+    h, w = frame_bgr.shape[:2]
+    cx, cy = int(np.floor(at_xy[0])), int(np.floor(at_xy[1]))
+    x0, y0 = max(0, cx - radius), max(0, cy - radius)
+    x1, y1 = min(w, cx + radius), min(h, cy + radius)
+    x1, y1 = max(x1, x0), max(y1, y0)
+    return Neighbourhood(frame_bgr[y0:y1, x0:x1].copy(), (x0, y0), (w, h))
+
+
 def loupe_image(
     frame_bgr: np.ndarray,
     cursor_xy: np.ndarray,
@@ -245,21 +290,29 @@ def loupe_image(
     paths_xy: list[np.ndarray],
     selected: tuple[int, int] | None,
     layers: list[Layer] = (),
+    near: Neighbourhood | None = None,
 ) -> np.ndarray:
     """A magnified full-resolution crop centred on the cursor (RGB, ``view_wh`` pixels).
 
     ``zoom`` view pixels per source pixel; the cursor's source pixel is outlined, points
-    are marked at their exact (sub-pixel) positions.
+    are marked at their exact (sub-pixel) positions. ``near`` instead of the frame (None):
+    source pixels kept around the cursor (:func:`neighbourhood`), which must hold the
+    loupe's window (:func:`Neighbourhood.holds`).
     """
     vw, vh = view_wh
-    h, w = frame_bgr.shape[:2]
-    cw, ch = -(-vw // zoom), -(-vh // zoom)
+    x0, y0, cw, ch = loupe_window(cursor_xy, view_wh, zoom)
     cx, cy = int(np.floor(cursor_xy[0])), int(np.floor(cursor_xy[1]))
-    x0, y0 = cx - cw // 2, cy - ch // 2
+    if near is not None:
+        pixels, (ox, oy), (w, h) = near.pixels, near.origin, near.frame_wh
+    else:
+        pixels, (ox, oy) = frame_bgr, (0, 0)
+        h, w = frame_bgr.shape[:2]
     crop = np.zeros((ch, cw, 3), np.uint8)
     sx0, sy0, sx1, sy1 = max(0, x0), max(0, y0), min(w, x0 + cw), min(h, y0 + ch)
     if sx0 < sx1 and sy0 < sy1:
-        crop[sy0 - y0 : sy1 - y0, sx0 - x0 : sx1 - x0] = frame_bgr[sy0:sy1, sx0:sx1]
+        crop[sy0 - y0 : sy1 - y0, sx0 - x0 : sx1 - x0] = pixels[
+            sy0 - oy : sy1 - oy, sx0 - ox : sx1 - ox
+        ]
     big = cv2.resize(crop, (cw * zoom, ch * zoom), interpolation=cv2.INTER_NEAREST)
     big = cv2.cvtColor(big, cv2.COLOR_BGR2RGB)[:vh, :vw].copy()
 

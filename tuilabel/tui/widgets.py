@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import collections
+
 import numpy as np
 from rich.segment import Segment
 from rich.style import Style
@@ -18,11 +20,14 @@ from .halfblock import StyleCache, pack_keys, strips_from_keys
 from .overlay import (
     CONSENSUS,
     Fit,
+    Neighbourhood,
     draw_cursor,
     draw_labels,
     draw_reference,
     frame_image,
     loupe_image,
+    loupe_window,
+    neighbourhood,
 )
 from .session import Session
 
@@ -30,6 +35,40 @@ MIN_COLS, MIN_ROWS = 40, 12
 #: Graphics: the loupe's pixels per source pixel. Six: a source row is one sixel band, which
 #: halves the loupe's bytes against four.
 LOUPE_ZOOM_PX = 6
+#: The frame view's own cache of frames as shown (at 160x45 half blocks ~150 KB a frame,
+#: some 1,700 of them; at 1162x672 sixel 2.4 MB, ~100).
+VIEW_CACHE_BYTES = 256 << 20
+
+
+class ViewCache:
+    """Least recently used entries, bounded by the bytes they hold."""
+
+    def __init__(self, max_bytes: int) -> None:
+        self.max_bytes = max_bytes
+        self.nbytes = 0
+        self._items: collections.OrderedDict[object, tuple[object, int]] = collections.OrderedDict()
+
+    def get(self, key: object):
+        item = self._items.get(key)
+        if item is None:
+            return None
+        self._items.move_to_end(key)
+        return item[0]
+
+    def put(self, key: object, value: object, nbytes: int) -> None:
+        if nbytes > self.max_bytes:
+            return
+        old = self._items.pop(key, None)
+        if old is not None:
+            self.nbytes -= old[1]
+        self._items[key] = (value, nbytes)
+        self.nbytes += nbytes
+        while self.nbytes > self.max_bytes:
+            _, (_, n) = self._items.popitem(last=False)
+            self.nbytes -= n
+
+    def __len__(self) -> int:
+        return len(self._items)
 
 
 class PixelWidget(Widget):
@@ -110,7 +149,13 @@ class FrameView(PixelWidget):
         self._base_key: object = None
         self._strips: list[Strip] = []
         self._cursor_rows: tuple[int, int] | None = None
+        #: The current frame at full size while it is in hand (None: drawn from ``views``).
         self.frame_bgr: np.ndarray | None = None
+        self.near: Neighbourhood | None = None  # its source pixels around the cursor
+        self.shown: int | None = None  # the frame those are of
+        #: Frames as this view shows them, with their pixels around the cursor: stepping
+        #: back draws from here, not from the decoder (at 4K the frame cache holds ~20).
+        self.views = ViewCache(VIEW_CACHE_BYTES)
 
     def fit(self) -> Fit:
         if self.graphics is not None:
@@ -268,13 +313,24 @@ class FrameView(PixelWidget):
     def _render_base(self) -> None:
         s = self.session
         fit = self.fit()
-        try:
-            self.frame_bgr = s.source.read(s.frame)
-            img = frame_image(self.frame_bgr, fit)
-        except TuilabelError as e:  # a frame that cannot be read: shown, the app goes on
+        key = (s.frame, fit.source_wh, fit.view_wh)
+        kept = self.views.get(key)
+        self.shown = s.frame
+        if kept is not None:  # seen at this size: no decode (a 4K frame takes 40 ms)
             self.frame_bgr = None
-            img = np.zeros((fit.view_wh[1], fit.view_wh[0], 3), np.uint8)
-            self.message = str(e)
+            small, self.near = kept
+            img = small.copy()
+        else:
+            try:
+                self.frame_bgr = s.source.read(s.frame)
+                small = frame_image(self.frame_bgr, fit)
+                self.near = neighbourhood(self.frame_bgr, s.cursor)
+                self.views.put(key, (small, self.near), small.nbytes + self.near.pixels.nbytes)
+                img = small.copy()
+            except TuilabelError as e:  # a frame that cannot be read: shown, the app goes on
+                self.frame_bgr, self.near = None, None
+                img = np.zeros((fit.view_wh[1], fit.view_wh[0], 3), np.uint8)
+                self.message = str(e)
         if self.show_overlay:
             lab = s.current()
             paths = [p.xy for p in lab.paths] if lab else []
@@ -364,22 +420,30 @@ class Loupe(PixelWidget):
         lab = s.current()
         key = (s.frame, tuple(np.round(s.cursor, 3)), lab, s.grabbed, w, h)
         if key != self._key or self._image is None:
-            frame = self.view.frame_bgr
-            if frame is None:
-                try:
-                    frame = s.source.read(s.frame)
-                except TuilabelError:  # the frame view reports it
-                    return None
-            self._key = key
-            paths = [p.xy for p in lab.paths] if lab else []
-            sel = (s.path_idx, s.grabbed) if s.grabbed is not None else None
             g = self.graphics
             if g is not None and g.renderer != "halfblock":
                 view, zoom = g.pixel_size(w, h), LOUPE_ZOOM_PX
             else:
                 view, zoom = (w, h * 2), self.ZOOM
+            frame, near = self.view.frame_bgr, self.view.near
+            if self.view.shown != s.frame:  # the view has not drawn this frame yet
+                frame, near = None, None
+            if (
+                frame is not None
+                or near is None
+                or not near.holds(*loupe_window(s.cursor, view, zoom))
+            ):
+                near = None
+                if frame is None:
+                    try:
+                        frame = s.source.read(s.frame)
+                    except TuilabelError:  # the frame view reports it
+                        return None
+            self._key = key
+            paths = [p.xy for p in lab.paths] if lab else []
+            sel = (s.path_idx, s.grabbed) if s.grabbed is not None else None
             layers = s.reference_layers()
-            self._image = loupe_image(frame, s.cursor, view, zoom, paths, sel, layers)
+            self._image = loupe_image(frame, s.cursor, view, zoom, paths, sel, layers, near)
             if g is None:
                 self._strips = strips_from_keys(pack_keys(self._image), self.style_cache)
         return self._image
