@@ -10,7 +10,6 @@ on; a frame step; help opened and closed, the picture back.
 
 from __future__ import annotations
 
-import io
 import os
 import shutil
 import subprocess
@@ -22,6 +21,7 @@ import cv2
 import numpy as np
 import pytest
 from PIL import Image
+from xvfb import settled, xvfb
 
 from tuilabel.tui.overlay import Fit, frame_image
 
@@ -39,32 +39,9 @@ WINDOW = (1300, 800)
 KEYS = ["space", *["Up"] * 5, "space", *["Up"] * 5, "space", *["Up"] * 4, "space"]
 
 
-def _free_display() -> int:
-    for n in range(140, 190):
-        if not Path(f"/tmp/.X{n}-lock").exists() and not Path(f"/tmp/.X11-unix/X{n}").exists():
-            return n
-    raise RuntimeError("no free X display number")
-
-
 @pytest.fixture(scope="module")
 def display():
-    n = _free_display()
-    xvfb = subprocess.Popen(
-        ["Xvfb", f":{n}", "-screen", "0", f"{SCREEN[0]}x{SCREEN[1]}x24", "-nolisten", "tcp"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    sock = Path(f"/tmp/.X11-unix/X{n}")
-    for _ in range(100):
-        if sock.exists():
-            break
-        time.sleep(0.05)
-    else:
-        xvfb.kill()
-        pytest.skip("Xvfb did not start")
-    yield f":{n}"
-    xvfb.terminate()
-    xvfb.wait(timeout=10)
+    yield from xvfb(SCREEN, 140, 190)
 
 
 class Kitty:
@@ -118,22 +95,8 @@ class Kitty:
         self.window = found[-1] if found else ""
         return (cols, rows), (xpix // cols, ypix // rows)
 
-    def shot(self) -> np.ndarray:
-        png = subprocess.run(
-            ["import", "-window", "root", "png:-"], env=self.env, capture_output=True, check=True
-        ).stdout
-        return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
-
     def settled(self, timeout: float = 25.0, ready=None) -> np.ndarray:
-        end = time.monotonic() + timeout
-        last = self.shot()
-        while time.monotonic() < end:
-            time.sleep(0.3)
-            now = self.shot()
-            if np.array_equal(now, last) and (ready is None or ready(now)):
-                return now
-            last = now
-        return last
+        return settled(self.env, timeout, ready, every=0.3)
 
     def key(self, *names: str) -> None:
         target = ["--window", self.window] if self.window else []

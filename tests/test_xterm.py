@@ -10,7 +10,6 @@ would scroll xterm's screen and shift everything by a cell).
 
 from __future__ import annotations
 
-import io
 import os
 import shutil
 import subprocess
@@ -22,6 +21,7 @@ import cv2
 import numpy as np
 import pytest
 from PIL import Image
+from xvfb import screenshot, settled, xvfb
 
 from tuilabel.tui import sixel
 from tuilabel.tui.overlay import POINT, SELECTED, Fit, frame_image
@@ -38,32 +38,9 @@ SIDE = 34  # LabelScreen #side width
 SCREEN = (1100, 700)
 
 
-def _free_display() -> int:
-    for n in range(90, 140):
-        if not Path(f"/tmp/.X{n}-lock").exists() and not Path(f"/tmp/.X11-unix/X{n}").exists():
-            return n
-    raise RuntimeError("no free X display number")
-
-
 @pytest.fixture(scope="module")
 def display():
-    n = _free_display()
-    xvfb = subprocess.Popen(
-        ["Xvfb", f":{n}", "-screen", "0", f"{SCREEN[0]}x{SCREEN[1]}x24", "-nolisten", "tcp"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    sock = Path(f"/tmp/.X11-unix/X{n}")
-    for _ in range(100):
-        if sock.exists():
-            break
-        time.sleep(0.05)
-    else:
-        xvfb.kill()
-        pytest.skip("Xvfb did not start")
-    yield f":{n}"
-    xvfb.terminate()
-    xvfb.wait(timeout=10)
+    yield from xvfb(SCREEN, 90, 140)
 
 
 class XTerm:
@@ -107,22 +84,11 @@ class XTerm:
         )
 
     def shot(self) -> np.ndarray:
-        png = subprocess.run(
-            ["import", "-window", "root", "png:-"], env=self.env, capture_output=True, check=True
-        ).stdout
-        return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
+        return screenshot(self.env)
 
     def settled(self, timeout: float = 20.0, ready=None) -> np.ndarray:
         """A screenshot once the screen has stopped changing (and ``ready(shot)`` holds)."""
-        end = time.monotonic() + timeout
-        last = self.shot()
-        while time.monotonic() < end:
-            time.sleep(0.25)
-            now = self.shot()
-            if np.array_equal(now, last) and (ready is None or ready(now)):
-                return now
-            last = now
-        return last
+        return settled(self.env, timeout, ready)
 
     def key(self, *names: str) -> None:
         for name in names:
