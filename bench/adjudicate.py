@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -37,10 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import effort as eb  # noqa: E402
 
-from tuilabel.core.frames import open_frames  # noqa: E402
-from tuilabel.core.labels import Labels, read_labels  # noqa: E402
 from tuilabel.core.lk import TrackConfig  # noqa: E402
-from tuilabel.synth import TrailWalk, WalkSpec, write_walk  # noqa: E402
 from tuilabel.synth.adjudicator import adjudicate  # noqa: E402
 from tuilabel.synth.annotator import Habits, SimulatedAnnotator, compare_with_truth  # noqa: E402
 from tuilabel.synth.timemodel import K_AVERAGE, Operators  # noqa: E402
@@ -82,34 +78,18 @@ def one_walk(
 
 def run_synthetic(seconds, seeds, size, below, troubles, edit=True, tol=TOLERANCES) -> list[dict]:
     rows = []
-    with tempfile.TemporaryDirectory() as tmp:
-        for trouble, flags in eb.TROUBLES.items():
-            if trouble not in troubles:
-                continue
-            for seed in seeds:
-                spec = WalkSpec(seconds=seconds, size_wh=size, seed=seed, **flags)
-                files = write_walk(spec, tmp, f"w{seed}-{trouble}")
-                truth = read_labels(files.truth)
-                walk = TrailWalk(spec)
-                dense = walk.dense_paths() if spec.fork else walk.dense_truth()
-                with open_frames(files.video) as src:
-                    rows.append(one_walk(src, truth, dense, trouble, seed, below, edit, tol))
-                print(_row(rows[-1]), flush=True)
+    for trouble, seed, src, truth, dense in eb.rendered_walks(seconds, seeds, size, troubles):
+        rows.append(one_walk(src, truth, dense, trouble, seed, below, edit, tol))
+        print(_row(rows[-1]), flush=True)
     return rows
 
 
 def run_real(walks: Path, seeds, below, edit=True, tol=TOLERANCES) -> list[dict]:
     rows = []
-    for name in eb.WALKS:
-        truth, dense = eb.real_truth(name)
-        first, last = min(truth.frames), max(truth.frames)
-        shifted = Labels({f - first: truth[f] for f in truth.frames})
-        dense_s = {f - first: v for f, v in dense.items()}
-        with open_frames(walks / f"{name}.mp4") as video:
-            src = eb.FrameSpan(video, first, last)
-            for seed in seeds:
-                rows.append(one_walk(src, shifted, dense_s, name, seed, below, edit, tol))
-                print(_row(rows[-1]), flush=True)
+    for name, src, truth, dense in eb.real_walks(walks):
+        for seed in seeds:
+            rows.append(one_walk(src, truth, dense, name, seed, below, edit, tol))
+            print(_row(rows[-1]), flush=True)
     return rows
 
 

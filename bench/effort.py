@@ -85,15 +85,10 @@ TROUBLES = {
 }
 
 
-def run(
-    seconds: float,
-    seeds: list[int],
-    size: tuple[int, int],
-    lay: int = 0,
-    configs: dict[str, TrackConfig] | None = None,
-    troubles: list[str] | None = None,
-) -> list[dict]:
-    rows = []
+def rendered_walks(
+    seconds: float, seeds: list[int], size: tuple[int, int], troubles: list[str] | None = None
+):
+    """Each rendered walk (trouble, seed): (trouble, seed, frames, truth, dense truth)."""
     with tempfile.TemporaryDirectory() as tmp:
         for trouble, flags in TROUBLES.items():
             if troubles is not None and trouble not in troubles:
@@ -105,9 +100,20 @@ def run(
                 walk = TrailWalk(spec)
                 dense = walk.dense_paths() if spec.fork else walk.dense_truth()
                 with open_frames(files.video) as src:
-                    rows += label_with_each_tracker(
-                        src, truth, dense, trouble, seed, lay=lay, configs=configs
-                    )
+                    yield trouble, seed, src, truth, dense
+
+
+def run(
+    seconds: float,
+    seeds: list[int],
+    size: tuple[int, int],
+    lay: int = 0,
+    configs: dict[str, TrackConfig] | None = None,
+    troubles: list[str] | None = None,
+) -> list[dict]:
+    rows = []
+    for trouble, seed, src, truth, dense in rendered_walks(seconds, seeds, size, troubles):
+        rows += label_with_each_tracker(src, truth, dense, trouble, seed, lay=lay, configs=configs)
     return rows
 
 
@@ -193,18 +199,22 @@ def run_real(
     configs: dict[str, TrackConfig] | None = None,
 ) -> list[dict]:
     rows = []
+    for name, src, truth, dense in real_walks(walks):
+        for seed in seeds:
+            rows += label_with_each_tracker(src, truth, dense, name, seed, tolerance, lay, configs)
+    return rows
+
+
+def real_walks(walks: Path):
+    """Each real walk over the span its truth covers, numbered from 0: (name, frames,
+    truth, dense truth)."""
     for name in WALKS:
         truth, dense = real_truth(name)
         first, last = min(truth.frames), max(truth.frames)
         shifted = Labels({f - first: truth[f] for f in truth.frames})
         dense_s = {f - first: v for f, v in dense.items()}
         with open_frames(walks / f"{name}.mp4") as video:
-            src = FrameSpan(video, first, last)
-            for seed in seeds:
-                rows += label_with_each_tracker(
-                    src, shifted, dense_s, name, seed, tolerance, lay, configs
-                )
-    return rows
+            yield name, FrameSpan(video, first, last), shifted, dense_s
 
 
 def _by_walk(rows: list[dict]):
