@@ -7,7 +7,8 @@ import os
 import sys
 from pathlib import Path
 
-from .common import TRACKERS, arg_number
+from .common import arg_number
+from .label import add_screen_options
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -42,15 +43,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="frames whose IoU of A and B is below this need a person's decision; those at "
         "or above it are decided as the mean line (default 0.9)",
     )
-    p.add_argument(
-        "--render",
-        choices=("auto", "halfblock", "sixel", "kitty"),
-        default="auto",
-        help="how frames are drawn (as for tuilabel label)",
-    )
-    p.add_argument("--config", metavar="FILE", type=Path, help="TOML config, as for label")
-    p.add_argument("--truecolor", action="store_true", help="force 24-bit colour")
-    p.add_argument("--tracker", choices=TRACKERS, default="robust")
+    add_screen_options(p)
     p.set_defaults(func=cmd_adjudicate)
 
 

@@ -24,6 +24,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("path", metavar="PATH", help="video, image folder, or folder of videos")
     p.add_argument("--annotator", help="your name (default: your login name)")
     p.add_argument("--labels", metavar="FILE", help="label file (default: beside the video)")
+    add_screen_options(p)
+    p.add_argument(
+        "--drop-bad-rows",
+        action="store_true",
+        help="open a label file that has rows the reader refuses with those rows moved to "
+        "a side file beside it (FILE.bad-rows.csv, never overwritten); without it you are "
+        "asked (in a terminal) or told how",
+    )
+    p.set_defaults(func=cmd_label)
+
+
+def add_screen_options(p: argparse.ArgumentParser) -> None:
+    """What every command that opens the labeler takes: how it draws, its config, the
+    tracker behind ``t``."""
     p.add_argument(
         "--render",
         choices=("auto", "halfblock", "sixel", "kitty"),
@@ -50,14 +64,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="robust: points moved by the local ground motion (default); points: "
         "each by its own LK window; thesis: the thesis's tracker exactly",
     )
-    p.add_argument(
-        "--drop-bad-rows",
-        action="store_true",
-        help="open a label file that has rows the reader refuses with those rows moved to "
-        "a side file beside it (FILE.bad-rows.csv, never overwritten); without it you are "
-        "asked (in a terminal) or told how",
-    )
-    p.set_defaults(func=cmd_label)
 
 
 def cmd_label(args: argparse.Namespace) -> int:
