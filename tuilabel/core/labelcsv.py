@@ -31,9 +31,7 @@ from .labels import (
     inside_frame,
 )
 
-KNOWN = KNOWN_COLUMNS
 _INT_COLUMNS = ("frame", "path", "point", "pid")
-_TEXT = ("source", "decided", "width")  # text columns, read as their distinct values
 
 
 def read_fast(text: str, header: list[str], size_wh: tuple[int, int] | None) -> Labels | None:
@@ -71,8 +69,9 @@ def read_fast(text: str, header: list[str], size_wh: tuple[int, int] | None) -> 
         return None  # a row of fields too many or too few, a cell not a number, ...
     if table.num_rows == 0:
         return None
-    cols = {c: table.column(c).to_numpy() for c in header if c in types and c not in _TEXT}
-    extra_columns = tuple(c for c in header if c not in KNOWN)
+    # The numbers, for numpy (text columns are read by their distinct values below).
+    cols = {c: table.column(c).to_numpy() for c in (*_INT_COLUMNS, "x", "y") if c in header}
+    extra_columns = tuple(c for c in header if c not in KNOWN_COLUMNS)
     frame, path, point = cols["frame"], cols["path"], cols["point"]
     x, y = cols["x"], cols["y"]
     ok = (
@@ -119,12 +118,18 @@ def read_fast(text: str, header: list[str], size_wh: tuple[int, int] | None) -> 
     by_id = np.lexsort((ids, group))
     if ((group[by_id][1:] == group[by_id][:-1]) & (ids[by_id][1:] == ids[by_id][:-1])).any():
         return None
+    decisions: dict[int, str] | None = None
     if decided is not None:
         decided = decided[order]
         fstart = np.flatnonzero(np.concatenate([[True], frame[1:] != frame[:-1]]))
         first = np.repeat(decided[fstart], np.diff(np.append(fstart, len(frame))))
         if (first != decided).any():
             return None  # a frame decided two ways
+        decisions = {
+            f: DECISIONS[code - 1]
+            for f, code in zip(frame[fstart].tolist(), decided[fstart].tolist(), strict=True)
+            if code > 0
+        }
     src = source[order] if source is not None else np.zeros(len(frame), np.int64)
     path_src = _path_sources(src, starts)
     path_width = _first_width(width[order], starts) if width is not None else None
@@ -137,8 +142,7 @@ def read_fast(text: str, header: list[str], size_wh: tuple[int, int] | None) -> 
     )
     names = [SOURCES[i] for i in path_src]
     with _no_gc():  # a million new objects: the collector would scan them again and again
-        labels = _assemble(x, y, ids, starts, ends, names, widths, g_frame, g_path, decided,
-                           frame)  # fmt: skip
+        labels = _assemble(x, y, ids, starts, ends, names, widths, g_frame, g_path, decisions)
         if extra_columns:
             cells = [table.column(c).to_numpy()[order] for c in extra_columns]
             some = np.zeros(len(frame), bool)
@@ -162,8 +166,9 @@ def _no_gc():
             gc.enable()
 
 
-def _assemble(x, y, ids, starts, ends, names, widths, g_frame, g_path, decided, frame):
-    """The labels from the sorted rows' groups (one group a path)."""
+def _assemble(x, y, ids, starts, ends, names, widths, g_frame, g_path, decisions):
+    """The labels from the sorted rows' groups (one group a path); ``decisions``: a
+    consensus file's, by frame (None: not one)."""
     xy = list(zip(x.tolist(), y.tolist(), strict=True))
     id_list = ids.tolist()
     by_frame: dict[int, dict[int, PathLabel]] = {}
@@ -172,7 +177,7 @@ def _assemble(x, y, ids, starts, ends, names, widths, g_frame, g_path, decided, 
         new(tuple(xy[a:b]), tuple(id_list[a:b]), names[g], widths[g])
         for g, (a, b) in enumerate(zip(starts.tolist(), ends.tolist(), strict=True))
     ]
-    labels = Labels(with_decided=decided is not None)
+    labels = Labels(with_decided=decisions is not None)
     if len(set(g_frame)) == len(g_frame) and not any(g_path):  # one path a frame, path 0
         labels.frames = {f: FrameLabel((p,)) for f, p in zip(g_frame, made, strict=True)}
     else:
@@ -180,11 +185,7 @@ def _assemble(x, y, ids, starts, ends, names, widths, g_frame, g_path, decided, 
             by_frame.setdefault(f, {})[p] = lab
         for f, paths in by_frame.items():
             labels.frames[f] = FrameLabel.placed(paths.get(p) for p in range(max(paths) + 1))
-    if decided is not None:
-        fstart = np.flatnonzero(np.concatenate([[True], frame[1:] != frame[:-1]]))
-        for f, code in zip(frame[fstart].tolist(), decided[fstart].tolist(), strict=True):
-            if code > 0:
-                labels.decided[f] = DECISIONS[code - 1]
+    labels.decided = decisions or {}
     return labels
 
 
