@@ -13,15 +13,13 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
-import sys
 import time
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pytest
 from PIL import Image
-from xvfb import settled, xvfb
+from xvfb import labeler_script, settled, video_frame, window_size, xvfb
 
 from tuilabel.tui.overlay import Fit, frame_image
 
@@ -54,17 +52,7 @@ class Kitty:
         tmp.mkdir(parents=True, exist_ok=True)
         self.video = tmp / "trail.mp4"
         shutil.copy(ROOT / "sample_data" / "trail.mp4", self.video)
-        self.winsize = tmp / "winsize.txt"
-        run = tmp / "run.sh"
-        py = sys.executable
-        run.write_text(
-            "#!/bin/sh\n"
-            f"cd {ROOT}\n"
-            f'{py} -c "from tuilabel.tui.probe import window_pixels; '
-            f'print(*window_pixels(0))" > {self.winsize}\n'
-            f"exec {py} -m tuilabel label {self.video} --annotator kt --render {render}\n"
-        )
-        run.chmod(0o755)
+        run, self.winsize = labeler_script(tmp, f"{self.video} --annotator kt --render {render}")
         self.proc = subprocess.Popen(
             ["kitty", "--config", "NONE", "-o", f"initial_window_width={WINDOW[0]}",
              "-o", f"initial_window_height={WINDOW[1]}", "-o", "remember_window_size=no",
@@ -78,15 +66,9 @@ class Kitty:
 
     def layout(self) -> tuple[tuple[int, int], tuple[int, int]]:
         """((columns, rows), (cell width, cell height)) once the labeler has started."""
-        for _ in range(300):
-            if self.winsize.exists() and self.winsize.read_text().strip():
-                break
-            if self.proc.poll() is not None:
-                pytest.skip(f"kitty exited at once (status {self.proc.returncode}): no OpenGL?")
-            time.sleep(0.05)
-        else:
-            pytest.skip("kitty did not start its command within 15 s")
-        cols, rows, xpix, ypix = (int(v) for v in self.winsize.read_text().split())
+        cols, rows, xpix, ypix = window_size(
+            self.winsize, self.proc, "kitty (no OpenGL?)", timeout=15
+        )
         if not xpix or not ypix:
             pytest.skip("kitty reported no window size in pixels")
         found = subprocess.run(
@@ -111,15 +93,6 @@ class Kitty:
                 self.proc.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 self.proc.kill()
-
-
-def _frame(video: Path, k: int) -> np.ndarray:
-    cap = cv2.VideoCapture(str(video))
-    cap.set(cv2.CAP_PROP_POS_FRAMES, k)
-    ok, bgr = cap.read()
-    cap.release()
-    assert ok
-    return bgr
 
 
 def _box(fit: Fit) -> tuple[int, int, int, int]:
@@ -171,7 +144,7 @@ def test_labeler_draws_kitty_pictures_and_clean_text_in_a_real_kitty(display, tm
         (cols, rows), (cw, ch) = size, cell
         fit = Fit((1280, 720), ((cols - SIDE) * cw, (rows - 2) * ch))
         box = _box(fit)
-        want = frame_image(_frame(term.video, 0), fit)
+        want = frame_image(video_frame(term.video, 0), fit)
         shot = term.settled(ready=lambda s: _origin(s, want, box) is not None)
         # The frame, exact, where the layout puts it.
         origin = _origin(shot, want, box)
@@ -195,7 +168,7 @@ def test_labeler_draws_kitty_pictures_and_clean_text_in_a_real_kitty(display, tm
         assert same.mean() >= 0.999, f"{100 * (1 - same.mean()):.2f} % of the panel differs"
         # A frame step: the next frame, exact.
         term.key("period")
-        want1 = frame_image(_frame(term.video, 1), fit)
+        want1 = frame_image(video_frame(term.video, 1), fit)
         shot = term.settled(ready=lambda s: _origin(s, want1, box) == origin)
         assert _origin(shot, want1, box) == origin
         # Help covers the picture; closed, the picture is back, exact, where it was.

@@ -13,15 +13,13 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
-import sys
 import time
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pytest
 from PIL import Image
-from xvfb import screenshot, settled, xvfb
+from xvfb import labeler_script, screenshot, settled, video_frame, window_size, xvfb
 
 from tuilabel.tui import sixel
 from tuilabel.tui.overlay import POINT, SELECTED, Fit, frame_image
@@ -51,17 +49,7 @@ class XTerm:
         shutil.copy(ROOT / "sample_data" / "trail.mp4", self.video)
         cfg = tmp / "config.toml"
         cfg.write_text("[settings]\nfine_palette_seconds = 0\n")  # the fixed palette only
-        self.winsize = tmp / "winsize.txt"
-        run = tmp / "run.sh"
-        py = sys.executable
-        run.write_text(
-            "#!/bin/sh\n"
-            f"cd {ROOT}\n"
-            f'{py} -c "from tuilabel.tui.probe import window_pixels; '
-            f'print(*window_pixels(0))" > {self.winsize}\n'
-            f"exec {py} -m tuilabel label {self.video} --annotator xt --config {cfg}\n"
-        )
-        run.chmod(0o755)
+        run, self.winsize = labeler_script(tmp, f"{self.video} --annotator xt --config {cfg}")
         self.proc = subprocess.Popen(
             [
                 "xterm",
@@ -111,25 +99,8 @@ def xterm(display, tmp_path):
     term.close()
 
 
-def _frame(video: Path, k: int) -> np.ndarray:
-    cap = cv2.VideoCapture(str(video))
-    cap.set(cv2.CAP_PROP_POS_FRAMES, k)
-    ok, bgr = cap.read()
-    cap.release()
-    assert ok
-    return bgr
-
-
 def _layout(term: XTerm):
-    for _ in range(200):
-        if term.winsize.exists() and term.winsize.read_text().strip():
-            break
-        if term.proc.poll() is not None:
-            pytest.skip(f"xterm exited at once (status {term.proc.returncode}): no font?")
-        time.sleep(0.05)
-    else:
-        pytest.skip("xterm did not start its command within 10 s")
-    cols, rows, xpix, ypix = (int(v) for v in term.winsize.read_text().split())
+    cols, rows, xpix, ypix = window_size(term.winsize, term.proc, "xterm (no font?)")
     assert (cols, rows) == (COLS, ROWS)
     cw, ch = xpix // cols, ypix // rows
     view = ((COLS - SIDE) * cw, (ROWS - 2) * ch)
@@ -159,7 +130,7 @@ def _origin(shot: np.ndarray, want: np.ndarray, box) -> tuple[int, int]:
 
 
 def _expected(term: XTerm, k: int, fit: Fit) -> np.ndarray:
-    return sixel.shown_fixed(frame_image(_frame(term.video, k), fit))
+    return sixel.shown_fixed(frame_image(video_frame(term.video, k), fit))
 
 
 def _sample_box(fit: Fit) -> tuple[int, int, int, int]:

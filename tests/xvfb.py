@@ -68,3 +68,48 @@ def settled(
             return now
         last = now
     return last
+
+
+def labeler_script(folder: Path, label_args: str) -> tuple[Path, Path]:
+    """A script for a terminal to run: it writes the window's size (cells and pixels, as the
+    labeler's probe reads it) to ``winsize.txt``, then runs ``tuilabel label label_args``.
+    Returns (script, the size file)."""
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    winsize, run = folder / "winsize.txt", folder / "run.sh"
+    py = sys.executable
+    run.write_text(
+        "#!/bin/sh\n"
+        f"cd {root}\n"
+        f'{py} -c "from tuilabel.tui.probe import window_pixels; '
+        f'print(*window_pixels(0))" > {winsize}\n'
+        f"exec {py} -m tuilabel label {label_args}\n"
+    )
+    run.chmod(0o755)
+    return run, winsize
+
+
+def window_size(winsize: Path, proc: subprocess.Popen, what: str, timeout: float = 10.0):
+    """(columns, rows, width px, height px) the script wrote; skips the test (naming
+    ``what``) when the terminal exits at once or does not run the script in time."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if winsize.exists() and winsize.read_text().strip():
+            return tuple(int(v) for v in winsize.read_text().split())
+        if proc.poll() is not None:
+            pytest.skip(f"{what} exited at once (status {proc.returncode})")
+        time.sleep(0.05)
+    pytest.skip(f"{what} did not start its command within {timeout:g} s")
+
+
+def video_frame(video: Path, k: int) -> np.ndarray:
+    """Frame ``k`` of ``video`` as OpenCV decodes it (BGR)."""
+    import cv2
+
+    cap = cv2.VideoCapture(str(video))
+    cap.set(cv2.CAP_PROP_POS_FRAMES, k)
+    ok, bgr = cap.read()
+    cap.release()
+    assert ok
+    return bgr
