@@ -202,6 +202,7 @@ def main() -> None:
             ("half blocks", FULL_SIZE, False, None, None),
             ("sixel", FULL_SIZE, True, None, None),
         ]
+    full_steps = {}
     for label, size, sixel, step_goal, move_goal in runs:
         with tempfile.TemporaryDirectory() as tmp:
             video = Path(tmp) / args.video.name
@@ -215,6 +216,14 @@ def main() -> None:
                 f"{label} {size[0]}x{size[1]} {name:11s}: median {med:6.1f} ms, p90 "
                 f"{p90:6.1f} ms{target}; {nbytes / 1024:6.1f} KiB written per update"
             )
+        if size == FULL_SIZE:
+            full_steps[sixel] = res["frame step"]
+    if len(full_steps) == 2:
+        (hb, _, _), (sx, _, sx_bytes) = full_steps[False], full_steps[True]
+        print(
+            f"full screen: sixel step / half-block step = {sx / hb:.2f} (target <= 1.5), "
+            f"{sx_bytes / 1024:.1f} KiB (target <= 200)"
+        )
 
 
 if __name__ == "__main__":

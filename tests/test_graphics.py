@@ -101,6 +101,112 @@ def test_transparent_pixels_are_not_written():
     np.testing.assert_array_equal(got[~mask], sixel.shown_fixed(img)[~mask])
     _, none = ref_decode(sixel.encode_rgb(img, transparent=np.ones((17, 23), bool)))
     assert not none.any()
+    # A band (six rows) all transparent, as under a message across the frame view: the
+    # bands below it stay where they are.
+    band = np.zeros((17, 23), bool)
+    band[6:12] = True
+    got, written = ref_decode(sixel.encode_rgb(img, transparent=band))
+    np.testing.assert_array_equal(written, ~band)
+    np.testing.assert_array_equal(got[~band], sixel.shown_fixed(img)[~band])
+
+
+@pytest.mark.parametrize("scale", sixel.PREVIEW_SCALES[1:])
+@pytest.mark.parametrize("img", [im for _, im in IMAGES], ids=IDS)
+def test_preview_decodes_to_block_means_at_the_pictures_size(img, scale):
+    """A preview keeps the picture's size (a 1x1 image too) and shows each block of
+    ``scale`` pixels in one colour: per channel, the fixed level of its mean (computed here
+    by numpy; a mean halfway between two integers may go either way)."""
+    data = sixel.encode_preview(img, scale)
+    got, written = ref_decode(data)
+    assert got.shape == img.shape and written.all()
+    fy, fx = scale
+    h, w = img.shape[:2]
+    # edge blocks hold fewer pixels: the encoder repeats the edge to fill them
+    padded = np.pad(img, ((0, fy), (0, fx), (0, 0)), mode="edge").astype(float)
+    level = sixel.representable(sixel.FIXED[: 6 * 36 : 36])[:, 0]  # the six red levels
+    for y in range(0, h, fy):
+        for x in range(0, w, fx):
+            block = got[y : y + fy, x : x + fx].reshape(-1, 3)
+            assert (block == block[0]).all()
+            mean = padded[y : y + fy, x : x + fx].reshape(-1, 3).mean(axis=0)
+            for c in range(3):
+                near = (np.floor(mean[c]), np.ceil(mean[c]))
+                ok = {level[(int(v) * 5 + 127) // 255] for v in near}
+                assert block[0, c] in ok, (y, x, c, mean[c], block[0, c])
+
+
+def test_encoder_scales_and_masks_any_shape():
+    """Random indexed images, each column ``xscale`` and each row ``yscale`` pixels wide,
+    cut to any allowed size, with random transparent entries: the decoder sees exactly the
+    blown-up image where not transparent, nothing elsewhere, nothing outside."""
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        h, w = (int(v) for v in rng.integers(1, 25, 2))
+        k = int(rng.integers(1, 12))
+        xs, ys = int(rng.integers(1, 4)), int(rng.choice([1, 2, 3, 6]))
+        out_w = int(rng.integers((w - 1) * xs + 1, w * xs + 1))
+        out_h = int(rng.integers((h - 1) * ys + 1, h * ys + 1))
+        idx = rng.integers(0, k, (h, w)).astype(np.uint8)
+        if rng.random() < 0.5:  # long runs
+            idx = np.repeat(idx[:, : w // 4 + 1], 4, axis=1)[:, :w].copy()
+        hidden = rng.random((h, w)) < 0.25 if rng.random() < 0.5 else None
+        pal = sixel.FIXED[rng.permutation(216)[:k]]
+        data = sixel.encode(idx, pal, hidden, xscale=xs, width=out_w, yscale=ys, height=out_h)
+        got, written = ref_decode(data)
+        assert got.shape[:2] == (out_h, out_w)
+        big = np.repeat(np.repeat(idx, ys, axis=0), xs, axis=1)[:out_h, :out_w]
+        shown = np.ones((h, w), bool) if hidden is None else ~hidden
+        shown = np.repeat(np.repeat(shown, ys, axis=0), xs, axis=1)[:out_h, :out_w]
+        np.testing.assert_array_equal(written, shown)
+        np.testing.assert_array_equal(got[shown], sixel.representable(pal)[big][shown])
+    with pytest.raises(ValueError, match="width 9"):
+        sixel.encode(np.zeros((2, 3), np.uint8), sixel.FIXED[:1], xscale=2, width=9)
+    with pytest.raises(ValueError, match="yscale 4"):
+        sixel.encode(np.zeros((2, 3), np.uint8), sixel.FIXED[:1], yscale=4)
+
+
+def _walk_frames(n: int, size: tuple[int, int]) -> list[np.ndarray]:
+    if not WALK.exists():
+        pytest.skip(f"no {WALK}: the real walk is needed for a real picture's bytes")
+    cap = cv2.VideoCapture(str(WALK))
+    out = []
+    for _ in range(n):
+        ok, bgr = cap.read()
+        assert ok
+        out.append(cv2.cvtColor(cv2.resize(bgr, size, interpolation=cv2.INTER_AREA), 4))
+    cap.release()
+    return out
+
+
+def test_full_screen_pictures_keep_within_the_preview_budget():
+    """Issue 27: a 1162x672 frame goes as a preview, coarse enough to stay within the budget
+    once the rate control has seen a picture or two; a flat picture goes back to full
+    resolution; a still picture (adaptive) and a cursor's rows are full resolution."""
+    from tuilabel.tui import graphics as gmod
+
+    g = Graphics("sixel", (7, 14))
+    region = (0, 0, 166, 48)
+    sizes, scales = [], []
+    for rgb in _walk_frames(12, (1162, 672)):
+        g.show("frame", region, rgb)
+        sizes.append(len(g.take()))
+        scales.append(g.preview_scale("frame"))
+    assert scales[0] != (1, 1)
+    assert max(sizes[2:]) <= gmod.PREVIEW_BYTES + 1024, sizes
+    full = len(sixel.encode_rgb(rgb))
+    assert full > 1.3 * gmod.PREVIEW_BYTES  # the budget is what made the difference
+    flat = np.full_like(rgb, 90)
+    for _ in range(len(sixel.PREVIEW_SCALES)):
+        g.show("frame", region, flat)
+        g.take()
+    assert g.preview_scale("frame") == (1, 1)
+    g.show("frame", region, rgb, adaptive=True)
+    got, _ = ref_decode(g.take())
+    idx, pal = sixel.adaptive_indices(rgb)
+    np.testing.assert_array_equal(got, sixel.representable(pal)[idx])
+    g.update_rows("frame", rgb, (10, 12))
+    got, _ = ref_decode(g.take())
+    np.testing.assert_array_equal(got, sixel.shown_fixed(rgb[10 * 14 : 12 * 14]))
 
 
 def test_fixed_frame_fits_the_byte_budget():
@@ -418,8 +524,14 @@ def test_labeler_sends_the_frame_as_a_sixel_picture(tmp_path):
             assert frame, "no picture at the frame view's cell"
             x, y, rgb, written = frame[-1]
             assert rgb.shape[:2] == (r.height * 16, r.width * 8)  # the terminal's pixels
+            # A changing picture this big goes as a preview of coarser pixels: what was sent
+            # is the picture at that scale, the cursor's block in the cursor's colour.
+            scale = app.graphics.preview_scale("frame")
+            assert scale is not None and scale != (1, 1)
+            shown = sixel.representable(sixel.shown_preview(view._picture, scale))
+            assert written.all() and (rgb == shown).all()
             cx, cy = np.round(view.fit().to_view(app.session.cursor)).astype(int)
-            assert tuple(rgb[cy, cx]) == red
+            assert np.abs(rgb[cy, cx].astype(int) - red).max() <= 51
             assert "sixel" in str(app.screen.query_one("#status").render())
             await pilot.press("l")
             await pilot.pause()

@@ -7,9 +7,12 @@ flicker), and queues a picture again whenever Textual has written text over its 
 notification, a closed dialog, a redraw): in sixel terminals text erases the pixels under it.
 
 * sixel — encoded by :mod:`.sixel`; the fixed palette while the picture changes, the adaptive
-  one once it has been still (:meth:`Graphics.show` with ``adaptive``). A cursor move sends
-  only the cell rows it touched. Cells covered by other widgets (notifications) are left
-  transparent so that their text stays readable.
+  one once it has been still (:meth:`Graphics.show` with ``adaptive``). While it changes, a
+  big picture goes as a preview of coarser pixels (:data:`.sixel.PREVIEW_SCALES`), the finest
+  whose last picture kept within :data:`PREVIEW_BYTES` (a frame step at full-screen size
+  stays as cheap as at 640x360). A cursor move sends only the cell rows it touched, at full
+  resolution. Cells covered by other widgets (notifications) are left transparent so that
+  their text stays readable.
 * kitty — each picture under a fresh image id; the last few of each name are kept in the
   terminal by what they show, so stepping back to a frame places it again instead of
   re-sending it; older ids are deleted. Hidden while a dialog is up and placed again (not
@@ -31,6 +34,13 @@ from .halfblock import AnsiCells
 
 Region = tuple[int, int, int, int]  # x, y, width, height in cells
 KITTY_KEEP = 12  # pictures of each name kept in a kitty terminal (stepping back re-places)
+#: Bytes a changing sixel picture may take (issue 10's budget for a 640x360 frame): over it,
+#: the next one goes a preview scale coarser; under it by the :data:`PREVIEW_FINER` margin
+#: (a scale finer costs up to ~1.45x the bytes), a scale finer.
+PREVIEW_BYTES = 160 * 1024
+PREVIEW_FINER = 1.5
+#: The first preview scale of a picture size: the finest with at most this many blocks.
+PREVIEW_PIXELS = 250_000
 
 
 def _move(x: int, y: int) -> bytes:
@@ -69,6 +79,8 @@ class Graphics:
         self._queue: list[bytes] = []
         self._next_id = 1000
         self._kept: dict[str, collections.OrderedDict[object, int]] = {}
+        # name: (picture shape, scale of the last preview, scale of the next) by index
+        self._preview: dict[str, tuple[tuple[int, int], int, int]] = {}
         self.hidden = False
 
     # --------------------------------------------------------------- pictures
@@ -103,7 +115,7 @@ class Graphics:
         elif self.renderer == "halfblock":
             self._queue.append(self._halfblock(region, rgb, 0, covered))
         else:
-            self._queue.append(self._sixel(region, rgb, 0, adaptive, covered))
+            self._queue.append(self._sixel(region, rgb, 0, adaptive, covered, name=name))
 
     def _kitty_show(self, name: str, pic: _Picture, old: _Picture | None, key: object) -> None:
         kept = self._kept.setdefault(name, collections.OrderedDict())
@@ -241,6 +253,7 @@ class Graphics:
         adaptive: bool,
         covered: list[Region] | None,
         row_b: int | None = None,
+        name: str | None = None,
     ) -> bytes:
         ch = self.cell_wh[1]
         rx, ry, _, rh = region
@@ -249,5 +262,32 @@ class Graphics:
         mask = self._mask(region, rgb.shape[:2], covered)
         if mask is not None:
             mask = mask[row_a * ch : row_b * ch]
-        data = sixel.encode_rgb(part, adaptive, mask)
+        if name is not None and not adaptive:
+            data = self._sixel_preview(name, part, mask)
+        else:
+            data = sixel.encode_rgb(part, adaptive, mask)
         return SAVE + _move(rx, ry + row_a) + data + RESTORE
+
+    def _sixel_preview(self, name: str, rgb: np.ndarray, mask: np.ndarray | None) -> bytes:
+        """The changing picture ``name`` at its preview scale; the scale for the next one
+        chosen by these bytes (pictures follow each other closely: a rate control)."""
+        shape = rgb.shape[:2]
+        known = self._preview.get(name)
+        if known is None or known[0] != shape:
+            blocks = [shape[0] * shape[1] / (fy * fx) for fy, fx in sixel.PREVIEW_SCALES]
+            tier = next((i for i, n in enumerate(blocks) if n <= PREVIEW_PIXELS), 0)
+        else:
+            tier = known[2]
+        data = sixel.encode_preview(rgb, sixel.PREVIEW_SCALES[tier], mask)
+        after = tier
+        if len(data) > PREVIEW_BYTES and tier + 1 < len(sixel.PREVIEW_SCALES):
+            after += 1
+        elif len(data) * PREVIEW_FINER < PREVIEW_BYTES and tier > 0:
+            after -= 1
+        self._preview[name] = (shape, tier, after)
+        return data
+
+    def preview_scale(self, name: str) -> tuple[int, int] | None:
+        """The scale of the last changing picture ``name`` sent (None: none yet)."""
+        known = self._preview.get(name)
+        return None if known is None else sixel.PREVIEW_SCALES[known[1]]

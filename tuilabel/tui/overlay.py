@@ -108,12 +108,16 @@ def draw_digit(img: np.ndarray, text: str, x: int, y: int, colour, px: int = 1) 
 
 
 def frame_image(frame_bgr: np.ndarray, fit: Fit) -> np.ndarray:
-    """The frame resized into the view (RGB), letterboxed in black."""
+    """The frame resized into the view (RGB), letterboxed in black. Area averaging where it
+    shrinks by 2x or more (half blocks: every source pixel counts); bilinear above that (a
+    full-screen sixel or kitty picture, nearly the source's size: the same look, 5x faster)."""
     vw, vh = fit.view_wh
     iw, ih = fit.image_wh
     ox, oy = fit.offset
     out = np.zeros((vh, vw, 3), np.uint8)
-    small = cv2.resize(frame_bgr, (iw, ih), interpolation=cv2.INTER_AREA)
+    shrink = iw <= frame_bgr.shape[1] // 2
+    how = cv2.INTER_AREA if shrink else cv2.INTER_LINEAR
+    small = cv2.resize(frame_bgr, (iw, ih), interpolation=how)
     out[oy : oy + ih, ox : ox + iw] = cv2.cvtColor(small, cv2.COLOR_BGR2RGB)
     return out
 
