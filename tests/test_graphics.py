@@ -23,6 +23,7 @@ from sixel_ref import decode as ref_decode
 
 from tuilabel.tui import kitty, probe, sixel
 from tuilabel.tui.graphics import Graphics
+from tuilabel.tui.widgets import PREVIEW_STILL_SECONDS
 
 WALK = Path(__file__).resolve().parents[2] / "shared" / "data" / "walks" / "path-walk-a.mp4"
 
@@ -522,16 +523,23 @@ def test_labeler_sends_the_frame_as_a_sixel_picture(tmp_path):
             pics = _pictures(sent())
             frame = [p for p in pics if (p[0], p[1]) == (r.x, r.y)]
             assert frame, "no picture at the frame view's cell"
-            x, y, rgb, written = frame[-1]
+            x, y, rgb, written = frame[0]
             assert rgb.shape[:2] == (r.height * 16, r.width * 8)  # the terminal's pixels
             # A changing picture this big goes as a preview of coarser pixels: what was sent
-            # is the picture at that scale, the cursor's block in the cursor's colour.
+            # is the picture at that scale...
             scale = app.graphics.preview_scale("frame")
             assert scale is not None and scale != (1, 1)
             shown = sixel.representable(sixel.shown_preview(view._picture, scale))
             assert written.all() and (rgb == shown).all()
+            # ... and once still, at full resolution (the fine palette is off here).
+            await pilot.pause(PREVIEW_STILL_SECONDS + 0.3)
+            frame += [p for p in _pictures(sent()) if (p[0], p[1]) == (r.x, r.y)]
+            assert len(frame) >= 2, "the still frame was not sent again"
+            x, y, rgb, written = frame[-1]
+            assert written.all()
+            np.testing.assert_array_equal(rgb, sixel.shown_fixed(view._picture))
             cx, cy = np.round(view.fit().to_view(app.session.cursor)).astype(int)
-            assert np.abs(rgb[cy, cx].astype(int) - red).max() <= 51
+            assert tuple(rgb[cy, cx]) == red
             assert "sixel" in str(app.screen.query_one("#status").render())
             await pilot.press("l")
             await pilot.pause()

@@ -23,6 +23,7 @@ from xvfb import labeler_script, screenshot, settled, video_frame, window_size, 
 
 from tuilabel.tui import sixel
 from tuilabel.tui.overlay import POINT, SELECTED, Fit, frame_image
+from tuilabel.tui.widgets import PREVIEW_STILL_SECONDS
 
 ROOT = Path(__file__).resolve().parents[1]
 TOOLS = ("Xvfb", "xterm", "xdotool", "import")
@@ -75,8 +76,10 @@ class XTerm:
         return screenshot(self.env)
 
     def settled(self, timeout: float = 20.0, ready=None) -> np.ndarray:
-        """A screenshot once the screen has stopped changing (and ``ready(shot)`` holds)."""
-        return settled(self.env, timeout, ready)
+        """A screenshot once the screen has stopped changing (and ``ready(shot)`` holds):
+        two alike more than PREVIEW_STILL_SECONDS apart, so that a picture sent as a preview
+        has been sent again at full resolution."""
+        return settled(self.env, timeout, ready, every=PREVIEW_STILL_SECONDS + 0.2)
 
     def key(self, *names: str) -> None:
         for name in names:

@@ -81,6 +81,7 @@ class Graphics:
         self._kept: dict[str, collections.OrderedDict[object, int]] = {}
         # name: (picture shape, scale of the last preview, scale of the next) by index
         self._preview: dict[str, tuple[tuple[int, int], int, int]] = {}
+        self._preview_shown: dict[str, bool] = {}  # name: the picture sent is a preview
         self.hidden = False
 
     # --------------------------------------------------------------- pictures
@@ -101,13 +102,17 @@ class Graphics:
         adaptive: bool = False,
         covered: list[Region] | None = None,
         key: object = None,
+        still: bool = False,
     ) -> None:
         """Queue ``rgb`` (the region's pixels) as the picture ``name``. ``key``: what the
         picture shows (kitty keeps the last :data:`KITTY_KEEP` pictures of each name in the
-        terminal by id, and one shown again under the same key is placed, not re-sent)."""
+        terminal by id, and one shown again under the same key is placed, not re-sent).
+        ``still`` (or ``adaptive``): the picture as it stays, at full resolution; otherwise a
+        big sixel picture may go as a preview (:meth:`preview_scale` says)."""
         old = self._pictures.get(name)
         pic = _Picture(region, rgb, adaptive, covered=covered)
         self._pictures[name] = pic
+        self._preview_shown[name] = False  # until a preview is sent
         if self.hidden:
             return
         if self.renderer == "kitty":
@@ -115,7 +120,8 @@ class Graphics:
         elif self.renderer == "halfblock":
             self._queue.append(self._halfblock(region, rgb, 0, covered))
         else:
-            self._queue.append(self._sixel(region, rgb, 0, adaptive, covered, name=name))
+            changing = None if still or adaptive else name
+            self._queue.append(self._sixel(region, rgb, 0, adaptive, covered, name=changing))
 
     def _kitty_show(self, name: str, pic: _Picture, old: _Picture | None, key: object) -> None:
         kept = self._kept.setdefault(name, collections.OrderedDict())
@@ -262,7 +268,7 @@ class Graphics:
         mask = self._mask(region, rgb.shape[:2], covered)
         if mask is not None:
             mask = mask[row_a * ch : row_b * ch]
-        if name is not None and not adaptive:
+        if name is not None:
             data = self._sixel_preview(name, part, mask)
         else:
             data = sixel.encode_rgb(part, adaptive, mask)
@@ -279,6 +285,7 @@ class Graphics:
         else:
             tier = known[2]
         data = sixel.encode_preview(rgb, sixel.PREVIEW_SCALES[tier], mask)
+        self._preview_shown[name] = tier > 0
         after = tier
         if len(data) > PREVIEW_BYTES and tier + 1 < len(sixel.PREVIEW_SCALES):
             after += 1
@@ -291,3 +298,8 @@ class Graphics:
         """The scale of the last changing picture ``name`` sent (None: none yet)."""
         known = self._preview.get(name)
         return None if known is None else sixel.PREVIEW_SCALES[known[1]]
+
+    def is_preview(self, name: str) -> bool:
+        """Whether the picture ``name`` on the screen is a preview (to be sent again, still,
+        at full resolution)."""
+        return self._preview_shown.get(name, False)

@@ -114,6 +114,11 @@ def _text_written(r: Region, spans: list[tuple[int, int, int]] | None) -> bool:
     return False
 
 
+#: With the fine palette off (``fine_palette_seconds`` 0), how long a sixel frame sent as a
+#: preview stays still before it is sent again at full resolution.
+PREVIEW_STILL_SECONDS = 0.4
+
+
 def graphics_px(view_h: int) -> int:
     """Overlay scale in graphics modes: about one half-block pixel's worth of lines."""
     return max(1, int(round(view_h / 240)))
@@ -218,8 +223,9 @@ class FrameView(PixelWidget):
 
     # ------------------------------------------------------------ graphics modes
 
-    def show_picture(self, adaptive: bool = False) -> None:
-        """Graphics modes: (re)compose the picture if the state changed and queue it."""
+    def show_picture(self, adaptive: bool = False, still: bool = False) -> None:
+        """Graphics modes: (re)compose the picture if the state changed and queue it
+        (``still``: at full resolution, not as a changing picture's preview)."""
         g = self.graphics
         assert g is not None
         w, h = self.size.width, self.size.height
@@ -244,8 +250,9 @@ class FrameView(PixelWidget):
             adaptive,
             covered,
             self._picture_key(),
+            still=still,
         )
-        if not adaptive:
+        if not (adaptive or still):
             self._restart_still_timer()
         self.app.call_after_refresh(self.app.flush_graphics)
 
@@ -288,8 +295,13 @@ class FrameView(PixelWidget):
         if self._still_timer is not None:
             self._still_timer.stop()
             self._still_timer = None
+        g = self.graphics
+        if g is None or g.renderer != "sixel":
+            return
         wait = self.session.settings.fine_palette_seconds
-        if wait > 0 and self.graphics is not None and self.graphics.renderer == "sixel":
+        if wait <= 0 and g.is_preview("frame"):  # no finer palette, but full resolution
+            wait = PREVIEW_STILL_SECONDS
+        if wait > 0:
             self._still_timer = self.set_timer(wait, self._still)
 
     class Still(Message):
@@ -297,11 +309,15 @@ class FrameView(PixelWidget):
         (the loupe) may go finer too."""
 
     def _still(self) -> None:
-        """The frame has been still for a moment: the finer (adaptive) palette."""
+        """The frame has been still for a moment: the finer (adaptive) palette, or with
+        ``fine_palette_seconds`` 0 the fixed one at full resolution (after a preview)."""
         self._still_timer = None
         if self.graphics is not None and self.graphics.renderer == "sixel" and self.is_mounted:
-            self.show_picture(adaptive=True)
-            self.post_message(self.Still())
+            if self.session.settings.fine_palette_seconds > 0:
+                self.show_picture(adaptive=True)
+                self.post_message(self.Still())
+            else:
+                self.show_picture(still=True)
 
     def text_written(self, spans: list[tuple[int, int, int]] | None) -> bool:
         return _text_written(self.region, spans)
