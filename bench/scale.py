@@ -208,6 +208,74 @@ def hour(args, tmp: Path, tuilabel: list[str]) -> None:
     print(f"agree of the two files: {s:.2f} s [< 10], peak RSS {rss:.0f} MiB ({mean})")
 
 
+def transcode(walk: Path, out: Path, size: str, codec: str, gop: int | None) -> Path:
+    """The walk scaled to ``size`` (W:H) in ``codec`` (libx264 veryfast or libx265
+    ultrafast), a keyframe every ``gop`` frames (None: the encoder's default, 250)."""
+    opts = ["-preset", "veryfast"] if codec == "libx264" else [
+        "-preset", "ultrafast", "-x265-params", "log-level=error"]  # fmt: skip
+    if gop:
+        opts += ["-g", str(gop), "-keyint_min", str(gop), "-sc_threshold", "0"]
+        if codec == "libx265":
+            opts[opts.index("log-level=error")] = f"log-level=error:keyint={gop}:min-keyint={gop}"
+    subprocess.run(
+        [ffmpeg(), "-v", "error", "-y", "-i", str(walk), "-vf", f"scale={size}", "-c:v", codec,
+         *opts, "-an", "-frames:v", "320", str(out)],
+        check=True,
+    )  # fmt: skip
+    return out
+
+
+def seeks(video: Path, label: str) -> None:
+    """A fresh frame source reads one frame far from the last: the deepest frame of each
+    group of pictures (just before a keyframe) and eight frames at random. The labeler's
+    source (PyAV, keyframe-exact) against OpenCV's seek, in the same run."""
+    from tuilabel.core.avframes import AvVideoFrames
+    from tuilabel.core.frames import VideoFrames
+
+    with AvVideoFrames(video, cache_bytes=0) as src:
+        keys, n = src.keyframes(), len(src)
+    deep = [k - 1 for k in keys[1:]] + [n - 1]
+    rng = np.random.default_rng(0)
+    targets = sorted(set(deep[:4] + [int(t) for t in rng.integers(1, n, 8)]))
+    times: dict[str, list[float]] = {"pyav": [], "opencv": []}
+    for t in targets:
+        for name, cls in (("pyav", AvVideoFrames), ("opencv", VideoFrames)):
+            with cls(video, cache_bytes=0) as src:
+                if name == "pyav":
+                    src.keyframes()  # the index, built when the labeler opens
+                t0 = time.perf_counter()
+                src.read(t)
+                times[name].append(time.perf_counter() - t0)
+    gop = np.diff(keys + [n]).max()
+    a, c = np.array(times["pyav"]), np.array(times["opencv"])
+    print(f"{label}: seek (groups of up to {gop} frames; {len(targets)} frames, the deepest "
+          f"of each group among them): median {np.median(a):.2f} s, max {a.max():.2f} s; "
+          f"OpenCV's seek median {np.median(c):.2f} s, max {c.max():.2f} s; "
+          f"ratio of medians {np.median(a / c):.2f}")  # fmt: skip
+
+
+def labeler_goto(video: Path, frame: int, size=(160, 45)) -> float:
+    """Seconds from the Enter of ``g FRAME`` to that frame drawn, in the labeler."""
+    cmd = [sys.executable, "-m", "tuilabel", "label", str(video), "--annotator", "bench",
+           "--render", "halfblock"]  # fmt: skip
+    term = Pty(cmd, size, video.parent)
+    try:
+        term.drain(quiet=2.0, limit=60)
+        for ch in f"g{frame}".encode():
+            term.key(bytes([ch]))
+        term.drain(quiet=0.3)
+        t0 = time.perf_counter()
+        os.write(term.fd, b"\r")
+        got, want = b"", f"frame {frame}/".encode()
+        while time.perf_counter() - t0 < 60:
+            got += term.read(1.0)
+            if want in got and SYNC_END in got[got.index(want) :]:
+                return time.perf_counter() - t0
+        return float("nan")
+    finally:
+        term.close()
+
+
 def four_k(args, tmp: Path) -> None:
     """320 frames of the walk at 3840x2160, H.265: decode, seek, the labeler's steps."""
     import cv2
@@ -233,6 +301,32 @@ def four_k(args, tmp: Path) -> None:
     fwd, back = steps_4k(k4)
     print(f"4K in the labeler (160x45, half blocks): forward step {fwd:.0f} ms [< 100], "
               f"step back {back:.0f} ms [< 60] (300 frames each way)")  # fmt: skip
+    # Seeks [< 1 s at 1080p, < 2 s at 4K]: camera-like groups of pictures (1 s at 30 fps)
+    # and the encoders' default (250 frames, longer than any file here but the last group).
+    seeks(k4, "4K HEVC, encoder's default GOP")
+    deep = deepest_frame(k4)
+    print(
+        f"4K HEVC in the labeler: g {deep} Enter, to the frame drawn: "
+        f"{labeler_goto(k4, deep):.2f} s (the deepest frame of the first group)"
+    )
+    for size, codec, name in (("1920:1080", "libx264", "1080p H.264"),
+                              ("3840:2160", "libx265", "4K HEVC")):  # fmt: skip
+        for gop in (30, None):
+            if codec == "libx265" and gop is None:
+                continue  # the file above
+            clip = transcode(args.walk, tmp / f"seek-{codec}-{gop}.mp4", size, codec, gop)
+            seeks(clip, f"{name}, GOP {gop or 'default'}")
+            clip.unlink()
+
+
+def deepest_frame(video: Path) -> int:
+    """The deepest frame of the video's first group of pictures (one before the second
+    keyframe, or the last frame)."""
+    from tuilabel.core.avframes import AvVideoFrames
+
+    with AvVideoFrames(video, cache_bytes=0) as src:
+        keys = src.keyframes()
+        return keys[1] - 1 if len(keys) > 1 else len(src) - 1
 
 
 if __name__ == "__main__":

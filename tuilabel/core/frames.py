@@ -467,10 +467,15 @@ class ArrayFrames(FrameSource):
 
 
 def open_frames(
-    path: str | os.PathLike[str], cache_bytes: int = DEFAULT_CACHE_BYTES, gray_only: bool = False
+    path: str | os.PathLike[str],
+    cache_bytes: int = DEFAULT_CACHE_BYTES,
+    gray_only: bool = False,
+    random_access: bool = False,
 ) -> FrameSource:
     """Open a video file or a folder of images as a frame source (``gray_only``: a video
-    decodes gray frames for a reader that wants nothing else, see :class:`VideoFrames`).
+    decodes gray frames for a reader that wants nothing else, see :class:`VideoFrames`;
+    ``random_access``: for a reader that jumps about (the labeler), a video is read by
+    :class:`.avframes.AvVideoFrames`, whose seeks go to the keyframe before the frame).
 
     Raises FrameSourceError with a one-line message naming the file when it is missing,
     not a video, or has no frames.
@@ -484,4 +489,12 @@ def open_frames(
         raise FrameSourceError(f"{p}: the file is empty")
     if not os.access(p, os.R_OK):
         raise FrameSourceError(f"{p}: permission denied")
+    if random_access and not gray_only:
+        from . import avframes
+
+        if avframes.available():
+            try:
+                return avframes.AvVideoFrames(p, cache_bytes=cache_bytes)
+            except FrameSourceError:
+                pass  # OpenCV may still read it (and says why not in its own words)
     return VideoFrames(p, cache_bytes=cache_bytes, gray_only=gray_only)

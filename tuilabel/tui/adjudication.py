@@ -212,7 +212,7 @@ class AdjudicatorApp(LabelerApp):
     def _open(self, video: Path) -> None:
         from ..core.frames import open_frames
 
-        source = open_frames(video)
+        source = open_frames(video, random_access=True)
         try:
             size = source.info.size_wh
             a, _ = load_labels(self.a_path, size)

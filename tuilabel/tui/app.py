@@ -298,7 +298,7 @@ class LabelerApp(App):
     # ------------------------------------------------------------------ sessions
 
     def _open(self, video: Path) -> None:
-        source = open_frames(video)
+        source = open_frames(video, random_access=True)
         try:
             self.session = open_session(
                 video,

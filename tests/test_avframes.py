@@ -1,0 +1,138 @@
+"""The labeler's frame source (PyAV, keyframe-exact seeks) gives frame i as sequential
+decoding by OpenCV gives it, bit for bit, in any order of access: across keyframes, back
+steps, long jumps, B-frames, H.264 and HEVC, and a variable frame rate (where frame i is the
+i-th in presentation order, which only the index of timestamps knows)."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+av = pytest.importorskip("av")
+
+from tuilabel.core.avframes import AvVideoFrames  # noqa: E402
+from tuilabel.core.errors import FrameSourceError  # noqa: E402
+from tuilabel.core.frames import VideoFrames, open_frames  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+GOP = 12
+
+
+def _clip(path: Path, codec: str, n: int = 90, vfr: bool = False) -> Path:
+    """A clip with a keyframe every GOP frames and B-frames: a textured square moving over
+    a gradient, so that every frame differs. ``vfr``: irregular frame durations."""
+    rng = np.random.default_rng(5)
+    h, w = 96, 160
+    yy, xx = np.mgrid[0:h, 0:w]
+    base = np.dstack([xx * 255 // w, yy * 255 // h, (xx + yy) % 256]).astype(np.uint8)
+    tex = rng.integers(0, 256, (24, 24, 3), dtype=np.uint8)
+    with av.open(str(path), "w") as box:
+        stream = box.add_stream(codec, rate=30)
+        stream.width, stream.height, stream.pix_fmt = w, h, "yuv420p"
+        stream.time_base = Fraction(1, 900)
+        params = {"keyint": GOP, "min-keyint": GOP, "scenecut": 0, "bframes": 3}
+        key = "x264-params" if codec == "libx264" else "x265-params"
+        stream.options = {key: ":".join(f"{k}={v}" for k, v in params.items())}
+        if codec == "libx265":
+            stream.options[key] += ":log-level=error"
+        pts = 0
+        for i in range(n):
+            img = base.copy()
+            x, y = (3 * i) % (w - 24), (2 * i) % (h - 24)
+            img[y : y + 24, x : x + 24] = tex
+            frame = av.VideoFrame.from_ndarray(img, format="rgb24")
+            frame.pts = pts
+            pts += int(rng.choice([20, 30, 45, 90])) if vfr else 30
+            for packet in stream.encode(frame):
+                box.mux(packet)
+        for packet in stream.encode():
+            box.mux(packet)
+    return path
+
+
+def _opencv_frames(path: Path) -> list[np.ndarray]:
+    cap = cv2.VideoCapture(str(path), cv2.CAP_FFMPEG)
+    out = []
+    while True:
+        ok, frame = cap.read()
+        if not ok:
+            break
+        out.append(frame)
+    cap.release()
+    return out
+
+
+def _order(n: int, rng: np.random.Generator) -> list[int]:
+    """An annotator's way through a video: steps on and back, jumps both ways."""
+    out, i = [0], 0
+    for _ in range(60):
+        move = rng.choice(["next", "back", "jump", "near"])
+        if move == "next":
+            i += 1
+        elif move == "back":
+            i -= int(rng.integers(1, 4))
+        elif move == "near":
+            i += int(rng.integers(2, 2 * GOP))
+        else:
+            i = int(rng.integers(0, n))
+        i = min(max(i, 0), n - 1)
+        out.append(i)
+    return out
+
+
+CLIPS = [
+    pytest.param("libx264", False, id="h264"),
+    pytest.param("libx265", False, id="hevc"),
+    pytest.param("libx264", True, id="h264-vfr"),
+]
+
+
+@pytest.mark.parametrize("codec,vfr", CLIPS)
+def test_frames_are_opencvs_sequential_frames_in_any_order(tmp_path, codec, vfr):
+    path = _clip(tmp_path / "clip.mp4", codec, vfr=vfr)
+    want = _opencv_frames(path)
+    with AvVideoFrames(path, cache_bytes=0) as src:
+        assert len(src) == len(want) == 90
+        assert src.keyframes() == list(range(0, 90, GOP))
+        for i in _order(len(want), np.random.default_rng(1)):
+            np.testing.assert_array_equal(src.read(i), want[i], err_msg=f"frame {i}")
+        assert src.info.size_wh == (160, 96)
+
+
+def test_sample_clip_and_real_walk_agree_with_opencv():
+    paths = [ROOT / "sample_data" / "trail.mp4"]
+    walk = ROOT.parent / "shared" / "data" / "walks" / "path-walk-b.mp4"
+    if walk.exists():
+        paths.append(walk)
+    rng = np.random.default_rng(2)
+    for path in paths:
+        with VideoFrames(path, cache_bytes=0) as cv, AvVideoFrames(path, cache_bytes=0) as pa:
+            assert (len(pa), pa.info.size_wh) == (len(cv), cv.info.size_wh)
+            for i in _order(len(cv), rng)[:25]:
+                np.testing.assert_array_equal(pa.read(i), cv.read(i), err_msg=f"{path} {i}")
+
+
+def test_labeler_opens_videos_for_random_access(tmp_path):
+    path = _clip(tmp_path / "clip.mp4", "libx264", n=30)
+    with open_frames(path, random_access=True) as src:
+        assert isinstance(src, AvVideoFrames)
+    with open_frames(path) as src:  # batch readers go on with OpenCV
+        assert isinstance(src, VideoFrames)
+    with open_frames(path, random_access=True, gray_only=True) as src:
+        assert isinstance(src, VideoFrames)
+
+
+def test_bad_files_are_one_line_errors(tmp_path):
+    text = tmp_path / "notes.mp4"
+    text.write_text("not a video\n")
+    with pytest.raises(FrameSourceError, match="notes.mp4: cannot open as a video"):
+        AvVideoFrames(text)
+    with pytest.raises(FrameSourceError, match="notes.mp4"):
+        open_frames(text, random_access=True)  # and OpenCV, tried next, says so too
+    path = _clip(tmp_path / "clip.mp4", "libx264", n=20)
+    with AvVideoFrames(path) as src, pytest.raises(FrameSourceError, match="out of range"):
+        src.read(20)

@@ -1,0 +1,195 @@
+"""Random access into a video by PyAV (FFmpeg's libraries): the labeler's frame source.
+
+OpenCV seeks a frame by jumping 16 frames before it and decoding on from the keyframe it lands
+on, so a frame up to 16 frames after a keyframe costs the whole previous group of pictures
+too (with a camera's 15-30 frame groups, most frames), and it decodes every frame on the way.
+Here a seek goes to the keyframe at or before the frame itself, frames that no later frame
+refers to (most B-frames) are not decoded on the way (FFmpeg's ``skip_frame``), and a jump
+forward decodes on from where the decoder is when no keyframe lies between.
+
+Frame ``i`` is the ``i``-th frame in presentation order, as sequential decoding (and
+:class:`.frames.VideoFrames`, which ``tuilabel track`` reads) gives it: an index of every
+frame's timestamp and of the keyframes is read from the file's packets (no decoding) on a
+thread when the source opens; a seek waits for it (about 1.4 s an hour of 30 fps video here),
+stepping on from frame 0 does not. The frames are those OpenCV gives, bit for bit (both are
+FFmpeg's decoder and its BGR conversion; tests/test_avframes.py checks).
+"""
+
+from __future__ import annotations
+
+import bisect
+import os
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+
+from .errors import FrameDecodeError, FrameSourceError
+from .frames import DEFAULT_CACHE_BYTES, FrameSource, VideoInfo
+
+#: A jump forward of at most this many frames decodes on even across a keyframe.
+MAX_DECODE_AHEAD = 48
+
+
+def available() -> bool:
+    """Whether PyAV can be imported (it is a dependency; this keeps a broken install usable)."""
+    try:
+        import av  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+class AvVideoFrames(FrameSource):
+    """Frames of a video file decoded by PyAV, with keyframe-exact seeks."""
+
+    def __init__(self, path: str | os.PathLike[str], cache_bytes: int = DEFAULT_CACHE_BYTES):
+        import av
+
+        super().__init__(cache_bytes)
+        self.path = Path(path)
+        try:
+            self._container = av.open(str(self.path))
+        except (av.FFmpegError, OSError, ValueError) as exc:
+            raise FrameSourceError(
+                f"{self.path}: cannot open as a video ({exc.__class__.__name__}: the file is "
+                "not a format FFmpeg reads, or it is corrupt or truncated)"
+            ) from None
+        if not self._container.streams.video:
+            self._container.close()
+            raise FrameSourceError(f"{self.path}: the file has no video stream")
+        self._stream = stream = self._container.streams.video[0]
+        stream.thread_type = "AUTO"
+        ctx = stream.codec_context
+        rate = stream.average_rate or stream.guessed_rate
+        fps = float(rate) if rate else 30.0
+        self._pts: list[int] | None = None  # every frame's pts, presentation order
+        self._keys: list[int] = []  # keyframes' pts, sorted
+        self._index_error: str | None = None
+        self._indexed = threading.Event()
+        count = int(stream.frames or 0)
+        if count <= 0:  # no frame count in the header (MKV, WebM): the index counts
+            self._build_index()
+            count = len(self._pts or [])
+        else:
+            threading.Thread(target=self._build_index, name="tuilabel-index", daemon=True).start()
+        if count <= 0 or not ctx.width or not ctx.height:
+            self._container.close()
+            raise FrameSourceError(f"{self.path}: the video has no decodable frames")
+        self.info = VideoInfo(count, fps, (int(ctx.width), int(ctx.height)))
+        self._skip_below: int | None = None  # pts under which non-reference frames are skipped
+        self._frames: Iterator | None = self._decoded()  # frames from the decoder's position
+        self._next = 0  # index of the frame self._frames yields next
+
+    # ------------------------------------------------------------------ the index
+
+    def _build_index(self) -> None:
+        import av
+
+        try:
+            with av.open(str(self.path)) as box:
+                stream = box.streams.video[0]
+                pts, keys = [], []
+                for packet in box.demux(stream):
+                    if packet.pts is None:
+                        continue
+                    pts.append(packet.pts)
+                    if packet.is_keyframe:
+                        keys.append(packet.pts)
+            pts.sort()
+            keys.sort()
+            self._pts, self._keys = pts, keys
+        except (av.FFmpegError, OSError) as exc:
+            self._index_error = f"{exc.__class__.__name__}: {exc}"
+        finally:
+            self._indexed.set()
+
+    def _index(self) -> list[int]:
+        """Every frame's pts (waits for the index thread)."""
+        self._indexed.wait()
+        if self._pts is None or len(self._pts) < self.info.frame_count:
+            why = self._index_error or f"{len(self._pts or [])} frames with a timestamp"
+            raise FrameSourceError(
+                f"{self.path}: cannot index the video's frames for seeking ({why}; "
+                f"expected {self.info.frame_count})"
+            )
+        return self._pts
+
+    def keyframes(self) -> list[int]:
+        """Indices of the keyframes (waits for the index)."""
+        pts = self._index()
+        return [bisect.bisect_left(pts, k) for k in self._keys]
+
+    # ------------------------------------------------------------------ decoding
+
+    def close(self) -> None:
+        super().close()
+        self._frames = None
+        self._container.close()
+
+    def _decoded(self) -> Iterator:
+        """Frames from the decoder's position, skipping non-reference frames whose packets
+        come before ``_skip_below``."""
+        ctx = self._stream.codec_context
+        for packet in self._container.demux(self._stream):
+            below = self._skip_below
+            skip = below is not None and packet.pts is not None and packet.pts < below
+            ctx.skip_frame = "NONREF" if skip else "DEFAULT"
+            yield from packet.decode()
+
+    def _seek(self, idx: int) -> None:
+        pts = self._index()
+        key = self._keys[max(0, bisect.bisect_right(self._keys, pts[idx]) - 1)]
+        self._container.seek(key, stream=self._stream, backward=True, any_frame=False)
+        self._frames = self._decoded()
+        self._next = bisect.bisect_left(pts, key)
+
+    def _keyframe_between(self, a: int, b: int) -> bool:
+        """A keyframe after frame a, at or before frame b (needs the index)."""
+        pts = self._index()
+        i = bisect.bisect_right(self._keys, pts[a])
+        return i < len(self._keys) and self._keys[i] <= pts[b]
+
+    def _decode(self, idx: int) -> np.ndarray:
+        import av
+
+        ahead = self._next <= idx and self._frames is not None
+        if not ahead or (
+            idx - self._next > MAX_DECODE_AHEAD and self._keyframe_between(self._next, idx)
+        ):
+            self._seek(idx)
+        assert self._frames is not None
+        target = self._pts[idx] if self._pts is not None else None
+        self._skip_below = target
+        try:
+            while True:
+                frame = next(self._frames, None)
+                if frame is None:
+                    return self._fail(idx, f"stream ended at frame {self._next}")
+                at = self._where(frame, target)
+                if at >= idx:
+                    break
+            self._skip_below = None
+        except av.FFmpegError as exc:
+            return self._fail(idx, f"{exc.__class__.__name__}: {exc}")
+        if at > idx:  # the frame itself did not come (a damaged stream)
+            return self._fail(idx, f"the decoder went from before it to frame {at}")
+        self._next = idx + 1
+        return frame.to_ndarray(format="bgr24")
+
+    def _where(self, frame, target: int | None) -> int:
+        """The index of a decoded frame: by its pts in the index, or (index not ready: only
+        when stepping on from frame 0) one after the last."""
+        if self._pts is not None and frame.pts is not None:
+            at = bisect.bisect_left(self._pts, frame.pts)
+        else:
+            at = self._next
+        self._next = at + 1
+        return at
+
+    def _fail(self, idx: int, detail: str) -> np.ndarray:
+        self.bad_frames.add(idx)
+        self._frames = None  # the decoder's position is unknown: seek next time
+        self._skip_below = None
+        raise FrameDecodeError(self.path, idx, detail)
