@@ -257,15 +257,19 @@ def _first_width(width: np.ndarray, starts: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- writing
 
 
-def format_fast(labels: Labels, size_wh: tuple[int, int] | None = None) -> str | None:
+def format_fast(
+    labels: Labels,
+    size_wh: tuple[int, int] | None = None,
+    columns: tuple[str, ...] | None = None,
+) -> str | None:
     """:func:`~tuilabel.core.labels.format_labels`'s text, from arrays; None when, with
-    ``size_wh``, a point lies where the reader would refuse it (or a frame number)."""
-    from .labels import COLUMNS
+    ``size_wh``, a point lies where the reader would refuse it (or a frame number).
+    ``columns`` as :func:`~tuilabel.core.labels.checked_text` takes them."""
+    from .labels import header_line, written_columns
 
-    with_width = any(p.width is not None for f in labels.frames.values() for p in f.paths)
-    with_decided = labels.with_decided or bool(labels.decided)
-    cols = COLUMNS + (("width",) if with_width else ()) + (("decided",) if with_decided else ())
-    head = ",".join(cols) + "\n"
+    cols = columns or written_columns(labels)
+    with_width, with_decided = "width" in cols, "decided" in cols
+    head = header_line(labels, cols)  # no further columns: the fast path is not used then
     frames = labels.frames
     with _no_gc():
         items = [

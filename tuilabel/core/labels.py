@@ -676,25 +676,42 @@ def format_labels(labels: Labels) -> str:
     return text
 
 
-def checked_text(labels: Labels, size_wh: tuple[int, int] | None) -> str | None:
+def checked_text(
+    labels: Labels, size_wh: tuple[int, int] | None, columns: tuple[str, ...] | None = None
+) -> str | None:
     """:func:`format_labels`, or None when a point lies where the reader refuses it in a
-    ``size_wh`` frame (:func:`unreadable_rows` says which): checked on the way."""
+    ``size_wh`` frame (:func:`unreadable_rows` says which): checked on the way. ``columns``:
+    those to write (default :func:`written_columns`; some of a file's frames, written with
+    the whole file's)."""
     if len(labels.frames) >= FAST_MIN_FRAMES and not labels.extra_columns:
         from .labelcsv import format_fast
 
-        return format_fast(labels, size_wh)
+        return format_fast(labels, size_wh, columns)
     if unreadable_rows(labels, size_wh):
         return None
-    return format_slow(labels)
+    return format_slow(labels, columns)
 
 
-def format_slow(labels: Labels) -> str:
-    """:func:`format_labels` row by row (the reference the fast path is tested against)."""
+def written_columns(labels: Labels) -> tuple[str, ...]:
+    """The columns ``labels`` are written with, before a file's own further ones: ``width``
+    where a path has one, ``decided`` in a consensus file."""
     with_width = any(p.width is not None for f in labels.frames.values() for p in f.paths)
     with_decided = labels.with_decided or bool(labels.decided)
-    cols = COLUMNS + (("width",) if with_width else ()) + (("decided",) if with_decided else ())
+    return COLUMNS + (("width",) if with_width else ()) + (("decided",) if with_decided else ())
+
+
+def header_line(labels: Labels, columns: tuple[str, ...] | None = None) -> str:
+    """The first line of ``labels``' file, its newline included."""
+    cols = (columns or written_columns(labels)) + tuple(map(quote_cell, labels.extra_columns))
+    return ",".join(cols) + "\n"
+
+
+def format_slow(labels: Labels, columns: tuple[str, ...] | None = None) -> str:
+    """:func:`format_labels` row by row (the reference the fast path is tested against)."""
+    cols = columns or written_columns(labels)
+    with_width, with_decided = "width" in cols, "decided" in cols
     extras = labels.extra_columns
-    out = [",".join(cols + tuple(quote_cell(c) for c in extras))]
+    out = [header_line(labels, cols)[:-1]]
     blank = "," * len(extras)
     for f in sorted(labels.frames):
         dcol = "," + labels.decided.get(f, "") if with_decided else ""
@@ -725,8 +742,9 @@ def quote_cell(text: str) -> str:
     return text
 
 
-def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
-    """Write ``text`` to ``path`` so that the file is either the old one or the new one, whole.
+def atomic_write_text(path: str | os.PathLike[str], text: str | bytes) -> None:
+    """Write ``text`` (or UTF-8 bytes) to ``path`` so that the file is either the old one or
+    the new one, whole.
 
     Temp file in the same folder, flush + fsync, rename over the target, fsync the folder.
     """
@@ -741,11 +759,11 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     fsync_dir(folder)
 
 
-def _atomic_write(p: Path, folder: Path, text: str) -> None:
+def _atomic_write(p: Path, folder: Path, text: str | bytes) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=folder)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(text if isinstance(text, bytes) else text.encode("utf-8"))
             fh.flush()
             os.fsync(fh.fileno())
         # mkstemp makes 0600 files: keep the old file's mode, or give a new one the usual.

@@ -51,9 +51,15 @@ from .labels import (
     whole_number,
 )
 from .locking import lock_file
+from .splice import FrameSpans, changed_frames, frame_spans, splice
 
 #: A journal line longer than this is not one we wrote (ten points of ten paths fit easily).
 MAX_JOURNAL_LINE = 1 << 20
+
+
+#: From this size on, a save copies the rows of the frames nobody changed from the file as it
+#: was read or written (:mod:`.splice`) instead of formatting every row again.
+SPLICE_MIN_BYTES = 1 << 20
 
 
 def bad_rows_path(label_path: str | os.PathLike[str]) -> Path:
@@ -290,6 +296,7 @@ class LabelStore:
 
     def _load(self) -> JournalScan:
         self._disk = _signature(self.path)  # before reading: a change meanwhile is seen later
+        self._raw: bytes | None = None  # the file as read or written (no BOM), to splice
         if self._disk is not None:
             text = read_text_file(self.path, "label file")
             try:
@@ -300,10 +307,13 @@ class LabelStore:
                 bad: list[BadRow] = []
                 self.labels = parse_labels(text, str(self.path), self.size_wh, bad)
                 self._write_aside(text, bad)
-            self._digest = _digest(text.encode("utf-8"))
+            else:
+                self._raw = text.encode("utf-8")
+            self._digest = _digest(self._raw or text.encode("utf-8"))
         else:
             self.labels = Labels()
             self._digest = _digest(None)
+        self._written()
         scan = JournalScan()
         try:
             data = self.journal.read_bytes()
@@ -447,20 +457,45 @@ class LabelStore:
                 f"overwritten: this session's edits are kept in {self.journal.name} and are "
                 "applied over the new file when it is opened again"
             )
-        text = checked_text(self.labels, self.size_wh)
-        if text is None:  # what we write, we read back: never a file our own reader refuses
-            raise LabelFileError(
-                f"{self.path}: not written, it would hold rows the reader refuses ("
-                + "; ".join(unreadable_rows(self.labels, self.size_wh))
-                + "); the file on disk is unchanged"
-            )
-        atomic_write_text(self.path, text)
+        data = self._spliced()
+        if data is None:
+            text = checked_text(self.labels, self.size_wh)
+            if text is None:  # what we write, we read back: never a file our reader refuses
+                raise LabelFileError(
+                    f"{self.path}: not written, it would hold rows the reader refuses ("
+                    + "; ".join(unreadable_rows(self.labels, self.size_wh))
+                    + "); the file on disk is unchanged"
+                )
+            data = text.encode("utf-8")
+        atomic_write_text(self.path, data)
         self._disk = _signature(self.path)
-        self._digest = _digest(text.encode("utf-8"))
+        self._digest = _digest(data)
+        self._raw = data
+        self._written()
         self._on_disk = self.labels.state()
         assert self._fd is not None
         os.ftruncate(self._fd, 0)
         os.fsync(self._fd)
+
+    def _written(self) -> None:
+        """The labels as the file on disk holds them now (frame by frame, for splicing)."""
+        self._disk_frames = dict(self.labels.frames)
+        self._disk_decided = dict(self.labels.decided)
+        self._spans: FrameSpans | None = None
+
+    def _spliced(self) -> bytes | None:
+        """The new file as the old one with the changed frames' rows replaced (a big file
+        with a few frames changed), or None: write it whole."""
+        if self._raw is None or len(self._raw) < SPLICE_MIN_BYTES or self.set_aside_to:
+            return None
+        changed = changed_frames(self._disk_frames, self._disk_decided, self.labels)
+        if len(changed) > len(self.labels.frames) // 4:
+            return None
+        if self._spans is None:
+            self._spans = frame_spans(self._raw)
+        if self._spans is None:
+            return None
+        return splice(self._raw, self._spans, self.labels, changed, self.size_wh)
 
     def close(self) -> None:
         """Release the lock; an empty journal is removed first (while still locked)."""
