@@ -116,9 +116,11 @@ def timed(fn, repeat: int = 3) -> float:
     return statistics.median(out)
 
 
-def labeler_open_and_quit(video: Path, labels: Path, size=(160, 45)) -> tuple[float, float]:
+def labeler_open_and_quit(
+    video: Path, labels: Path, size=(160, 45), edit: bytes = b""
+) -> tuple[float, float]:
     """Seconds from starting the labeler to its first frame drawn, and from ``q`` to its
-    exit (saved), in a pseudo-terminal."""
+    exit (saved), in a pseudo-terminal; ``edit``: keys pressed before ``q``."""
     cmd = [sys.executable, "-m", "tuilabel", "label", str(video), "--labels", str(labels),
            "--annotator", "bench", "--render", "halfblock"]  # fmt: skip
     t0 = time.perf_counter()
@@ -130,6 +132,9 @@ def labeler_open_and_quit(video: Path, labels: Path, size=(160, 45)) -> tuple[fl
         got += data
         if SYNC_END in got and b"frame " in got:
             first = time.perf_counter() - t0
+    term.drain(quiet=0.5)
+    for k in edit:
+        term.key(bytes([k]))
     term.drain(quiet=0.5)
     t1 = time.perf_counter()
     os.write(term.fd, b"q")
@@ -198,6 +203,8 @@ def hour(args, tmp: Path, tuilabel: list[str]) -> None:
 
     first, quit_s = labeler_open_and_quit(long, a_path)
     print(f"labeler, every frame labeled: first frame {first:.2f} s [< 2], q {quit_s:.2f} s [< 1]")
+    first, quit_s = labeler_open_and_quit(long, a_path, edit=b"g54000\rx")
+    print(f"labeler, a point deleted at frame 54000: q {quit_s:.2f} s [< 1] (the file saved)")
     for start in (1000, frames // 2, frames - 40):
         s, rss, done = run(tuilabel + ["track", str(long), "--labels", str(a_path),
                                        "--from", str(start), "--frames", "30"])  # fmt: skip

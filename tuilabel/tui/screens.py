@@ -586,10 +586,12 @@ class LabelScreen(Screen):
 
     @work(thread=True, exclusive=True, group="prefetch")
     def prefetch(self) -> None:
-        """Decode the next frames ahead, so that stepping on is instant."""
+        """Decode the next frames ahead, so that stepping on is instant: from the frame shown
+        itself (it may not be read yet: decoding past it first would make the view's read of
+        it a seek back)."""
         s = self.session
         worker = get_current_worker()
-        for f in range(s.frame + 1, min(s.frame + 9, s.info.frame_count)):
+        for f in range(s.frame, min(s.frame + 9, s.info.frame_count)):
             if worker.is_cancelled or self.busy:
                 return
             try:
