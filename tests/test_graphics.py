@@ -583,8 +583,12 @@ def test_sixel_loupe_gets_the_finer_palette_when_still(tmp_path):
             r = app.screen.query_one(Loupe).region
             moving = [p for p in _pictures(sent()) if (p[0], p[1]) == (r.x, r.y)]
             assert moving and not any(off_grid(p[2]) for p in moving)
-            await pilot.pause(1.0)
-            still = [p for p in _pictures(sent()) if (p[0], p[1]) == (r.x, r.y)]
+            still = []
+            for _ in range(40):  # still for 0.5 s, then the frame's and the loupe's encodes
+                await pilot.pause(0.25)
+                still += [p for p in _pictures(sent()) if (p[0], p[1]) == (r.x, r.y)]
+                if still and off_grid(still[-1][2]):
+                    break
             assert still and off_grid(still[-1][2])
 
     asyncio.run(run())
