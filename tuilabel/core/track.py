@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, replace
+from functools import partial
 
 import numpy as np
 
@@ -29,7 +30,7 @@ from .geometry import (
 )
 from .ground import GroundState, ground_step
 from .labels import MAX_POINTS, FrameLabel, Labels, PathLabel, inside_frame
-from .lk import Patches, Pyramid, TrackConfig, lk_track_fb
+from .lk import LKResult, Patches, Pyramid, TrackConfig, lk_track_fb
 
 __all__ = ["TrackConfig", "TrackGeometry", "propagate", "backward_blend", "blend_tracks"]
 
@@ -313,6 +314,94 @@ def _anchor_geometry(geom: TrackGeometry, config: TrackConfig) -> TrackGeometry:
     return geom
 
 
+@dataclass
+class _Step:
+    """One tracker step's answer: the points at the frame reached (``skipped`` frames past
+    the one asked for, when a bad frame was jumped over), with each one's LK status and
+    forward-backward error, and what the next step carries over."""
+
+    xy: np.ndarray
+    ok: np.ndarray
+    fb: np.ndarray
+    pyramid: Pyramid  # the frame reached
+    skipped: int = 0
+    lk: LKResult | None = None  # the point tracker's step (its patches and prediction error)
+    ground: GroundState | None = None  # the ground tracker's features
+    lost: str | None = None  # the ground tracker lost the ground: why (nothing else is set)
+
+
+def _points_step(prev, nxt, xy, vel, reuse, config, pred_err) -> _Step:
+    """The point tracker: each point by its own LK window, checked forward-backward."""
+    fast = vel is not None and pred_err < config.fast_error
+    lk = lk_track_fb(prev, nxt, xy, config, vel, reuse, fast)
+    return _Step(lk.next_xy, lk.ok, lk.fb_error, nxt, lk=lk)
+
+
+def _ground_step(prev, nxt, xy, vel, ground, config, horizon, reacquire) -> _Step:
+    """The robust tracker: the points moved with the ground (:mod:`.ground`); where the
+    ground is lost at this frame (glare, blur), ``reacquire()`` tries the frames after it."""
+    gs = ground_step(prev, nxt, xy, vel, ground, config, horizon)
+    skipped = 0
+    if not gs.ok:
+        found = reacquire()
+        if found is None:
+            return _Step(xy, np.zeros(len(xy), bool), np.zeros(len(xy)), nxt, lost=gs.detail)
+        skipped, nxt, gs = found
+    n = len(xy)
+    return _Step(gs.next_xy, np.ones(n, bool), np.zeros(n), nxt, skipped, ground=gs.state)
+
+
+@dataclass
+class _Lines:
+    """The paths a run carries from frame to frame, and what each step hands the next."""
+
+    paths: list[tuple[np.ndarray, tuple[int, ...]]]
+    anchored: list[bool]  # the first point is held on the bottom row
+    distant: list[bool]  # starts above the bottom (a distant path), until it comes down
+    #: The last step's points (path, pid), their displacement (the next LK start) and
+    #: the patches cut around them in the last frame.
+    keys: tuple[tuple[int, int], ...] = ()
+    vel: np.ndarray | None = None
+    carried: Patches | None = None
+    pred_err: float = np.inf  # the worst prediction error of the last step
+    ground: GroundState | None = None  # the ground features (method "ground")
+
+    @classmethod
+    def of(cls, label: FrameLabel, geom: TrackGeometry, config: TrackConfig) -> _Lines:
+        paths = [(p.xy, p.ids) for p in label.paths]
+        low = geom.y_max - ANCHOR_TOLERANCE
+        return cls(
+            paths,
+            [config.anchor_bottom and len(xy) >= 2 and xy[0, 1] >= low for xy, _ in paths],
+            [len(xy) > 0 and xy[0, 1] < low for xy, _ in paths],
+        )
+
+    def points(self) -> tuple[np.ndarray, tuple[tuple[int, int], ...]]:
+        """Every path's points in one array, and their keys (path, pid)."""
+        paths = self.paths
+        xy = paths[0][0] if len(paths) == 1 else np.concatenate([xy for xy, _ in paths])
+        return xy, tuple((p, pid) for p, (_, ids) in enumerate(paths) for pid in ids)
+
+    def split(self, xy: np.ndarray) -> list[tuple[np.ndarray, tuple[int, ...]]]:
+        """``xy`` (every path's points, as :meth:`points` orders them) cut into paths."""
+        out, at = [], 0
+        for p, ids in self.paths:
+            out.append((xy[at : at + len(p)], ids))
+            at += len(p)
+        return out
+
+
+def _stop_before(f: int, source: FrameSource, stop_set: set[int], cancel) -> StopEvent | None:
+    """Why a run does not go on to frame ``f``, if it does not."""
+    if cancel is not None and cancel():
+        return StopEvent(f, CANCELLED)
+    if not 0 <= f < source.info.frame_count:
+        return StopEvent(f, END)
+    if f in stop_set:
+        return StopEvent(f, KEYFRAME)
+    return None
+
+
 def propagate(
     source: FrameSource,
     start: int,
@@ -335,7 +424,8 @@ def propagate(
     path reach the same height, before any frame in ``stop_at``, at the end of the video, or
     when ``cancel()`` turns true. With ``drop_lost`` (the backward pass) a lost point is
     dropped instead and the run goes on while any point is left. The frame where the run
-    stopped is not labeled; ``TrackRun.stop`` says why.
+    stopped is not labeled; ``TrackRun.stop`` says why. ``velocity`` (by (path, pid), as a
+    run leaves it in ``TrackRun.velocity``) predicts the first step.
     """
     config = config or TrackConfig()
     geom = geom or TrackGeometry.for_size(source.info.size_wh, config=config)
@@ -346,20 +436,7 @@ def propagate(
     geom = _anchor_geometry(geom, config)
     stop_set = set(stop_at)
     run = TrackRun(start=start, direction=direction)
-    paths = [(p.xy, p.ids) for p in label.paths]
-    anchored = [
-        config.anchor_bottom and len(xy) >= 2 and xy[0, 1] >= geom.y_max - ANCHOR_TOLERANCE
-        for xy, _ in paths
-    ]
-    # A path that does not start at the bottom is a distant one, until it comes down to it.
-    distant = [len(xy) > 0 and xy[0, 1] < geom.y_max - ANCHOR_TOLERANCE for xy, _ in paths]
-    # The last step's points (path, pid), their displacement (the predicted LK start) and
-    # the patches cut around them in the last frame; ``velocity`` seeds the first step.
-    last_keys: tuple[tuple[int, int], ...] = ()
-    last_vel: np.ndarray | None = None
-    carried: Patches | None = None
-    last_pred_err = np.inf  # the worst prediction error of the last step
-    ground: GroundState | None = None  # the ground features (method "ground")
+    lines = _Lines.of(label, geom, config)
     widths = [p.width for p in label.paths]
     total = max(0, int(n_frames))
     # Decodes frames f + 1 and f + 2 while frame f is tracked (none past the run's last).
@@ -376,14 +453,8 @@ def propagate(
             f = start + direction * step
             if progress is not None:
                 progress(step - 1, total)
-            if cancel is not None and cancel():
-                run.stop = StopEvent(f, CANCELLED)
-                break
-            if not 0 <= f < source.info.frame_count:
-                run.stop = StopEvent(f, END)
-                break
-            if f in stop_set:
-                run.stop = StopEvent(f, KEYFRAME)
+            if (stop := _stop_before(f, source, stop_set, cancel)) is not None:
+                run.stop = stop
                 break
             try:
                 then = f + direction if step < total else None
@@ -391,148 +462,134 @@ def propagate(
             except FrameDecodeError as e:
                 run.stop = StopEvent(f, DECODE, detail=str(e))
                 break
-            all_xy = paths[0][0] if len(paths) == 1 else np.concatenate([xy for xy, _ in paths])
-            keys = tuple((p_idx, pid) for p_idx, (_, ids) in enumerate(paths) for pid in ids)
-            if keys != last_keys:  # points were dropped (or this is the first step): realign
-                vel, reuse = _realign(keys, last_keys, last_vel, velocity, carried)
+            xy, keys = lines.points()
+            if keys != lines.keys:  # points were dropped (or this is the first step): realign
+                vel, reuse = _realign(keys, lines.keys, lines.vel, velocity, lines.carried)
             else:
-                vel, reuse = last_vel, carried
+                vel, reuse = lines.vel, lines.carried
             if config.method == "ground":
-                gs = ground_step(prev_pyr, next_pyr, all_xy, vel, ground, config, geom.horizon)
-                ground = gs.state
-                if not gs.ok:
-                    # A bad frame (glare, blur): re-acquire the ground a frame or two later and
-                    # label the frames skipped by interpolation.
-                    found = _reacquire(
-                        source,
-                        prev_pyr,
-                        all_xy,
-                        vel,
-                        config,
-                        geom,
-                        f,
-                        direction,
-                        min(MAX_SKIP, total - step),
-                        stop_set,
-                    )
-                    if found is None:  # the ground is lost: every path with it
-                        p0 = next(i for i, (xy_, _) in enumerate(paths) if len(xy_))
-                        run.stop = StopEvent(f, LOST, p0, 0, paths[p0][1][0], gs.detail)
-                        break
-                    skip, next_pyr, gs = found
-                    ground = gs.state
-                    for s_ in range(skip):
-                        t = (s_ + 1) / (skip + 1)
-                        mid_xy = all_xy + t * (gs.next_xy - all_xy)
-                        at_ = 0
-                        mids = []
-                        for xy_, ids_ in paths:
-                            mids.append((mid_xy[at_ : at_ + len(xy_)], ids_))
-                            at_ += len(xy_)
-                        run.frames[f + direction * s_] = _tracked_frame(mids, widths)
-                    step += skip
-                    f = start + direction * step
-                    if vel is not None:
-                        vel = (gs.next_xy - all_xy) / (skip + 1)
-                nxt, ok, fb = gs.next_xy, np.ones(len(all_xy), bool), np.zeros(len(all_xy))
-                lk = None
-            else:
-                fast = vel is not None and last_pred_err < config.fast_error
-                lk = lk_track_fb(prev_pyr, next_pyr, all_xy, config, vel, reuse, fast)
-                nxt, ok, fb = lk.next_xy, lk.ok, lk.fb_error
-            new_paths = []
-            at = 0
-            ended: list[StopEvent] = []  # paths that end at this frame
-            for p_idx, (xy, ids) in enumerate(paths):
-                sl = slice(at, at + len(xy))
-                at += len(xy)
-                if len(xy) == 0:  # ended earlier (or empty at the start): keeps its place
-                    new_paths.append((xy, ids))
-                    continue
-                end = None
-                res = apply_boundary_rules(
-                    nxt[sl], ids, ok[sl], geom, config, fb[sl], anchored[p_idx], distant[p_idx]
+                again = partial(
+                    _reacquire, source, prev_pyr, xy, vel, config, geom, f, direction,
+                    max_skip=min(MAX_SKIP, total - step), stop_set=stop_set,
+                )  # fmt: skip
+                res = _ground_step(
+                    prev_pyr, next_pyr, xy, vel, lines.ground, config, geom.horizon, again
                 )
-                r_xy, r_ids = res.points_xy, res.ids
-                for pid, what in res.changes:
-                    if what == HELD:
-                        run.held.append((f, p_idx, pid))
-                    else:
-                        run.dropped.append((f, p_idx, pid, what))
-                if res.failed:
-                    if drop_lost:
-                        lost_pos = {pos for pos, _, _ in res.failed}
-                        keep_mask = [ids.index(i) not in lost_pos for i in r_ids]
-                        for pos, reason, _ in res.failed:
-                            run.dropped.append((f, p_idx, ids[pos], reason))
-                        r_xy = r_xy[np.array(keep_mask, bool)] if len(r_xy) else r_xy
-                        r_ids = tuple(i for i, k in zip(r_ids, keep_mask, strict=True) if k)
-                    else:
-                        pos, reason, detail = res.failed[0]
-                        end = StopEvent(f, reason, p_idx, pos, ids[pos], detail)
-                if end is None and res.same_height and not drop_lost:
-                    end = StopEvent(f, SAME_HEIGHT, p_idx, 1, r_ids[1])
-                if end is None:
-                    if (
-                        drop_lost
-                        and anchored[p_idx]
-                        and len(r_xy) >= 2
-                        and r_xy[0, 1] - r_xy[1, 1] > ANCHOR_MAX_SPAN * geom.size_wh[1]
-                    ):
-                        # Tracked backwards, the ground near the bottom was behind the camera
-                        # at the keyframe: the anchor is only an extrapolation along an ever
-                        # longer first segment. Past this span it is dropped (a blend keeps
-                        # the forward track's).
-                        run.dropped.append((f, p_idx, r_ids[0], "anchor"))
-                        r_xy, r_ids = r_xy[1:], r_ids[1:]
-                        anchored[p_idx] = False
-                    inside = inside_frame(r_xy, geom.size_wh)
-                    if not inside.all():
-                        # Whatever the rules made of it, a point the reader would refuse is
-                        # not kept.
-                        run.dropped.extend(
-                            (f, p_idx, pid, OUTSIDE)
-                            for pid, k in zip(r_ids, inside, strict=True)
-                            if not k
-                        )
-                        r_xy, r_ids = (
-                            r_xy[inside],
-                            tuple(i for i, k in zip(r_ids, inside, strict=True) if k),
-                        )
-                    if len(r_xy) == 0:
-                        end = StopEvent(f, NO_POINTS, p_idx)
-                if end is not None:
-                    # This path ends here; the others go on (their frame is labeled).
-                    ended.append(end)
-                    new_paths.append((np.zeros((0, 2)), ()))
-                    continue
-                if distant[p_idx] and r_xy[0, 1] >= geom.y_max - ANCHOR_TOLERANCE:
-                    # Come down to the bottom: an ordinary path from here on.
-                    distant[p_idx] = False
-                    anchored[p_idx] = config.anchor_bottom and len(r_xy) >= 2
-                new_paths.append((r_xy, r_ids))
-            if not any(len(xy) for xy, _ in new_paths):
+                if res.lost is not None:  # the ground is lost: every path with it
+                    p0 = next(i for i, (p, _) in enumerate(lines.paths) if len(p))
+                    run.stop = StopEvent(f, LOST, p0, 0, lines.paths[p0][1][0], res.lost)
+                    break
+                lines.ground = res.ground
+                for s in range(res.skipped):  # the frames jumped over, interpolated
+                    mid = xy + (s + 1) / (res.skipped + 1) * (res.xy - xy)
+                    run.frames[f + direction * s] = _tracked_frame(lines.split(mid), widths)
+                step += res.skipped
+                f = start + direction * step
+            else:
+                res = _points_step(prev_pyr, next_pyr, xy, vel, reuse, config, lines.pred_err)
+            new_paths, ended = _apply_rules(lines, res, f, geom, config, drop_lost, run)
+            if not any(len(p) for p, _ in new_paths):
                 run.stop = ended[0]  # nothing left to track
                 run.path_stops.extend(ended[1:])
                 break
             run.path_stops.extend(ended)
-            paths = new_paths
-            last_keys, last_vel, velocity = keys, nxt - all_xy, None
-            carried = lk.next_patches if lk is not None else None
-            last_pred_err = (
-                float(lk.pred_error.max())
-                if lk is not None and lk.pred_error is not None
-                else np.inf
-            )
-            run.frames[f] = _tracked_frame(paths, widths)
-            prev_pyr = next_pyr
+            lines.paths, lines.keys, lines.vel, velocity = new_paths, keys, res.xy - xy, None
+            lk = res.lk
+            lines.carried = lk.next_patches if lk is not None else None
+            pred = lk.pred_error if lk is not None else None
+            lines.pred_err = float(pred.max()) if pred is not None else np.inf
+            run.frames[f] = _tracked_frame(lines.paths, widths)
+            prev_pyr = res.pyramid
     finally:
         frames.close()
     if progress is not None:
         progress(total if run.stop is None else len(run.frames), total)
-    if last_vel is not None:
-        run.velocity = dict(zip(last_keys, last_vel, strict=True))
+    if lines.vel is not None:
+        run.velocity = dict(zip(lines.keys, lines.vel, strict=True))
     return run
+
+
+def _apply_rules(
+    lines: _Lines,
+    res: _Step,
+    f: int,
+    geom: TrackGeometry,
+    config: TrackConfig,
+    drop_lost: bool,
+    run: TrackRun,
+) -> tuple[list[tuple[np.ndarray, tuple[int, ...]]], list[StopEvent]]:
+    """The boundary rules on each path's tracked points at frame ``f``: the paths as they
+    go on (an ended one empty, in its place) and the paths that end here. What the rules
+    held or dropped goes into ``run``; a path that came down to the bottom row becomes an
+    ordinary one in ``lines``."""
+    new_paths: list[tuple[np.ndarray, tuple[int, ...]]] = []
+    ended: list[StopEvent] = []
+    at = 0
+    for p_idx, (xy, ids) in enumerate(lines.paths):
+        sl = slice(at, at + len(xy))
+        at += len(xy)
+        if len(xy) == 0:  # ended earlier (or empty at the start): keeps its place
+            new_paths.append((xy, ids))
+            continue
+        end = None
+        res_p = apply_boundary_rules(
+            res.xy[sl], ids, res.ok[sl], geom, config, res.fb[sl],
+            lines.anchored[p_idx], lines.distant[p_idx],
+        )  # fmt: skip
+        r_xy, r_ids = res_p.points_xy, res_p.ids
+        for pid, what in res_p.changes:
+            if what == HELD:
+                run.held.append((f, p_idx, pid))
+            else:
+                run.dropped.append((f, p_idx, pid, what))
+        if res_p.failed:
+            if drop_lost:
+                lost_pos = {pos for pos, _, _ in res_p.failed}
+                keep_mask = [ids.index(i) not in lost_pos for i in r_ids]
+                for pos, reason, _ in res_p.failed:
+                    run.dropped.append((f, p_idx, ids[pos], reason))
+                r_xy = r_xy[np.array(keep_mask, bool)] if len(r_xy) else r_xy
+                r_ids = tuple(i for i, k in zip(r_ids, keep_mask, strict=True) if k)
+            else:
+                pos, reason, detail = res_p.failed[0]
+                end = StopEvent(f, reason, p_idx, pos, ids[pos], detail)
+        if end is None and res_p.same_height and not drop_lost:
+            end = StopEvent(f, SAME_HEIGHT, p_idx, 1, r_ids[1])
+        if end is None:
+            if (
+                drop_lost
+                and lines.anchored[p_idx]
+                and len(r_xy) >= 2
+                and r_xy[0, 1] - r_xy[1, 1] > ANCHOR_MAX_SPAN * geom.size_wh[1]
+            ):
+                # Tracked backwards, the ground near the bottom was behind the camera at
+                # the keyframe: the anchor is only an extrapolation along an ever longer
+                # first segment. Past this span it is dropped (a blend keeps the forward
+                # track's).
+                run.dropped.append((f, p_idx, r_ids[0], "anchor"))
+                r_xy, r_ids = r_xy[1:], r_ids[1:]
+                lines.anchored[p_idx] = False
+            inside = inside_frame(r_xy, geom.size_wh)
+            if not inside.all():
+                # Whatever the rules made of it, a point the reader would refuse is not kept.
+                run.dropped.extend(
+                    (f, p_idx, pid, OUTSIDE) for pid, k in zip(r_ids, inside, strict=True) if not k
+                )
+                r_xy = r_xy[inside]
+                r_ids = tuple(i for i, k in zip(r_ids, inside, strict=True) if k)
+            if len(r_xy) == 0:
+                end = StopEvent(f, NO_POINTS, p_idx)
+        if end is not None:
+            # This path ends here; the others go on (their frame is labeled).
+            ended.append(end)
+            new_paths.append((np.zeros((0, 2)), ()))
+            continue
+        if lines.distant[p_idx] and r_xy[0, 1] >= geom.y_max - ANCHOR_TOLERANCE:
+            # Come down to the bottom: an ordinary path from here on.
+            lines.distant[p_idx] = False
+            lines.anchored[p_idx] = config.anchor_bottom and len(r_xy) >= 2
+        new_paths.append((r_xy, r_ids))
+    return new_paths, ended
 
 
 def _tracked_frame(paths, widths) -> FrameLabel:
