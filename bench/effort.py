@@ -110,10 +110,13 @@ def run(
     lay: int = 0,
     configs: dict[str, TrackConfig] | None = None,
     troubles: list[str] | None = None,
+    habits: dict | None = None,
 ) -> list[dict]:
     rows = []
     for trouble, seed, src, truth, dense in rendered_walks(seconds, seeds, size, troubles):
-        rows += label_with_each_tracker(src, truth, dense, trouble, seed, lay=lay, configs=configs)
+        rows += label_with_each_tracker(
+            src, truth, dense, trouble, seed, lay=lay, configs=configs, habits=habits
+        )
     return rows
 
 
@@ -126,14 +129,15 @@ def label_with_each_tracker(
     tolerance: float = Habits.tolerance_px,
     lay: int = 0,
     configs: dict[str, TrackConfig] | None = None,
+    habits: dict | None = None,
 ) -> list[dict]:
     """The simulated annotator labels ``src`` once per tracker configuration (default: all
-    of :data:`CONFIGS`)."""
+    of :data:`CONFIGS`); ``habits``: other :class:`Habits` fields than the defaults."""
     rows = []
     for name, cfg in (CONFIGS if configs is None else configs).items():
         t = time.perf_counter()
-        habits = Habits(seed=seed, tolerance_px=tolerance, lay_points=lay)
-        ann = SimulatedAnnotator(habits, cfg, dense)
+        person = Habits(seed=seed, tolerance_px=tolerance, lay_points=lay, **(habits or {}))
+        ann = SimulatedAnnotator(person, cfg, dense)
         labels, eff = ann.label(src, truth)
         q = compare_with_truth(labels, truth, src.info.size_wh, dense)
         rows.append(
@@ -197,11 +201,14 @@ def run_real(
     tolerance: float = Habits.tolerance_px,
     lay: int = 0,
     configs: dict[str, TrackConfig] | None = None,
+    habits: dict | None = None,
 ) -> list[dict]:
     rows = []
     for name, src, truth, dense in real_walks(walks):
         for seed in seeds:
-            rows += label_with_each_tracker(src, truth, dense, name, seed, tolerance, lay, configs)
+            rows += label_with_each_tracker(
+                src, truth, dense, name, seed, tolerance, lay, configs, habits
+            )
     return rows
 
 
@@ -389,6 +396,27 @@ def write_rows(path: Path, rows: list[dict]) -> None:
     os.replace(tmp, path)
 
 
+def _habit(text: str) -> tuple[str, object]:
+    """``NAME=VALUE`` of a :class:`Habits` field, the value converted to the field's type."""
+    import dataclasses
+
+    name, eq, value = text.partition("=")
+    kinds = {f.name: f.type for f in dataclasses.fields(Habits)}
+    if not eq or name not in kinds or name == "seed":
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected NAME=VALUE, NAME one of {', '.join(sorted(set(kinds) - {'seed'}))}"
+        )
+    kind = kinds[name]
+    try:
+        if kind in ("bool", bool):
+            if value.lower() not in ("0", "1", "true", "false"):
+                raise ValueError(value)
+            return name, value.lower() in ("1", "true")
+        return name, (int if kind in ("int", int) else float)(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: {value!r} is not a {kind}") from None
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=float, default=10.0)
@@ -413,6 +441,15 @@ def main() -> None:
         "mends only what drifted)",
     )
     ap.add_argument(
+        "--habit",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        type=_habit,
+        help="another habit of the annotator than the default (a field of "
+        "tuilabel.synth.annotator.Habits, e.g. fine_px=0 or review_speed=1); repeatable",
+    )
+    ap.add_argument(
         "--walks", type=Path, default=Path(__file__).resolve().parents[2] / "shared/data/walks"
     )
     for option, names, what in (
@@ -431,12 +468,13 @@ def main() -> None:
     )
     args = ap.parse_args()
     configs = {name: cfg for name, cfg in CONFIGS.items() if name in args.trackers}
+    habits = dict(args.habit)
     if args.real:
         by_tolerance = {}
         for tol in args.tolerance:
             if len(args.tolerance) > 1:
                 print(f"\nannotator's tolerance {tol:g} px")
-            by_tolerance[tol] = run_real(args.walks, args.seeds, tol, args.lay, configs)
+            by_tolerance[tol] = run_real(args.walks, args.seeds, tol, args.lay, configs, habits)
             summarise(by_tolerance[tol], target=5.0)  # issue 9: >= 5x fewer than the thesis
             time_table(by_tolerance[tol])
         if len(by_tolerance) > 1:
@@ -446,7 +484,7 @@ def main() -> None:
         size = tuple(int(v) for v in args.size.split("x"))
         if args.tiny:
             args.seconds, args.seeds, size = 1.0, [0], (320, 180)
-        rows = run(args.seconds, args.seeds, size, args.lay, configs, args.troubles)
+        rows = run(args.seconds, args.seeds, size, args.lay, configs, args.troubles, habits)
         summarise(rows)
         time_table(rows)
     if args.rows is not None:

@@ -11,9 +11,12 @@ cuts a bend (``m``), extends the line to the trail's end (``e``), and the backwa
 
 It counts what a person would have had to do: keyframes, points moved, and every key under
 the default keymap, cursor steps one by one (ctrl+arrows five cells, arrows one cell, shift
-one pixel), tab presses to reach a point included. The keys of each keyframe are logged
-(``SimulatedAnnotator.edits``), and a test replays them in a labeling session to the same
-points, so the figures are keys a person could press.
+one pixel, the last only where a cell step would leave the point more than
+``Habits.fine_px`` from the aim), tab presses to reach a point included. (Its plans, which
+way to move a point and whether to shift a line, weigh moves to the pixel: planned with
+``fine_px`` too, the real walks took 0.24 more keyframes per 100 frames [+0.05, +0.45].)
+The keys of each keyframe are logged (``SimulatedAnnotator.edits``), and a test replays
+them in a labeling session to the same points, so the figures are keys a person could press.
 """
 
 from __future__ import annotations
@@ -80,6 +83,15 @@ class Habits:
     #: Press enter to release the grabbed point before 't' (the labeler releases it anyway
     #: when it moves to another frame).
     release_before_track: bool = False
+    #: How far (source px, per axis) the nearest whole-cell stop of the cursor may be from
+    #: where they aim for them to put the point there rather than take the one-pixel steps
+    #: (shift+arrows) the rest of the way. A cell is 10 px at 1280 wide (7 at 848): a point
+    #: where a cell step lands is within half a cell of the aim. 0: every point to the pixel
+    #: aimed at, placement noise and all (the annotator before: on the real walks, 19 of its
+    #: 30 arrow keys per 100 frames were shift+arrows). At 3 px: 0.033 s a frame less on the
+    #: real walks [-0.051, -0.014] at the same IoU (+0.003 [-0.000, +0.007]), paired over
+    #: 24 runs; on the rendered walks keyframes and IoU within their seed-to-seed spread.
+    fine_px: float = 3.0
 
 
 @dataclass
@@ -184,9 +196,18 @@ def _axis_plan(
     return best if best is not None else (0, 0, target)
 
 
-def _cursor_keys(dx: float, dy: float, cell: int) -> int:
-    """Keystrokes to move the cursor by (dx, dy) source px under the default keymap."""
-    return sum(abs(k) for k in (*_axis_plan(dx, cell), *_axis_plan(dy, cell)))
+def _by_cells(d: float, cell: int, fine_px: float) -> float:
+    """The move of ``d`` px a person makes along one axis: to the nearest whole-cell stop
+    where that is within ``fine_px`` of it, else all of it."""
+    stop = round(d / cell) * cell
+    return stop if abs(d - stop) <= fine_px else d
+
+
+def _cursor_keys(dx: float, dy: float, cell: int, fine_px: float = 0.0) -> int:
+    """Keystrokes to move the cursor by (dx, dy) source px under the default keymap (see
+    :func:`_by_cells` for ``fine_px``)."""
+    moves = (_by_cells(d, cell, fine_px) for d in (dx, dy))
+    return sum(abs(k) for d in moves for k in _axis_plan(d, cell))
 
 
 #: The keys of each axis step, by (axis, sign): jump, cell, pixel.
@@ -378,7 +399,7 @@ class SimulatedAnnotator:
         effort.keyframes += 1
         effort.decisions += 1
         effort.keyframe_frames.append(f)
-        keys = _Keys(self.cursor, effort, size)
+        keys = _Keys(self.cursor, effort, size, self.habits.fine_px)
         start_cursor = keys.cursor.copy()
         before = previous.drawn if previous is not None else {}
         if before and copied:
@@ -572,11 +593,12 @@ class SimulatedAnnotator:
 class _Keys:
     """The labeler's cursor and grab state, counting (and logging) every key pressed."""
 
-    def __init__(self, cursor: np.ndarray, effort: Effort, size_wh) -> None:
+    def __init__(self, cursor: np.ndarray, effort: Effort, size_wh, fine_px: float = 0.0) -> None:
         self.cursor = np.array(cursor, float)
         self.effort = effort
         self.size_wh = size_wh
         self.cell = cell_px(size_wh)
+        self.fine_px = fine_px
         self.grabbed: int | None = None
         self.log: list[str] = []
 
@@ -587,10 +609,14 @@ class _Keys:
         self.log += [key] * n
 
     def move(self, dest: np.ndarray) -> np.ndarray:
-        """Arrows (jump, cell, pixel) from the cursor to ``dest`` (to the nearest pixel);
-        a grabbed point follows. Returns where the cursor landed."""
+        """Arrows (jump, cell, pixel) from the cursor to ``dest`` (to the nearest pixel,
+        or to the nearest whole-cell stop where that is within ``fine_px``); a grabbed point
+        follows. Returns where the cursor landed."""
         for axis in (0, 1):
             d = dest[axis] - self.cursor[axis]
+            by_cells = _by_cells(d, self.cell, self.fine_px)
+            if 0 <= self.cursor[axis] + by_cells <= self.size_wh[axis] - 1:
+                d = by_cells
             plan = _axis_plan(d, self.cell, self.cursor[axis], self.size_wh[axis])
             steps = (JUMP_CELLS * self.cell, self.cell, 1)
             for count, key_of, step in zip(plan, range(3), steps, strict=True):
