@@ -16,7 +16,8 @@ Prints (issue 26's targets in brackets): reading and writing the million rows [<
 < 1 s]; the labeler on the hour, every frame labeled, to its first frame and to its exit
 after ``q``, in a pseudo-terminal [< 2 s, < 1 s]; ``tuilabel track --frames 30`` near the
 start, the middle and the end [< 3 s]; ``tuilabel agree`` of the two files [< 10 s]; and at
-4K: OpenCV's decode rate, a seek, and the labeler's forward and backward steps. The peak
+4K: OpenCV's decode rate, a seek, the robust tracker's cost per frame against 1280x720 on
+the same walk [<= 2x], and the labeler's forward and backward steps. The peak
 memory (RSS) of every command is printed with it [< 2 GB]. Times are wall-clock on a shared
 machine: read the figures as a range, and run it twice.
 """
@@ -41,6 +42,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from render import SYNC_END, Pty  # noqa: E402
 
+from tuilabel.core.frames import FrameSource, VideoInfo  # noqa: E402
 from tuilabel.core.labels import FrameLabel, Labels, PathLabel, read_labels, write_labels  # noqa: E402
 
 WALK = ROOT.parent / "shared" / "data" / "walks" / "path-walk-a.mp4"
@@ -305,6 +307,7 @@ def four_k(args, tmp: Path) -> None:
     seek = time.perf_counter() - t0
     cap.release()
     print(f"4K HEVC: decode {fps:.1f} frames/s, seek to frame 140 {seek:.2f} s")
+    tracking_4k(args.walk, k4, tmp)
     fwd, back = steps_4k(k4)
     print(f"4K in the labeler (160x45, half blocks): forward step {fwd:.0f} ms [< 100], "
               f"step back {back:.0f} ms [< 60] (300 frames each way)")  # fmt: skip
@@ -324,6 +327,94 @@ def four_k(args, tmp: Path) -> None:
             clip = transcode(args.walk, tmp / f"seek-{codec}-{gop}.mp4", size, codec, gop)
             seeks(clip, f"{name}, GOP {gop or 'default'}")
             clip.unlink()
+
+
+class _Grays(FrameSource):
+    """Gray frames held in memory (a decoder's work done beforehand)."""
+
+    def __init__(self, grays: list[np.ndarray], fps: float) -> None:
+        super().__init__(cache_bytes=0)
+        h, w = grays[0].shape
+        self.path, self._grays = Path("<memory>"), grays
+        self.info = VideoInfo(len(grays), fps, (w, h))
+
+    def _decode(self, idx: int) -> np.ndarray:
+        return self._grays[idx]
+
+
+def tracking_4k(walk: Path, k4: Path, tmp: Path, rounds: int = 3, frames: int = 125) -> None:
+    """The robust tracker's cost per frame at 4K and at 1280x720 on the same walk, from
+    the walk's truth lines (bench/truth, scaled) every 30 frames, 30 frames a run as ``t``
+    does, in the same run, taking turns: on frames decoded beforehand (the tracker's own
+    cost), then as ``tuilabel track`` reads them (the decoder on its own thread). And how far
+    each size's tracked lines lie from the truth, in the walk's own pixels."""
+    import dataclasses
+
+    from effort import real_truth
+
+    from tuilabel.core.frames import open_frames
+    from tuilabel.core.geometry import project_to_polyline
+    from tuilabel.core.lk import TrackConfig
+    from tuilabel.core.track import propagate
+
+    hd = transcode(walk, tmp / "walk720.mp4", "1280:720", "libx264", 30)
+    truth, dense = real_truth(walk.stem)
+    cfg = TrackConfig.robust()
+    sizes = {"720p": hd, "4K": k4}
+    memory: dict[str, tuple[FrameSource, int]] = {}
+    for name, video in sizes.items():
+        with open_frames(video, cache_bytes=0, gray_only=True) as src:
+            n = min(src.info.frame_count, frames)  # 4K gray: 8.3 MB a frame
+            grays = [src.gray(i).copy() for i in range(n)]
+            memory[name] = (_Grays(grays, src.info.fps), src.info.size_wh[0])
+    starts = [k for k in range(min(truth.frames), n - 31, 30) if k in truth.frames]
+
+    def one(source, scale: float, ks: list[int], config) -> tuple[float, list[float]]:
+        spent, tracked, errors = 0.0, 0, []
+        for k in ks:
+            p = truth[k].paths[0]
+            line = FrameLabel((PathLabel(tuple(map(tuple, p.xy * scale)), p.ids, "manual"),))
+            t0 = time.perf_counter()
+            run = propagate(source, k, line, 30, config)
+            spent += time.perf_counter() - t0
+            tracked += max(1, len(run.frames))
+            for g, lab in run.frames.items():
+                if g in dense and len(lab.paths[0]):
+                    errors.append(
+                        project_to_polyline(lab.paths[0].xy / scale, dense[g]).distance.mean()
+                    )
+        return spent / tracked, errors
+
+    full = dataclasses.replace(cfg, work_size=0)
+    per: dict[str, list[float]] = {}
+    errs: dict[str, list[float]] = {}
+    for _ in range(rounds):
+        for name, (source, w) in memory.items():
+            ms, e = one(source, w / 848, starts, cfg)
+            per.setdefault(name, []).append(ms)
+            errs[name] = e
+            if name == "4K":
+                ms, e = one(source, w / 848, starts, full)
+                per.setdefault("4K full", []).append(ms)
+                errs["4K full"] = e
+        for name, video in sizes.items():
+            with open_frames(video, gray_only=True) as src:
+                ms, _ = one(src, memory[name][1] / 848, starts, cfg)
+            per.setdefault(f"{name} decoding", []).append(ms)
+    med = {k: statistics.median(v) * 1000 for k, v in per.items()}
+    level = cfg.work_level((3840, 2160))
+    print(
+        f"tracking (robust, {rounds} rounds taking turns, median): frames in memory 720p "
+        f"{med['720p']:.2f} ms/frame, 4K {med['4K']:.2f} ms/frame (on level {level}, "
+        f"960x540) = {med['4K'] / med['720p']:.2f}x [<= 2x]; 4K at full resolution "
+        f"{med['4K full']:.2f} ms/frame = {med['4K full'] / med['720p']:.2f}x; decoding "
+        f"as they go: 720p {med['720p decoding']:.1f}, 4K {med['4K decoding']:.1f} ms/frame"
+    )
+    far = ", ".join(
+        f"{k} {np.mean(v):.2f} (p95 {np.percentile(v, 95):.2f})" for k, v in errs.items()
+    )
+    print(f"  mean distance of the tracked points from the truth (walk px, 848 wide): {far}")
+    hd.unlink()
 
 
 def deepest_frame(video: Path) -> int:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -13,6 +14,7 @@ from conftest import known_motion_frames, known_positions, noise_frames, shared,
 import tuilabel.core.track as track_mod
 from tuilabel.core.errors import FrameDecodeError, TrackingError
 from tuilabel.core.frames import ArrayFrames, open_frames
+from tuilabel.core.geometry import project_to_polyline
 from tuilabel.core.labels import (
     FrameLabel,
     Labels,
@@ -997,3 +999,61 @@ def test_a_label_file_keeps_path_numbers_where_a_frame_lacks_path_0(tmp_path):
     assert lab[3].paths[1].points == ((100.0, 230.0), (110.0, 150.0))
     write_labels(tmp_path / "again.csv", lab)
     assert (tmp_path / "again.csv").read_text() == text
+
+
+# --------------------------------------------------------------------------- big frames
+
+
+@pytest.mark.parametrize(
+    "size_wh, level",
+    [((848, 480), 0), ((1280, 720), 0), ((1920, 1080), 1), ((2560, 1440), 1),
+     ((2704, 1520), 1), ((3840, 2160), 2), ((2160, 3840), 2), ((7680, 4320), 3)],
+)  # fmt: skip
+def test_a_big_frame_is_tracked_on_the_pyramid_level_nearest_the_work_size(size_wh, level):
+    """The level whose longer side is nearest 1280 px in ratio (a phone's portrait 4K as
+    its landscape); the rules' margins keep the window inside the frame on that level."""
+    assert CFG.work_level(size_wh) == level
+    assert TrackConfig(work_size=0).work_level(size_wh) == 0
+    g = TrackGeometry.for_size(size_wh)
+    assert g.bottom_margin >= CFG.win_size / 2 * 2**level
+    assert g.side_margin >= CFG.win_size / 2 * 2**level
+    with pytest.raises(ValueError, match="work_size"):
+        TrackConfig(work_size=10)
+
+
+@pytest.fixture(scope="module")
+def sample_grays():
+    """The bundled clip's first 40 frames, gray (1280x720), and its truth."""
+    root = Path(__file__).resolve().parents[1] / "sample_data"
+    with open_frames(root / "trail.mp4") as src:
+        grays = [src.gray(i).copy() for i in range(40)]
+    return grays, read_labels(root / "trail.truth.csv")
+
+
+@pytest.mark.parametrize("name", ["points", "robust"])
+def test_a_frame_tracked_on_a_coarser_level_moves_as_the_reduced_video(sample_grays, name):
+    """A 1280x720 clip tracked on its half-resolution level (work size 640) is the clip
+    reduced by cv2.pyrDown tracked at full resolution, its points twice as far out: with
+    the point tracker to the bit where both go on, with the robust one within a pixel of
+    the reduced clip (its rules count a few pixels in source pixels: the bottom row, the
+    anchor's tolerance). Both stay on the truth (labels in source pixels)."""
+    grays, truth = sample_grays
+    base = TrackConfig.named(name)
+    cfg = replace(base, work_size=640)
+    big = ArrayFrames(grays)
+    small = ArrayFrames([cv2.pyrDown(g) for g in grays])
+    line = truth[0].paths[0]
+    half = FrameLabel((PathLabel(tuple(map(tuple, line.xy / 2)), line.ids, "manual"),))
+    a = propagate(big, 0, truth[0], 39, cfg)
+    b = propagate(small, 0, half, 39, cfg)
+    same = [f for f in sorted(set(a.frames) & set(b.frames))
+            if a.frames[f].paths[0].ids == b.frames[f].paths[0].ids]  # fmt: skip
+    assert len(same) >= (5 if name == "points" else 35)
+    diff = max(float(np.abs(a.frames[f].paths[0].xy / 2 - b.frames[f].paths[0].xy).max())
+               for f in same)  # fmt: skip
+    assert diff < (1e-4 if name == "points" else 1.0), diff
+    full = propagate(big, 0, truth[0], 39, replace(base, work_size=0))
+    for run in (a, full):
+        off = [project_to_polyline(run.frames[f].paths[0].xy, truth[f].paths[0].xy).distance.mean()
+               for f in run.frames]  # fmt: skip
+        assert np.mean(off) < 6.0, np.mean(off)

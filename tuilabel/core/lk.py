@@ -16,6 +16,7 @@ Two further savings, both exact fallbacks to the plain algorithm when they do no
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -53,6 +54,21 @@ class TrackConfig:
     #: through its first two points every frame (forwards and backwards alike): that point
     #: is the line's end at the image edge, not a spot on the ground.
     anchor_bottom: bool = False
+    #: The longer side (px) of the image the trackers work on. A frame twice as big or more
+    #: is tracked on the level of its pyramid nearest this size (3840x2160 on 960x540,
+    #: 1920x1080 on 960x540, 2560x1440 on 1280x720), so that the windows, the ground
+    #: features and the thresholds in pixels keep the scale of the scene they were set at
+    #: (on 848x480 and 1280x720 walks), and a 4K frame costs little more than a 720p one;
+    #: labels stay in source pixels. 0: always full resolution.
+    work_size: int = 1280
+
+    def work_level(self, size_wh: tuple[int, int]) -> int:
+        """The pyramid level a ``size_wh`` frame is tracked on (see ``work_size``): the one
+        whose longer side is nearest ``work_size`` in ratio, 0 for anything smaller."""
+        if self.work_size == 0:
+            return 0
+        ratio = max(size_wh) / self.work_size
+        return max(0, round(math.log2(ratio))) if ratio > 0 else 0
 
     @classmethod
     def thesis(cls) -> TrackConfig:
@@ -81,6 +97,8 @@ class TrackConfig:
             )
         if self.method not in ("points", "ground"):
             raise ValueError(f"method must be 'points' or 'ground', got {self.method!r}")
+        if self.work_size != 0 and not 32 <= self.work_size <= 100_000:
+            raise ValueError(f"work_size must be 0 or 32..100000 px, got {self.work_size}")
         if self.bottom_rule not in ("stop", "drop"):
             raise ValueError(f"bottom_rule must be 'stop' or 'drop', got {self.bottom_rule!r}")
 
@@ -93,7 +111,11 @@ class Pyramid:
     full-resolution patches around the points.
     """
 
-    def __init__(self, gray: np.ndarray, max_level: int) -> None:
+    def __init__(self, gray: np.ndarray, max_level: int, skip: int = 0) -> None:
+        """``skip``: start at that level of ``gray``'s own pyramid (each made by
+        ``cv2.pyrDown``, as the levels above it), coordinates divided by ``2**skip``."""
+        for _ in range(skip):
+            gray = cv2.pyrDown(gray)
         self._levels = [np.ascontiguousarray(gray)]
         h, w = gray.shape[:2]
         n = 0

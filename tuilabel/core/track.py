@@ -77,9 +77,11 @@ class TrackGeometry:
         horizon: float | None = None,
         config: TrackConfig | None = None,
     ) -> TrackGeometry:
-        """Thesis values scaled to ``size_wh``; margins keep the LK window inside the frame."""
+        """Thesis values scaled to ``size_wh``; margins keep the LK window inside the frame
+        (on the pyramid level the frame is tracked on, see ``TrackConfig.work_size``)."""
         w, h = size_wh
-        half_win = (config or TrackConfig()).win_size / 2.0
+        config = config or TrackConfig()
+        half_win = config.win_size / 2.0 * 2 ** config.work_level((int(w), int(h)))
         if horizon is None:
             horizon = REF_HORIZON * h / REF_SIZE_WH[1]
         bottom = max(half_win, (half_win + 1) * h / REF_SIZE_WH[1])
@@ -437,6 +439,9 @@ def propagate(
     stop_set = set(stop_at)
     run = TrackRun(start=start, direction=direction)
     lines = _Lines.of(label, geom, config)
+    # A big frame is tracked on a coarser level of its pyramid (points there / scale).
+    level = config.work_level(source.info.size_wh)
+    scale, horizon = 2.0**level, geom.horizon / 2.0**level
     widths = [p.width for p in label.paths]
     total = max(0, int(n_frames))
     # Decodes frames f + 1 and f + 2 while frame f is tracked (none past the run's last).
@@ -444,7 +449,7 @@ def propagate(
     try:
         try:
             then = start + direction if total else None
-            prev_pyr = Pyramid(frames.gray(start, then), config.max_level)
+            prev_pyr = Pyramid(frames.gray(start, then), config.max_level, level)
         except FrameDecodeError as e:
             raise TrackingError(f"cannot track from frame {start}: {e}") from None
         step = 0
@@ -458,7 +463,7 @@ def propagate(
                 break
             try:
                 then = f + direction if step < total else None
-                next_pyr = Pyramid(frames.gray(f, then), config.max_level)
+                next_pyr = Pyramid(frames.gray(f, then), config.max_level, level)
             except FrameDecodeError as e:
                 run.stop = StopEvent(f, DECODE, detail=str(e))
                 break
@@ -467,26 +472,31 @@ def propagate(
                 vel, reuse = _realign(keys, lines.keys, lines.vel, velocity, lines.carried)
             else:
                 vel, reuse = lines.vel, lines.carried
+            wxy, wvel = (
+                (xy, vel) if level == 0 else (xy / scale, None if vel is None else vel / scale)
+            )
             if config.method == "ground":
                 again = partial(
-                    _reacquire, source, prev_pyr, xy, vel, config, geom, f, direction,
-                    max_skip=min(MAX_SKIP, total - step), stop_set=stop_set,
+                    _reacquire, source, prev_pyr, wxy, wvel, config, horizon, level, f,
+                    direction, max_skip=min(MAX_SKIP, total - step), stop_set=stop_set,
                 )  # fmt: skip
                 res = _ground_step(
-                    prev_pyr, next_pyr, xy, vel, lines.ground, config, geom.horizon, again
+                    prev_pyr, next_pyr, wxy, wvel, lines.ground, config, horizon, again
                 )
                 if res.lost is not None:  # the ground is lost: every path with it
                     p0 = next(i for i, (p, _) in enumerate(lines.paths) if len(p))
                     run.stop = StopEvent(f, LOST, p0, 0, lines.paths[p0][1][0], res.lost)
                     break
                 lines.ground = res.ground
+                res.xy = res.xy * scale if level else res.xy
                 for s in range(res.skipped):  # the frames jumped over, interpolated
                     mid = xy + (s + 1) / (res.skipped + 1) * (res.xy - xy)
                     run.frames[f + direction * s] = _tracked_frame(lines.split(mid), widths)
                 step += res.skipped
                 f = start + direction * step
             else:
-                res = _points_step(prev_pyr, next_pyr, xy, vel, reuse, config, lines.pred_err)
+                res = _points_step(prev_pyr, next_pyr, wxy, wvel, reuse, config, lines.pred_err)
+                res.xy = res.xy * scale if level else res.xy
             new_paths, ended = _apply_rules(lines, res, f, geom, config, drop_lost, run)
             if not any(len(p) for p, _ in new_paths):
                 run.stop = ended[0]  # nothing left to track
@@ -609,9 +619,12 @@ ANCHOR_MAX_SPAN = 0.3  # of the height: a backward pass drops an anchor extrapol
 MAX_SKIP = 3  # frames the robust tracker may jump over to re-acquire the ground
 
 
-def _reacquire(source, prev_pyr, all_xy, vel, config, geom, f, direction, max_skip, stop_set):
+def _reacquire(
+    source, prev_pyr, all_xy, vel, config, horizon, level, f, direction, max_skip, stop_set
+):
     """Try the ground motion from the last good frame straight to 1..max_skip frames past
-    ``f``; returns (frames skipped, that frame's pyramid, the step) or None."""
+    ``f`` (points, velocities and horizon on pyramid ``level``); returns (frames skipped,
+    that frame's pyramid, the step) or None."""
     for skip in range(1, max_skip + 1):
         g = f + direction * skip
         if not 0 <= g < source.info.frame_count or any(
@@ -619,11 +632,11 @@ def _reacquire(source, prev_pyr, all_xy, vel, config, geom, f, direction, max_sk
         ):
             return None
         try:
-            pyr = Pyramid(source.gray(g), config.max_level)
+            pyr = Pyramid(source.gray(g), config.max_level, level)
         except FrameDecodeError:
             continue
         v = None if vel is None else vel * (skip + 1)
-        gs = ground_step(prev_pyr, pyr, all_xy, v, None, config, geom.horizon)
+        gs = ground_step(prev_pyr, pyr, all_xy, v, None, config, horizon)
         if gs.ok:
             return skip, pyr, gs
     return None
