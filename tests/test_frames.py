@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import cv2
 import numpy as np
 import pytest
@@ -9,7 +11,15 @@ from conftest import noise_frames, shared, write_video
 
 import tuilabel.core.frames as frames_mod
 from tuilabel.core.errors import FrameDecodeError, FrameSourceError
-from tuilabel.core.frames import ArrayFrames, FrameCache, ReadAhead, VideoFrames, open_frames
+from tuilabel.core.frames import (
+    ArrayFrames,
+    FrameCache,
+    FrameSource,
+    ReadAhead,
+    VideoFrames,
+    VideoInfo,
+    open_frames,
+)
 
 
 def test_video_info(noise_video):
@@ -423,3 +433,44 @@ def test_gray_only_decodes_the_real_walks_as_bgr():
     assert frames_mod.luma_range(path, src.info) == "full"
     assert src.luma_range is None
     assert np.array_equal(src.gray(100), VideoFrames(path).gray(100))
+
+
+class _CountingGray(FrameSource):
+    """Gray frames that count their decodes, with the default caches."""
+
+    def __init__(self, frames) -> None:
+        super().__init__()
+        self._frames, self.decodes = frames, []
+        h, w = frames[0].shape
+        self.path = Path("<counting>")
+        self.info = VideoInfo(len(frames), 30.0, (w, h))
+
+    def _decode(self, idx):
+        self.decodes.append(idx)
+        return self._frames[idx]
+
+
+def test_frames_reduced_for_the_tracker_keep_their_own_byte_budget():
+    """A tracker on a big video asks for frames reduced to its working level: each is
+    cv2.pyrDown applied that many times to the gray frame, kept in a cache of its own within
+    its byte budget, so that going over the frames again (a backward blend) decodes none."""
+    rng = np.random.default_rng(0)
+    src = _CountingGray([rng.integers(0, 256, (720, 1280), np.uint8) for _ in range(10)])
+    assert src.reduced.max_bytes == frames_mod.REDUCED_CACHE_BYTES
+    src.cache = FrameCache(0)  # no decoded frames kept: every miss decodes
+    src.reduced = FrameCache(4 * 640 * 360, spares=0)  # four 640x360 frames
+    for i in range(10):
+        got = src.gray_reduced(i, 1)
+        np.testing.assert_array_equal(got, cv2.pyrDown(src._frames[i]))
+        assert src.reduced.nbytes <= src.reduced.max_bytes
+    assert len(src.reduced) == 4 and all(i in src.reduced for i in range(6, 10))
+    src.decodes.clear()
+    for i in range(9, 5, -1):  # back over the last four: no decode
+        src.gray_reduced(i, 1)
+    assert src.decodes == []
+    twice = src.gray_reduced(9, 2)  # another level: reduced again, the old ones dropped
+    np.testing.assert_array_equal(twice, cv2.pyrDown(cv2.pyrDown(src._frames[9])))
+    assert src.decodes == [9] and len(src.reduced) == 1
+    assert src.gray_reduced(3, 0) is src._frames[3]  # level 0 is the gray frame itself
+    with ReadAhead(src, level=1) as ahead:  # the tracker's read-ahead reads them reduced
+        assert ahead.gray(4, 5).shape == (360, 640)

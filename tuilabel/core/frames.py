@@ -31,6 +31,9 @@ IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
 
 #: Default cache bound: 512 MiB holds ~190 decoded 1280x720 frames; fits any laptop.
 DEFAULT_CACHE_BYTES = 512 * 1024 * 1024
+#: The cache of frames reduced for a tracker (:meth:`FrameSource.gray_reduced`): 160 MiB,
+#: 300 frames of 960x540, where a 4K or 1080p frame is tracked.
+REDUCED_CACHE_BYTES = 160 * 1024 * 1024
 
 #: A forward jump of at most this many frames decodes on (grab) instead of seeking.
 _MAX_GRAB_AHEAD = 48
@@ -137,6 +140,9 @@ class FrameSource:
 
     def __init__(self, cache_bytes: int = DEFAULT_CACHE_BYTES) -> None:
         self.cache = FrameCache(cache_bytes)
+        #: Gray frames reduced for a tracker, at ``_reduced_level`` (see gray_reduced).
+        self.reduced = FrameCache(REDUCED_CACHE_BYTES if cache_bytes else 0, spares=0)
+        self._reduced_level = 0
         #: Indices of frames that failed to decode, for reporting.
         self.bad_frames: set[int] = set()
         # One decoder, several readers (the labeler's screen, its prefetch and tracking
@@ -185,6 +191,30 @@ class FrameSource:
         frame = self._frame(idx)
         return frame if frame.ndim == 2 else cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
 
+    def gray_reduced(self, idx: int, level: int) -> np.ndarray:
+        """The gray frame at ``idx`` reduced ``level`` times by ``cv2.pyrDown`` (the level
+        of its pyramid a tracker works on, see ``TrackConfig.work_size``). Reduced frames
+        are kept in their own byte-bounded cache (``reduced``), so that a tracker going
+        over frames again (a backward blend, a second ``t``) decodes no 4K frame twice."""
+        if level <= 0:
+            return self.gray(idx)
+        idx = self._check_index(idx)
+        with self._lock:
+            if level != self._reduced_level:
+                self.reduced.clear()
+                self._reduced_level = level
+            frame = self.reduced.get(idx)
+        if frame is not None:
+            return frame
+        frame = self.gray(idx)
+        for _ in range(level):
+            frame = cv2.pyrDown(frame)
+        frame.setflags(write=False)
+        with self._lock:
+            if level == self._reduced_level:
+                self.reduced.put(idx, frame)
+        return frame
+
     def _decode(self, idx: int) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
 
@@ -204,10 +234,13 @@ class ReadAhead:
     as a context manager: leaving it waits for decodes still under way.
     """
 
-    def __init__(self, source: FrameSource, depth: int = 2, last: int | None = None) -> None:
+    def __init__(
+        self, source: FrameSource, depth: int = 2, last: int | None = None, level: int = 0
+    ) -> None:
         self.source = source
         self.depth = max(1, int(depth))
         self.last = last
+        self.level = level  # frames reduced this many times (FrameSource.gray_reduced)
         self._pool: ThreadPoolExecutor | None = None
         self._pending: OrderedDict[int, Future[np.ndarray]] = OrderedDict()
 
@@ -238,13 +271,18 @@ class ReadAhead:
         for f in [f for f in self._pending if f not in wanted]:
             fut = self._pending.pop(f)
             fut.cancel() or fut.exception()  # let it finish, ignore it
-        frame = mine.result() if mine is not None else self.source.gray(idx)
+        frame = mine.result() if mine is not None else self._read(idx)
         if wanted and self._pool is None:
             self._pool = ThreadPoolExecutor(1, thread_name_prefix="tuilabel-read-ahead")
         for f in wanted:
             if f not in self._pending:
-                self._pending[f] = self._pool.submit(self.source.gray, f)
+                self._pending[f] = self._pool.submit(self._read, f)
         return frame
+
+    def _read(self, idx: int) -> np.ndarray:
+        if self.level:
+            return self.source.gray_reduced(idx, self.level)
+        return self.source.gray(idx)
 
     def close(self) -> None:
         pending, self._pending = self._pending, OrderedDict()

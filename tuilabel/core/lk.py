@@ -111,11 +111,7 @@ class Pyramid:
     full-resolution patches around the points.
     """
 
-    def __init__(self, gray: np.ndarray, max_level: int, skip: int = 0) -> None:
-        """``skip``: start at that level of ``gray``'s own pyramid (each made by
-        ``cv2.pyrDown``, as the levels above it), coordinates divided by ``2**skip``."""
-        for _ in range(skip):
-            gray = cv2.pyrDown(gray)
+    def __init__(self, gray: np.ndarray, max_level: int) -> None:
         self._levels = [np.ascontiguousarray(gray)]
         h, w = gray.shape[:2]
         n = 0

@@ -445,11 +445,11 @@ def propagate(
     widths = [p.width for p in label.paths]
     total = max(0, int(n_frames))
     # Decodes frames f + 1 and f + 2 while frame f is tracked (none past the run's last).
-    frames = ReadAhead(source, last=start + direction * total)
+    frames = ReadAhead(source, last=start + direction * total, level=level)
     try:
         try:
             then = start + direction if total else None
-            prev_pyr = Pyramid(frames.gray(start, then), config.max_level, level)
+            prev_pyr = Pyramid(frames.gray(start, then), config.max_level)
         except FrameDecodeError as e:
             raise TrackingError(f"cannot track from frame {start}: {e}") from None
         step = 0
@@ -463,7 +463,7 @@ def propagate(
                 break
             try:
                 then = f + direction if step < total else None
-                next_pyr = Pyramid(frames.gray(f, then), config.max_level, level)
+                next_pyr = Pyramid(frames.gray(f, then), config.max_level)
             except FrameDecodeError as e:
                 run.stop = StopEvent(f, DECODE, detail=str(e))
                 break
@@ -632,7 +632,7 @@ def _reacquire(
         ):
             return None
         try:
-            pyr = Pyramid(source.gray(g), config.max_level, level)
+            pyr = Pyramid(source.gray_reduced(g, level), config.max_level)
         except FrameDecodeError:
             continue
         v = None if vel is None else vel * (skip + 1)

@@ -127,6 +127,10 @@ class SharedFrames(FrameSource):
         with self._lock:
             return self.inner.gray(idx)
 
+    def gray_reduced(self, idx: int, level: int) -> np.ndarray:
+        with self._lock:
+            return self.inner.gray_reduced(idx, level)
+
     def close(self) -> None:
         self.inner.close()
 
