@@ -20,6 +20,7 @@ from textual.worker import get_current_worker
 from ..core.errors import TuilabelError
 from ..core.schema import ISSUES
 from ..core.track import backward_blend, propagate
+from .background import video_hints_low
 from .halfblock import StyleCache
 from .keymap import GROUPS, KEYS, bindings, key_display
 from .session import Session, issue_names, speed_words
@@ -85,18 +86,15 @@ class LabelScreen(Screen):
 
     @work(thread=True, exclusive=True, group="hints")
     def find_hints(self) -> None:
-        """The frame hints, in the background on a decoder of its own (the labeler's frames
-        are not touched); cached by the app for the video list."""
-        from ..core.frames import open_frames
-        from ..core.hints import video_hints
-
+        """The frame hints, in the background on a decoder of its own at the lowest
+        priority (the labeler's frames are not touched); cached by the app for the video
+        list."""
         s = self.session
         worker = get_current_worker()
         cached = self.app.hint_cache.get(str(s.source.path))
         if cached is None:
             try:
-                with open_frames(s.source.path, cache_bytes=0) as src:
-                    cached = video_hints(src, cancel=lambda: worker.is_cancelled)
+                cached = video_hints_low(s.source.path, cancel=lambda: worker.is_cancelled)
             except TuilabelError:
                 return
             if worker.is_cancelled:
@@ -759,16 +757,12 @@ class VideoListScreen(Screen):
     def find_suggestions(self, videos: list[Path]) -> None:
         """The issues each video's frames suggest, one video after another, in the
         background; each shows in the table when found."""
-        from ..core.frames import open_frames
-        from ..core.hints import video_hints
-
         worker = get_current_worker()
         for v in videos:
             if worker.is_cancelled:
                 return
             try:
-                with open_frames(v, cache_bytes=0) as src:
-                    hints = video_hints(src, cancel=lambda: worker.is_cancelled)
+                hints = video_hints_low(v, cancel=lambda: worker.is_cancelled)
             except TuilabelError:
                 self.app.call_from_thread(self._suggested, v, None)
                 continue
