@@ -70,7 +70,7 @@ def read_fast(text: str, header: list[str], size_wh: tuple[int, int] | None) -> 
     if table.num_rows == 0:
         return None
     # The numbers, for numpy (text columns are read by their distinct values below).
-    cols = {c: table.column(c).to_numpy() for c in (*_INT_COLUMNS, "x", "y") if c in header}
+    cols = {c: _numbers(table.column(c)) for c in (*_INT_COLUMNS, "x", "y") if c in header}
     extra_columns = tuple(c for c in header if c not in KNOWN_COLUMNS)
     frame, path, point = cols["frame"], cols["path"], cols["point"]
     x, y = cols["x"], cols["y"]
@@ -144,7 +144,7 @@ def read_fast(text: str, header: list[str], size_wh: tuple[int, int] | None) -> 
     with _no_gc():  # a million new objects: the collector would scan them again and again
         labels = _assemble(x, y, ids, starts, ends, names, widths, g_frame, g_path, decisions)
         if extra_columns:
-            cells = [table.column(c).to_numpy()[order] for c in extra_columns]
+            cells = [np.array(table.column(c).to_pylist(), object)[order] for c in extra_columns]
             some = np.zeros(len(frame), bool)
             for v in cells:
                 some |= v != ""
@@ -192,7 +192,22 @@ def _assemble(x, y, ids, starts, ends, names, widths, g_frame, g_path, decisions
 def _categories(column) -> tuple[list[str], np.ndarray]:
     """A text column as its distinct values and each row's index into them."""
     encoded = column.dictionary_encode().combine_chunks()
-    return encoded.dictionary.to_pylist(), encoded.indices.to_numpy(zero_copy_only=False)
+    return encoded.dictionary.to_pylist(), _numbers(encoded.indices)
+
+
+def _numbers(column) -> np.ndarray:
+    """A column of whole numbers or floats with no empty cell, as a read-only numpy array
+    over Arrow's own buffer. (pyarrow's ``to_numpy`` imports pandas, 0.2 s of every
+    start-up that reads a label file, for nothing here.)"""
+    import pyarrow as pa
+
+    arr = column.combine_chunks() if isinstance(column, pa.ChunkedArray) else column
+    if arr.null_count:
+        raise ValueError("a column with empty cells")  # read with null_values=[]: never
+    dtype = np.dtype(f"{'f' if pa.types.is_floating(arr.type) else 'i'}{arr.type.bit_width // 8}")
+    return np.frombuffer(
+        arr.buffers()[1], dtype, count=len(arr), offset=arr.offset * dtype.itemsize
+    )
 
 
 def _codes(column, allowed: tuple[str, ...], empty: str) -> np.ndarray | None:
