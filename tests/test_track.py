@@ -1014,6 +1014,7 @@ def test_a_big_frame_is_tracked_on_the_pyramid_level_nearest_the_work_size(size_
     its landscape); the rules' margins keep the window inside the frame on that level."""
     assert CFG.work_level(size_wh) == level
     assert TrackConfig(work_size=0).work_level(size_wh) == 0
+    assert TrackConfig.thesis().work_level(size_wh) == 0  # the thesis tracked full frames
     g = TrackGeometry.for_size(size_wh)
     assert g.bottom_margin >= CFG.win_size / 2 * 2**level
     assert g.side_margin >= CFG.win_size / 2 * 2**level

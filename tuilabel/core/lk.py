@@ -72,8 +72,9 @@ class TrackConfig:
 
     @classmethod
     def thesis(cls) -> TrackConfig:
-        """The thesis's tracker: plain pyramidal LK, its status as the only loss rule."""
-        return cls(fb_check=False, predict=False)
+        """The thesis's tracker: plain pyramidal LK, its status as the only loss rule, on
+        the full-resolution frame whatever its size."""
+        return cls(fb_check=False, predict=False, work_size=0)
 
     @classmethod
     def named(cls, name: str) -> TrackConfig:
