@@ -474,3 +474,33 @@ def test_frames_reduced_for_the_tracker_keep_their_own_byte_budget():
     assert src.gray_reduced(3, 0) is src._frames[3]  # level 0 is the gray frame itself
     with ReadAhead(src, level=1) as ahead:  # the tracker's read-ahead reads them reduced
         assert ahead.gray(4, 5).shape == (360, 640)
+
+
+def test_at_4k_the_view_and_the_tracker_keep_300_recent_frames_within_their_budgets():
+    """Issue 26: a 4K frame is 25 MB as decoded (~20 in the decoder's 512 MiB); what the
+    labeler keeps of each recent frame is what it draws (the frame view's pixels at 160x45,
+    with the source pixels around the cursor for the loupe) and what its tracker reads (the
+    frame reduced to 960x540): 300 or more of each fit their budgets, which they keep."""
+    from tuilabel.core.lk import TrackConfig
+    from tuilabel.tui.overlay import Fit, frame_image, neighbourhood
+    from tuilabel.tui.widgets import VIEW_CACHE_BYTES, ViewCache
+
+    rng = np.random.default_rng(1)
+    frame = rng.integers(0, 256, (2160, 3840, 3), np.uint8)
+    fit = Fit((3840, 2160), (126, 2 * 43))  # the frame view beside the loupe at 160x45
+    small = frame_image(frame, fit)
+    near = neighbourhood(frame, np.array([1900.0, 1700.0]))
+    entry = small.nbytes + near.pixels.nbytes
+    views = ViewCache(VIEW_CACHE_BYTES)
+    for i in range(400):
+        views.put(i, (small, near), entry)
+        assert views.nbytes <= VIEW_CACHE_BYTES
+    assert len(views) == 400  # every one of them
+    level = TrackConfig.robust().work_level((3840, 2160))
+    reduced = cv2.pyrDown(cv2.pyrDown(frame[:, :, 0]))
+    assert level == 2 and reduced.shape == (540, 960)
+    kept = FrameCache(frames_mod.REDUCED_CACHE_BYTES, spares=0)
+    for i in range(400):
+        kept.put(i, reduced)
+        assert kept.nbytes <= kept.max_bytes
+    assert len(kept) >= 300
