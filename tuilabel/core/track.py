@@ -488,15 +488,15 @@ def propagate(
                     run.stop = StopEvent(f, LOST, p0, 0, lines.paths[p0][1][0], res.lost)
                     break
                 lines.ground = res.ground
-                res.xy = res.xy * scale if level else res.xy
-                for s in range(res.skipped):  # the frames jumped over, interpolated
-                    mid = xy + (s + 1) / (res.skipped + 1) * (res.xy - xy)
-                    run.frames[f + direction * s] = _tracked_frame(lines.split(mid), widths)
-                step += res.skipped
-                f = start + direction * step
             else:
                 res = _points_step(prev_pyr, next_pyr, wxy, wvel, reuse, config, lines.pred_err)
-                res.xy = res.xy * scale if level else res.xy
+            if level:
+                res.xy = res.xy * scale  # back to source pixels
+            for s in range(res.skipped):  # the frames jumped over (a bad frame), interpolated
+                mid = xy + (s + 1) / (res.skipped + 1) * (res.xy - xy)
+                run.frames[f + direction * s] = _tracked_frame(lines.split(mid), widths)
+            step += res.skipped
+            f = start + direction * step
             new_paths, ended = _apply_rules(lines, res, f, geom, config, drop_lost, run)
             if not any(len(p) for p, _ in new_paths):
                 run.stop = ended[0]  # nothing left to track
