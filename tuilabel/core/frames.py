@@ -271,18 +271,14 @@ class ReadAhead:
         for f in [f for f in self._pending if f not in wanted]:
             fut = self._pending.pop(f)
             fut.cancel() or fut.exception()  # let it finish, ignore it
-        frame = mine.result() if mine is not None else self._read(idx)
+        read = self.source.gray_reduced
+        frame = mine.result() if mine is not None else read(idx, self.level)
         if wanted and self._pool is None:
             self._pool = ThreadPoolExecutor(1, thread_name_prefix="tuilabel-read-ahead")
         for f in wanted:
             if f not in self._pending:
-                self._pending[f] = self._pool.submit(self._read, f)
+                self._pending[f] = self._pool.submit(read, f, self.level)
         return frame
-
-    def _read(self, idx: int) -> np.ndarray:
-        if self.level:
-            return self.source.gray_reduced(idx, self.level)
-        return self.source.gray(idx)
 
     def close(self) -> None:
         pending, self._pending = self._pending, OrderedDict()

@@ -54,12 +54,12 @@ class TrackConfig:
     #: through its first two points every frame (forwards and backwards alike): that point
     #: is the line's end at the image edge, not a spot on the ground.
     anchor_bottom: bool = False
-    #: The longer side (px) of the image the trackers work on. A frame twice as big or more
-    #: is tracked on the level of its pyramid nearest this size (3840x2160 on 960x540,
-    #: 1920x1080 on 960x540, 2560x1440 on 1280x720), so that the windows, the ground
-    #: features and the thresholds in pixels keep the scale of the scene they were set at
-    #: (on 848x480 and 1280x720 walks), and a 4K frame costs little more than a 720p one;
-    #: labels stay in source pixels. 0: always full resolution.
+    #: The longer side (px) of the image the trackers work on. A frame more than 1.41
+    #: (sqrt 2) times as big is tracked on the level of its pyramid nearest this size in
+    #: ratio (3840x2160 on 960x540, 1920x1080 on 960x540, 2560x1440 on 1280x720), so that
+    #: the windows, the ground features and the thresholds in pixels keep the scale of the
+    #: scene they were set at (on 848x480 and 1280x720 walks), and a 4K frame costs little
+    #: more than a 720p one; labels stay in source pixels. 0: always full resolution.
     work_size: int = 1280
 
     def work_level(self, size_wh: tuple[int, int]) -> int:
