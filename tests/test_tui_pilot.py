@@ -392,6 +392,44 @@ async def test_playback_speed_keys_and_the_review_after_track(video):
         await pilot.press("q")
 
 
+async def test_p_stopping_a_review_goes_back_by_the_stop_rewind(video):
+    """With stop_rewind, 'p' stopping a review goes back that much playback (seconds times
+    the frame rate times the speed), no further than where the review began; other keys
+    stop where they are; without it, 'p' stops where it is."""
+    from tuilabel.tui.keymap import Config
+
+    settings = {"review_after_track": True, "stop_rewind": 1.0, "playback_speed": 0.25}
+    app = make_app(video, "tester", config=Config({}, settings))
+    async with app.run_test(size=SIZE) as pilot:
+        s, screen = app.session, app.screen
+        back = round(1.0 * s.info.fps * 0.25)
+        assert back >= 5
+        await pilot.press("e", "e", "e", "t")
+        await wait_idle(pilot, screen)
+        start, end = s.last_run
+        assert screen._play_timer is not None and end - start > back + 2
+        while s.frame < start + back + 2:  # a frame every 0.13 s at 0.25x
+            await pilot.pause(0.05)
+        at = s.frame
+        await pilot.press("p")
+        assert screen._play_timer is None
+        assert at - back <= s.frame <= at - back + 1  # (a frame may have played meanwhile)
+        assert "back (stop_rewind)" in s.last_message
+        # Right after the review began: back to its first frame, not before it.
+        await pilot.press("r")
+        await pilot.pause(0.15)
+        await pilot.press("p")
+        assert s.frame == start
+        # Any other key stops where it is ('.' one on from there).
+        await pilot.press("r")
+        while s.frame < start + back + 2:
+            await pilot.pause(0.05)
+        at = s.frame
+        await pilot.press("full_stop")
+        assert screen._play_timer is None and at + 1 <= s.frame <= at + 2
+        await pilot.press("q")
+
+
 async def test_keys_pressed_are_saved_in_the_schema(video):
     """Every key of the labeler counts, the go-to prompt's digits too; the count goes on
     from the schema's row when the video is opened again."""

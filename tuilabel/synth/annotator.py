@@ -3,7 +3,8 @@
 It lays a line on the truth with the extend key (``e``: each point lands where the line
 probably goes and is nudged onto the trail, with a person's placement noise), tracks forward N
 frames (``t``), reviews the tracked frames (``r`` plays them back; ``p`` stops the playback a
-reaction time late, ``,`` steps back), and where the drawn line drifts from the truth by
+reaction time late and the labeler goes back by its ``stop_rewind``, ``,`` or ``.`` steps to
+the first frame that drifted), and where the drawn line drifts from the truth by
 more than its tolerance (a point off the trail, or a segment cutting a bend), stops short of
 the trail's end, or tracking stopped, it corrects that frame as a new keyframe: it grabs and
 moves the points that drifted (so their identities are kept), inserts points where a segment
@@ -45,7 +46,7 @@ FRAME_COLUMNS = 126
 JUMP_CELLS = 5
 MIN_STEP_PX = 20.0  # the shortest segment a person draws
 SKIP_FRAMES = 10  # the labeler's '>' and '<'
-REACTION_FRAMES = 3  # how late 'p' stops a review after the frame that needs fixing
+REACTION_FRAMES = 3  # how late 'p' stops a review after the frame that needs fixing (median)
 START_ROW = 0.8  # the labeler's cursor starts at mid-width, this far down the frame
 
 
@@ -83,6 +84,17 @@ class Habits:
     #: Press enter to release the grabbed point before 't' (the labeler releases it anyway
     #: when it moves to another frame).
     release_before_track: bool = False
+    #: How much their reaction time varies from stop to stop: the sigma of its logarithm,
+    #: around REACTION_FRAMES (reaction times are skewed to the long side; 0.3, about a
+    #: third, is an assumption: at 0.5 the figures below moved by 0.003 s a frame; 0: the
+    #: same every time, the annotator before).
+    reaction_spread: float = 0.3
+    #: The labeler's stop_rewind (seconds of playback 'p' goes back when it stops a
+    #: review) as they set it: to their own reaction time, 0.1 s (0: off). Against
+    #: stepping back all the way, 0.021 s a frame less on the real walks [-0.025, -0.017],
+    #: the same keyframes and IoU (the frame they mend is the same); set at 0.15 s it
+    #: saves 0.007, at 0.2 s (twice their reaction) it costs 0.009.
+    stop_rewind_s: float = 0.1
     #: How far (source px, per axis) the nearest whole-cell stop of the cursor may be from
     #: where they aim for them to put the point there rather than take the one-pixel steps
     #: (shift+arrows) the rest of the way. A cell is 10 px at 1280 wide (7 at 848): a point
@@ -261,6 +273,8 @@ class SimulatedAnnotator:
         self.habits = habits
         self.config = config or TrackConfig()
         self.rng = np.random.default_rng(habits.seed)
+        #: Their reaction times (a stream of its own: the placement noise stays the same).
+        self.reaction_rng = np.random.default_rng([habits.seed, 1])
         #: The true centre line densely sampled (a label file holds at most 10 points, whose
         #: chords cut the corners of a winding trail): used to judge drift when given.
         self.dense = dense_truth or {}
@@ -296,10 +310,15 @@ class SimulatedAnnotator:
                 effort.press("review")  # 'r': play the tracked frames back
             if bad is not None:
                 # 'p' stops the review a reaction time late (later in frames when it plays
-                # faster); there they mend that frame, or step back (',') to the bad one.
-                at = min(bad + round(REACTION_FRAMES * speed), tracked[-1])
+                # faster), and the labeler goes back by its stop_rewind; there they mend
+                # that frame, or step (',' or '.') to the bad one.
+                late = REACTION_FRAMES
+                if self.habits.reaction_spread:
+                    late *= math.exp(self.reaction_rng.normal(0, self.habits.reaction_spread))
+                at = min(bad + round(late * speed), tracked[-1])
                 effort.press("review")
                 effort.watch(at - f, fps, speed)
+                at = max(f, at - round(self.habits.stop_rewind_s * fps * speed))
                 if (
                     self.habits.correct_where_stopped
                     and truth.get(at) is not None
@@ -307,7 +326,7 @@ class SimulatedAnnotator:
                 ):
                     bad = at
                 else:
-                    effort.press("step", at - bad)
+                    effort.press("step", abs(at - bad))
                     at = bad
             elif tracked:
                 effort.watch(tracked[-1] - f, fps, speed)

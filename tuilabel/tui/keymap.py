@@ -108,7 +108,15 @@ KEYS: tuple[Key, ...] = (
         False,
         "navigate",
     ),
-    Key("play", "p", "play", "play / pause", True, "navigate", footer="play"),
+    Key(
+        "play",
+        "p",
+        "play",
+        "play / pause (a stop goes back by the stop_rewind setting)",
+        True,
+        "navigate",
+        footer="play",
+    ),
     Key("slower", "minus", "speed(-1)", "slower playback and review", False, "navigate"),
     Key("faster", "equals_sign", "speed(1)", "faster playback and review", False, "navigate"),
     Key(
@@ -276,6 +284,7 @@ SETTING_RANGES: dict[str, tuple[float, float, bool]] = {
     "width_step": (1, 10_000, False),
     "fine_palette_seconds": (0, 3_600, False),
     "playback_speed": (0.1, 16, False),
+    "stop_rewind": (0, 10, False),
 }
 
 

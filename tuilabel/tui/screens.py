@@ -63,6 +63,7 @@ class LabelScreen(Screen):
         self._play_timer = None
         self._play_t0 = 0.0
         self._play_f0 = 0
+        self._play_from = 0  # where the playback began (a stop's rewind goes no further)
         self._play_end: int | None = None  # a review plays up to here
         self._goto: str | None = None  # digits typed after 'g', while going to a frame
         self._review_next = False  # 't' finished: review what it tracked (settings)
@@ -395,6 +396,12 @@ class LabelScreen(Screen):
     def action_play(self) -> None:
         self._key(keep_playing=True)
         if self._stop_playing():
+            s = self.session
+            back = round(s.settings.stop_rewind * s.info.fps * s.settings.playback_speed)
+            to = max(self._play_from, s.frame - back)
+            if back and to != s.frame:  # back by the reaction time (settings: stop_rewind)
+                s.last_message = f"stopped; {s.frame - to} frame(s) back (stop_rewind)"
+                self.go(to)
             self.update_status()
             return
         self._play_end = None
@@ -411,6 +418,7 @@ class LabelScreen(Screen):
 
     def _start_playing(self) -> None:
         self._play_t0, self._play_f0 = time.monotonic(), self.session.frame
+        self._play_from = self.session.frame
         self._play_timer = self.set_interval(1 / self.session.info.fps, self._play_tick)
         self.update_status()
 

@@ -84,6 +84,11 @@ class Settings:
     playback_speed: float = 1.0
     #: 't' plays back what it tracked as soon as it is done, as 'r' would ('p' stops it).
     review_after_track: bool = False
+    #: Seconds of playback 'p' goes back when it stops a playback or a review: the time a
+    #: person takes to see and press (transcription tools' "auto backstep"), so that the
+    #: view lands near the frame that made them stop. At 2x on a 30 fps video, 0.1 s is 6
+    #: frames. 0: off (stops where it is).
+    stop_rewind: float = 0.0
 
 
 #: The playback speeds '-' and '=' step through.
