@@ -661,7 +661,9 @@ class HelpScreen(ModalScreen[None]):
         table = DataTable(zebra_stripes=True, cursor_type="row")
         table.add_columns("keys", "action")
         for group, title in GROUPS.items():
-            table.add_row(f"[b]{title}[/b]", "")
+            # The title in the wide column: in the keys column it made that column as wide
+            # as the longest title, and cut every description short.
+            table.add_row("", f"[b]{title}[/b]")
             for k in KEYS:
                 if k.group == group:
                     keys = keymap.get(k.id, k.keys)
