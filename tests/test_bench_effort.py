@@ -87,3 +87,20 @@ def test_operating_points_pick_the_fewest_keyframes_that_keep_the_iou(capsys):
     assert picks["fewest keyframes at both walks' mean IoU >= 0.90, thesis "] == (
         "none of these tolerances"
     )
+
+
+def test_habit_option_takes_a_habits_field_in_its_own_type_and_names_what_is_wrong():
+    import argparse
+
+    import pytest
+
+    bench = _load_bench()
+    assert bench._habit("fine_px=0") == ("fine_px", 0.0)
+    assert bench._habit("track_frames=60") == ("track_frames", 60)
+    assert bench._habit("shift_lines=false") == ("shift_lines", False)
+    with pytest.raises(argparse.ArgumentTypeError, match="'fine=1': expected NAME=VALUE"):
+        bench._habit("fine=1")
+    with pytest.raises(argparse.ArgumentTypeError, match="'abc' is not a"):
+        bench._habit("track_frames=abc")
+    with pytest.raises(argparse.ArgumentTypeError, match="expected NAME=VALUE"):
+        bench._habit("seed=3")  # the seeds are --seeds
