@@ -585,6 +585,20 @@ def test_robust_tracker_reacquires_after_one_bad_frame():
     )
 
 
+def test_after_jumping_a_bad_frame_the_next_step_is_predicted_per_frame():
+    """Past a glare-white frame the robust tracker re-acquires the ground two frames on; the
+    velocity it hands the next step (and a run that continues it) is the motion of one
+    frame, not of the two it jumped."""
+    frames = noise_frames(9, size_wh=(320, 240), drift=(0.5, 1.0))
+    frames[6] = np.full_like(frames[6], 250)
+    start = FrameLabel.single([(160, 230), (165, 150), (170, 100)])
+    run = propagate(ArrayFrames(frames), 0, start, 7, TrackConfig.robust())
+    assert sorted(run.frames) == list(range(1, 8))  # 6 interpolated, 7 re-acquired: the end
+    for (_, pid), v in run.velocity.items():
+        if pid != 0:  # (the anchored first point slides along the bottom row)
+            assert v == pytest.approx([0.5, 1.0], abs=0.15), (pid, v)
+
+
 def test_anchored_first_point_is_slid_down_from_above_too():
     from dataclasses import replace
 

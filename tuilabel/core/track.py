@@ -503,7 +503,8 @@ def propagate(
                 run.path_stops.extend(ended[1:])
                 break
             run.path_stops.extend(ended)
-            lines.paths, lines.keys, lines.vel, velocity = new_paths, keys, res.xy - xy, None
+            lines.paths, lines.keys, velocity = new_paths, keys, None
+            lines.vel = (res.xy - xy) / (res.skipped + 1)  # per frame, frames jumped too
             lk = res.lk
             lines.carried = lk.next_patches if lk is not None else None
             pred = lk.pred_error if lk is not None else None
