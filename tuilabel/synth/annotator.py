@@ -215,11 +215,10 @@ def _by_cells(d: float, cell: int, fine_px: float) -> float:
     return stop if abs(d - stop) <= fine_px else d
 
 
-def _cursor_keys(dx: float, dy: float, cell: int, fine_px: float = 0.0) -> int:
-    """Keystrokes to move the cursor by (dx, dy) source px under the default keymap (see
-    :func:`_by_cells` for ``fine_px``)."""
-    moves = (_by_cells(d, cell, fine_px) for d in (dx, dy))
-    return sum(abs(k) for d in moves for k in _axis_plan(d, cell))
+def _cursor_keys(dx: float, dy: float, cell: int) -> int:
+    """Keystrokes to move the cursor by (dx, dy) source px under the default keymap, to the
+    pixel (the plans' estimate; see the module's docstring)."""
+    return sum(abs(k) for k in (*_axis_plan(dx, cell), *_axis_plan(dy, cell)))
 
 
 #: The keys of each axis step, by (axis, sign): jump, cell, pixel.
