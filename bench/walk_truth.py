@@ -94,10 +94,27 @@ class FrameTruth:
     centre: np.ndarray  # (N,)
     left: np.ndarray
     right: np.ndarray
+    #: The edges as the scan found them, before the fit (source pixels, bottom first).
+    raw_left: np.ndarray | None = None
+    raw_right: np.ndarray | None = None
 
     @property
     def top(self) -> float:
         return float(self.rows[-1])
+
+    def bottom_extrapolation(self, rows: int = 4) -> float:
+        """How far (source px) the fitted edges stand off the scanned ones over the bottom
+        ``rows`` rows (half size) of the frame: large where an edge is hidden there (leaves,
+        a shadow) or bends away, and the fit's end is all the truth has."""
+        if self.raw_left is None or self.raw_right is None:
+            return 0.0
+        k = min(rows, len(self.rows))
+        return float(
+            max(
+                np.abs(self.left[:k] - self.raw_left[:k]).max(),
+                np.abs(self.right[:k] - self.raw_right[:k]).max(),
+            )
+        )
 
 
 def features(bgr: np.ndarray) -> np.ndarray:
@@ -226,11 +243,19 @@ def frame_truth(rows: list[int], spans: list[tuple[int, int]]) -> FrameTruth | N
     hi = np.array([s[1] + 1 for s in spans], float)  # the run's right edge
     # Each edge as a smooth curve of the row: a robust polynomial (slab joints, leaves over
     # the edge and shadows make a run's ends wobble; the edges of a paved path do not).
+    raw_lo, raw_hi = lo, hi
     lo, hi = robust_poly(r, lo), robust_poly(r, hi)
     if not plausible(r, lo, hi):
         return None
     ys = (r + 0.5) * SCALE - 0.5
-    return FrameTruth(ys, (lo + hi) / 2 * SCALE - 0.5, lo * SCALE - 0.5, hi * SCALE - 0.5)
+    return FrameTruth(
+        ys,
+        (lo + hi) / 2 * SCALE - 0.5,
+        lo * SCALE - 0.5,
+        hi * SCALE - 0.5,
+        raw_lo * SCALE - 0.5,
+        raw_hi * SCALE - 0.5,
+    )
 
 
 def robust_poly(r: np.ndarray, v: np.ndarray, rounds: int = 3) -> np.ndarray:

@@ -67,3 +67,25 @@ def test_the_script_makes_the_committed_truth():
     for f in range(20):
         got = mod.truth_line(made[f])
         assert got == pytest.approx(committed[f].paths[0].xy, abs=0.02)
+
+
+def test_bottom_extrapolation_is_how_far_the_fit_stands_off_the_scanned_edges():
+    """A hand-made path 100 rows tall (half size), its edges straight but for the right one
+    hooked in by 8 half-px over the bottom three rows (a leaf over it): the robust fit keeps
+    the straight edge (the hook is its outliers), and the bottom rows' extrapolation is the
+    hook, doubled to source pixels; a path whose scanned edges are the straight lines has
+    none to speak of."""
+    mod = _script()
+    rows = list(range(239, 139, -1))  # half size, bottom first
+    lo = [100 + 0.2 * (239 - y) for y in rows]
+    hi = [300 - 0.2 * (239 - y) for y in rows]
+    straight = mod.frame_truth(rows, [(round(a), round(b)) for a, b in zip(lo, hi, strict=True)])
+    hooked_hi = [b - (8 if i < 3 else 0) for i, b in enumerate(hi)]
+    hooked = mod.frame_truth(
+        rows, [(round(a), round(b)) for a, b in zip(lo, hooked_hi, strict=True)]
+    )
+    assert straight.bottom_extrapolation() < 1.5  # the scanned runs are whole pixels
+    assert hooked.bottom_extrapolation() == pytest.approx(16.0, abs=1.5)
+    # The truth itself follows the fit, not the hook: its right edge on the bottom row.
+    assert hooked.right[0] == pytest.approx(straight.right[0], abs=1.0)
+    assert hooked.raw_right[0] == pytest.approx(straight.raw_right[0] - 16.0, abs=0.01)
