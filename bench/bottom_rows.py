@@ -110,6 +110,20 @@ def edges_one_step(src, truth: dict[int, walk_truth.FrameTruth], frames, first: 
     return out
 
 
+def _on_row(
+    results: dict, y: int, frames: set[int] | None = None, inside: bool = True
+) -> np.ndarray:
+    """The values of ``results`` ((row, frame) -> value) on row ``y``: given ``frames``,
+    only of the frames in it (``inside``) or only of those not in it."""
+    return np.array(
+        [
+            v
+            for (r, f), v in results.items()
+            if r == y and (frames is None or (f in frames) == inside)
+        ]
+    )
+
+
 class _AboveRow(SimulatedAnnotator):
     """The default annotator judging drift only above row ``cut`` (a bound, not a person)."""
 
@@ -152,8 +166,7 @@ def main() -> None:
         print(f"{name}:")
         print("   row  ours (centre)  plain LK (left edge, right edge)")
         for y in ROWS:
-            o = np.array([v for (r, _), v in ours.items() if r == y])
-            e = np.array([v for (r, _), v in plain.items() if r == y])
+            o, e = _on_row(ours, y), _on_row(plain, y).reshape(-1, 2)
             if len(o) and len(e):
                 print(f"   {y}  {o.std():6.2f}         {e[:, 0].std():5.2f}, {e[:, 1].std():5.2f}")
         extrapolated = {f for f, t in full.items() if t.bottom_extrapolation() > EXTRAPOLATED_PX}
@@ -161,21 +174,11 @@ def main() -> None:
             f"   bottom rows extrapolated > {EXTRAPOLATED_PX:g} px from the scanned edge: "
             f"{len(extrapolated)} of {len(full)} frames"
         )
+        # a step from frame f sees the truth's bottom extrapolated at f or at f + 1
+        touched = extrapolated | {f - 1 for f in extrapolated}
         for label, pick in (("edges as scanned", False), ("extrapolated", True)):
-            v = np.array(
-                [
-                    e
-                    for (r, f), e in ours.items()
-                    if r == ROWS[0] and ((f in extrapolated or f + 1 in extrapolated) == pick)
-                ]
-            )
-            e = np.array(
-                [
-                    e
-                    for (r, f), e in plain.items()
-                    if r == ROWS[0] and ((f in extrapolated or f + 1 in extrapolated) == pick)
-                ]
-            ).reshape(-1, 2)
+            v = _on_row(ours, ROWS[0], touched, pick)
+            e = _on_row(plain, ROWS[0], touched, pick).reshape(-1, 2)
             if len(v) and len(e):
                 print(
                     f"   row {ROWS[0]}, truth's bottom {label}: {len(v)} steps, ours sd "
