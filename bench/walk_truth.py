@@ -1,6 +1,7 @@
 """Truth for the real walks that does not come from tuilabel's tracking.
 
     python bench/walk_truth.py [--walks ../shared/data/walks] [--out bench/truth] [--sheet DIR]
+                               [--edges run|boundary]
 
 For each clip in ``--walks`` (``path-walk-a.mp4``, ``path-walk-b.mp4``) every frame is
 segmented on its own terms: the paved path is the region of the frame whose colour and
@@ -86,6 +87,10 @@ BOTTOM_GROW = 1.01  # how much wider the bottom row's run may grow from frame to
 MODEL_RATE = 0.2  # how far each frame moves the pavement model
 BOTTOM_SLACK = 6  # px (half size) the path's bottom run may move from frame to frame
 MAX_MERGE = 20  # rows (half size) of a run cut back at a merge before the scan ends
+#: ``--edges boundary``: how far (source px) outside and inside a run's end the pavement's
+#: boundary is looked for, and how much stronger than the pavement's own texture its
+#: gradient must be (else the run's end stands).
+BOUNDARY_OUT, BOUNDARY_IN, BOUNDARY_STRONG = 24, 4, 6.0
 
 
 @dataclass
@@ -235,12 +240,18 @@ def scan(
     return rows, spans
 
 
-def frame_truth(rows: list[int], spans: list[tuple[int, int]]) -> FrameTruth | None:
+def frame_truth(
+    rows: list[int], spans: list[tuple[int, int]], gx: np.ndarray | None = None
+) -> FrameTruth | None:
+    """A frame's truth from the scan's runs; given ``gx`` (the frame's :func:`x_gradient`),
+    each run's ends are first moved to the pavement's boundary (:func:`boundary_edges`)."""
     if len(rows) < 10:
         return None
     r = np.array(rows, float)
     lo = np.array([s[0] for s in spans], float)
     hi = np.array([s[1] + 1 for s in spans], float)  # the run's right edge
+    if gx is not None:
+        lo, hi = boundary_edges(gx, rows, lo, hi)
     # Each edge as a smooth curve of the row: a robust polynomial (slab joints, leaves over
     # the edge and shadows make a run's ends wobble; the edges of a paved path do not).
     raw_lo, raw_hi = lo, hi
@@ -256,6 +267,47 @@ def frame_truth(rows: list[int], spans: list[tuple[int, int]]) -> FrameTruth | N
         raw_lo * SCALE - 0.5,
         raw_hi * SCALE - 0.5,
     )
+
+
+def x_gradient(gray: np.ndarray) -> np.ndarray:
+    """|d/dx| of a gray frame, averaged over 5 rows (source pixels): a boundary running up
+    the frame is a ridge of it; slab joints, across the path, are not."""
+    g = gray.astype(np.float32)
+    return cv2.blur(np.abs(cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3)), (1, 5))
+
+
+def boundary_edges(
+    gx: np.ndarray, rows: list[int], lo: np.ndarray, hi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The runs' ends ``lo``, ``hi`` (half size, one per row of ``rows``) moved to the
+    pavement's boundary: on each side the strongest ridge of ``gx`` from
+    :data:`BOUNDARY_IN` px inside to :data:`BOUNDARY_OUT` px outside the end (source px),
+    to a tenth of a pixel, where it is :data:`BOUNDARY_STRONG` times the median gradient
+    inside the run (the pavement's own texture, plus one); elsewhere the end stands.
+
+    The colour model's run stops short of the boundary where the pavement's border is
+    shaded or sunlit, a shade off its middle: walk a's frame 100, row 400, for one, has its
+    run end at 542 and the paving at 560 (seen at 3x)."""
+    h, w = gx.shape
+    out_lo, out_hi = lo.astype(float).copy(), hi.astype(float).copy()
+    for k, y in enumerate(rows):
+        prof = gx[min(h - 1, int(round((y + 0.5) * SCALE - 0.5)))]
+        x_lo, x_hi = lo[k] * SCALE - 0.5, hi[k] * SCALE - 0.5
+        inner = prof[int(x_lo) + 6 : int(x_hi) - 6]
+        floor = BOUNDARY_STRONG * ((float(np.median(inner)) if len(inner) > 5 else 0.0) + 1.0)
+        for x0, side, out in ((x_lo, -1, out_lo), (x_hi, 1, out_hi)):
+            near, far = x0 - side * BOUNDARY_IN, x0 + side * BOUNDARY_OUT
+            a, b = max(1, int(round(min(near, far)))), min(w - 2, int(round(max(near, far))))
+            if b <= a:
+                continue
+            x = a + int(np.argmax(prof[a : b + 1]))
+            if prof[x] < floor:
+                continue
+            left, mid, right = prof[x - 1], prof[x], prof[x + 1]
+            curve = left - 2 * mid + right
+            sub = 0.5 * (left - right) / curve if curve < 0 else 0.0
+            out[k] = (x + sub + 0.5) / SCALE
+    return out_lo, out_hi
 
 
 def robust_poly(r: np.ndarray, v: np.ndarray, rounds: int = 3) -> np.ndarray:
@@ -290,15 +342,20 @@ def segment_walk(
     backwards: bool = False,
     floor: tuple[float, ...] = (1500.0, 1.0, 1.0, 1.0),
     limit: int | None = None,
+    boundary: bool = False,
 ) -> dict[int, FrameTruth]:
     """Each frame's truth, segmenting from the first frame to the last (or the other way);
-    ``limit``: only the first that many frames of the video."""
+    ``limit``: only the first that many frames of the video; ``boundary``: the runs' ends
+    moved to the pavement's boundary (:func:`boundary_edges`)."""
     out: dict[int, FrameTruth] = {}
     with open_frames(video) as src:
         model = None
         start: tuple[int, int] | None = None
         n = src.info.frame_count if limit is None else min(limit, src.info.frame_count)
         feats = [features(src.read(f)) for f in range(n)]
+        # The frames' gray for the boundaries, only when asked (a frame's gradient is made
+        # when its truth is).
+        grays = [src.gray(f) for f in range(n)] if boundary else None
         order = range(len(feats))
         for f in reversed(order) if backwards else order:
             feat = feats[f]
@@ -309,7 +366,7 @@ def segment_walk(
                 model = fit(feat, seed)
             mask = pavement(feat, model, floor)
             rows, spans = scan(mask, start)
-            t = frame_truth(rows, spans)
+            t = frame_truth(rows, spans, x_gradient(grays[f]) if grays is not None else None)
             if t is None:
                 continue
             out[f] = t
@@ -390,10 +447,18 @@ def main() -> None:
     ap.add_argument("--walks", type=Path, default=here.parents[1] / "shared" / "data" / "walks")
     ap.add_argument("--out", type=Path, default=here / "truth")
     ap.add_argument("--sheet", type=Path, help="write contact sheets into this folder")
+    ap.add_argument(
+        "--edges",
+        choices=("run", "boundary"),
+        default="run",
+        help="run: the edges where the colour model's run ends (the committed truth); "
+        "boundary: moved to the pavement's boundary (boundary_edges; a check of the "
+        "truth's edges, write it to another --out)",
+    )
     args = ap.parse_args()
     for name, settings in WALKS.items():
         video = args.walks / f"{name}.mp4"
-        truth = segment_walk(video, **settings)
+        truth = segment_walk(video, **settings, boundary=args.edges == "boundary")
         with open_frames(video) as src:
             n = src.info.frame_count
         tops = np.array([t.top for t in truth.values()])

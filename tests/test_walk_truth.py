@@ -89,3 +89,41 @@ def test_bottom_extrapolation_is_how_far_the_fit_stands_off_the_scanned_edges():
     # The truth itself follows the fit, not the hook: its right edge on the bottom row.
     assert hooked.right[0] == pytest.approx(straight.right[0], abs=1.0)
     assert hooked.raw_right[0] == pytest.approx(straight.raw_right[0] - 16.0, abs=0.01)
+
+
+def test_boundary_edges_move_a_run_stopped_at_a_shaded_border_to_the_paving_s_boundary():
+    """A hand-made row: pavement (130) over source x 300-539, its border a shade darker (90)
+    over 540-559, verges (40) either side. The colour model's run stopped at the shade, at
+    539.5: ``--edges boundary`` moves that end to the border's outer step (between pixels 559
+    and 560: 559.5) and leaves the left end, already on its step, where it is; a border
+    wider than the search (a step 30 px out) leaves the end alone too."""
+    mod = _script()
+    gray = np.full((480, 848), 40, np.uint8)
+    gray[:, 300:540], gray[:, 540:560] = 130, 90
+    rows = [200, 180]  # half size; source rows 400.5, 360.5
+    lo, hi = np.array([150.0, 150.0]), np.array([270.0, 270.0])  # source 299.5 and 539.5
+    new_lo, new_hi = mod.boundary_edges(mod.x_gradient(gray), rows, lo, hi)
+    assert new_lo * 2 - 0.5 == pytest.approx([299.5, 299.5], abs=0.05)
+    assert new_hi * 2 - 0.5 == pytest.approx([559.5, 559.5], abs=0.05)
+    wide = np.full((480, 848), 40, np.uint8)
+    wide[:, 300:540], wide[:, 540:570] = 130, 128  # no step within 24 px of 539.5
+    wide[:, 570:] = 40
+    _, kept = mod.boundary_edges(mod.x_gradient(wide), rows, lo, hi)
+    assert kept == pytest.approx(hi)
+
+
+def test_boundary_truth_is_the_run_truth_moved_out_to_the_pavement_s_edges():
+    """Walk a's first frames segmented both ways: the same rows (how far up the path is seen
+    does not change), and the boundary edges stand on or outside the run's, never more than
+    the search inside (the runs stop short of the paving's edge, not past it)."""
+    video = shared("walks", "path-walk-a.mp4")
+    mod = _script()
+    run = mod.segment_walk(video, **mod.WALKS["path-walk-a"], limit=6)
+    bnd = mod.segment_walk(video, **mod.WALKS["path-walk-a"], limit=6, boundary=True)
+    assert run.keys() == bnd.keys() and run
+    for f in run:
+        assert np.array_equal(run[f].rows, bnd[f].rows)
+        assert (bnd[f].raw_left <= run[f].raw_left + mod.BOUNDARY_IN + 0.5).all()
+        assert (bnd[f].raw_right >= run[f].raw_right - mod.BOUNDARY_IN - 0.5).all()
+        # and they do move out, on average, on this walk's shaded right border
+        assert (bnd[f].raw_right - run[f].raw_right).mean() > 2.0
