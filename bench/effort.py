@@ -183,13 +183,14 @@ class FrameSpan(FrameSource):
         return self.source.read(self.first + idx)
 
 
-def real_truth(name: str) -> tuple[Labels, dict[int, np.ndarray]]:
-    """A walk's truth lines and its dense centre lines (bottom first), by frame."""
+def real_truth(name: str, folder: Path = TRUTH) -> tuple[Labels, dict[int, np.ndarray]]:
+    """A walk's truth lines and its dense centre lines (bottom first), by frame, as
+    ``bench/walk_truth.py`` wrote them into ``folder``."""
     import csv
 
-    truth = read_labels(TRUTH / f"{name}.truth.csv")
+    truth = read_labels(folder / f"{name}.truth.csv")
     rows: dict[int, list[tuple[float, float]]] = {}
-    with open(TRUTH / f"{name}.centre.csv", newline="") as fh:
+    with open(folder / f"{name}.centre.csv", newline="") as fh:
         for r in csv.DictReader(fh):
             rows.setdefault(int(r["frame"]), []).append((float(r["x"]), float(r["y"])))
     return truth, {f: np.array(v) for f, v in rows.items()}
@@ -202,9 +203,10 @@ def run_real(
     lay: int = 0,
     configs: dict[str, TrackConfig] | None = None,
     habits: dict | None = None,
+    truth_folder: Path = TRUTH,
 ) -> list[dict]:
     rows = []
-    for name, src, truth, dense in real_walks(walks):
+    for name, src, truth, dense in real_walks(walks, truth_folder):
         for seed in seeds:
             rows += label_with_each_tracker(
                 src, truth, dense, name, seed, tolerance, lay, configs, habits
@@ -212,11 +214,11 @@ def run_real(
     return rows
 
 
-def real_walks(walks: Path):
+def real_walks(walks: Path, truth_folder: Path = TRUTH):
     """Each real walk over the span its truth covers, numbered from 0: (name, frames,
     truth, dense truth)."""
     for name in WALKS:
-        truth, dense = real_truth(name)
+        truth, dense = real_truth(name, truth_folder)
         first, last = min(truth.frames), max(truth.frames)
         shifted = Labels({f - first: truth[f] for f in truth.frames})
         dense_s = {f - first: v for f, v in dense.items()}
@@ -425,6 +427,14 @@ def main() -> None:
     ap.add_argument("--tiny", action="store_true", help="1 s, 320x180, one seed (for tests)")
     ap.add_argument("--real", action="store_true", help="the real walks against bench/truth")
     ap.add_argument(
+        "--truth",
+        type=Path,
+        default=TRUTH,
+        metavar="DIR",
+        help="with --real: the truth to judge against, as bench/walk_truth.py --out DIR "
+        "wrote it (default bench/truth)",
+    )
+    ap.add_argument(
         "--tolerance",
         type=float,
         nargs="+",
@@ -474,7 +484,9 @@ def main() -> None:
         for tol in args.tolerance:
             if len(args.tolerance) > 1:
                 print(f"\nannotator's tolerance {tol:g} px")
-            by_tolerance[tol] = run_real(args.walks, args.seeds, tol, args.lay, configs, habits)
+            by_tolerance[tol] = run_real(
+                args.walks, args.seeds, tol, args.lay, configs, habits, args.truth
+            )
             summarise(by_tolerance[tol], target=5.0)  # issue 9: >= 5x fewer than the thesis
             time_table(by_tolerance[tol])
         if len(by_tolerance) > 1:
