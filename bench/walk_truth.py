@@ -99,7 +99,8 @@ class FrameTruth:
     centre: np.ndarray  # (N,)
     left: np.ndarray
     right: np.ndarray
-    #: The edges as the scan found them, before the fit (source pixels, bottom first).
+    #: The edges before the fit (source pixels, bottom first): as the scan found them, or
+    #: moved to the paving's boundary (``segment_walk(boundary=True)``).
     raw_left: np.ndarray | None = None
     raw_right: np.ndarray | None = None
 
@@ -282,12 +283,13 @@ def boundary_edges(
     """The runs' ends ``lo``, ``hi`` (half size, one per row of ``rows``) moved to the
     pavement's boundary: on each side the strongest ridge of ``gx`` from
     :data:`BOUNDARY_IN` px inside to :data:`BOUNDARY_OUT` px outside the end (source px),
-    to a tenth of a pixel, where it is :data:`BOUNDARY_STRONG` times the median gradient
-    inside the run (the pavement's own texture, plus one); elsewhere the end stands.
+    placed between pixels by a parabola through its top, where it is
+    :data:`BOUNDARY_STRONG` times the median gradient inside the run (the pavement's own
+    texture, plus one); elsewhere the end stands.
 
     The colour model's run stops short of the boundary where the pavement's border is
-    shaded or sunlit, a shade off its middle: walk a's frame 100, row 400, for one, has its
-    run end at 542 and the paving at 560 (seen at 3x)."""
+    shaded or sunlit, a shade off its middle: in walk a's frame 100, row 400, for one, the
+    committed right edge stands at 542 and the paving ends at 560 (seen at 3x)."""
     h, w = gx.shape
     out_lo, out_hi = lo.astype(float).copy(), hi.astype(float).copy()
     for k, y in enumerate(rows):
