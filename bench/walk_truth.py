@@ -354,10 +354,14 @@ def segment_walk(
         model = None
         start: tuple[int, int] | None = None
         n = src.info.frame_count if limit is None else min(limit, src.info.frame_count)
-        feats = [features(src.read(f)) for f in range(n)]
-        # The frames' gray for the boundaries, only when asked (a frame's gradient is made
-        # when its truth is).
-        grays = [src.gray(f) for f in range(n)] if boundary else None
+        # Each frame's features, and its gray for the boundaries when asked (a frame's
+        # gradient is made when its truth is); each frame decoded once.
+        feats, grays = [], [] if boundary else None
+        for f in range(n):
+            bgr = src.read(f)
+            feats.append(features(bgr))
+            if grays is not None:
+                grays.append(cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY))
         order = range(len(feats))
         for f in reversed(order) if backwards else order:
             feat = feats[f]
