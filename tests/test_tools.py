@@ -604,3 +604,16 @@ def test_keys_per_frame_beside_seconds_per_frame(tmp_path, capsys):
     assert main(["stats", str(f)]) == 0
     out = capsys.readouterr().out
     assert "keys_per_frame" in out and "0.40" in out
+
+
+@pytest.mark.parametrize("times", [[0.03], [2.0, 2.0], [0.5, 1.7, 3.2]])
+def test_label_time_histogram_counts_every_video_and_shows_no_negative_minutes(times):
+    """One annotator with one video of 0.03 min (numpy alone bins -0.47 to 0.53), two of the
+    same time, or spread out: every video counted once, no bin below 0 min."""
+    text = st.ascii_histogram(np.array(times))
+    rows = text.splitlines()
+    assert len(rows) == 10
+    lows = [float(r.split("-")[0]) for r in rows]
+    assert min(lows) >= 0.0
+    assert sum(int(r.rsplit(" ", 1)[1]) for r in rows) == len(times)
+    assert lows == sorted(lows)

@@ -143,8 +143,19 @@ def issue_time_table(stats: list[AnnotatorStats]) -> pd.DataFrame:
     return pd.DataFrame(table)
 
 
+def _time_range(values: np.ndarray) -> tuple[float, float] | None:
+    """The histogram's range for label times: their own, but for one distinct time a unit
+    range from 0 at the lowest (numpy and matplotlib centre one on it: negative minutes)."""
+    if len(values) and values.min() == values.max():
+        lo = max(0.0, float(values[0]) - 0.5)
+        return lo, lo + 1.0
+    return None
+
+
 def ascii_histogram(values: np.ndarray, bins: int = 10, width: int = 40) -> str:
-    counts, edges = np.histogram(values, bins=bins)
+    """Label times (minutes) as text bars (see :func:`_time_range`)."""
+    values = np.asarray(values, float)
+    counts, edges = np.histogram(values, bins=bins, range=_time_range(values))
     top = max(1, counts.max())
     lines = []
     for c, lo, hi in zip(counts, edges[:-1], edges[1:], strict=True):
@@ -154,7 +165,8 @@ def ascii_histogram(values: np.ndarray, bins: int = 10, width: int = 40) -> str:
 
 def histogram_png(path: Path, stats: AnnotatorStats, bins: int = 10) -> None:
     fig, ax = new_axes()
-    ax.hist(stats.minutes, bins=bins, color="#1f77b4", edgecolor="white")
+    minutes = np.asarray(stats.minutes, float)
+    ax.hist(minutes, bins=bins, range=_time_range(minutes), color="#1f77b4", edgecolor="white")
     ax.axvline(np.mean(stats.minutes), color="#d62728", ls="--", lw=1, label="mean")
     ax.axvline(np.median(stats.minutes), color="#2ca02c", ls=":", lw=1, label="median")
     ax.set_xlabel("label time per video (min)")
