@@ -72,6 +72,7 @@ from tuilabel.synth.timemodel import (  # noqa: E402
     K_SKILLED,
     M_MENTAL,
     P_POINT,
+    R_REACTION,
     THESIS_SECONDS_PER_FRAME,
     Operators,
     estimate,
@@ -289,7 +290,8 @@ def time_table(rows: list[dict]) -> None:
     print(
         f"\ntime (Keystroke-Level Model, Card, Moran & Newell 1980: K {K_AVERAGE:g} s a key, "
         f"{K_SKILLED:g} skilled; M {M_MENTAL:g} s a decision; P {P_POINT:g} s a pointing "
-        "gesture; watching at the playback speed); seconds per 100 frames. M: one per "
+        "gesture; watching at the playback speed, 'p' a simple reaction late, "
+        f"{R_REACTION:g} s by default, CMN 1983 ch. 2); seconds per 100 frames. M: one per "
         "keyframe, per point moved, per line shifted; 'M placed': s/frame with an M for "
         "every point placed too:"
     )

@@ -7,7 +7,7 @@ import pytest
 
 from tuilabel.core.labels import PathLabel
 from tuilabel.synth.annotator import Effort, Habits, SimulatedAnnotator, _Keys
-from tuilabel.synth.timemodel import K_SKILLED, Operators, estimate
+from tuilabel.synth.timemodel import K_SKILLED, R_REACTION, Operators, estimate
 
 
 def test_the_issues_own_table_worked_by_hand():
@@ -32,6 +32,23 @@ def test_watching_counts_the_playback_speed():
     e.watch(30, 30.0, 0.5)  # 30 at half speed: two
     assert e.watched_frames == 90 and e.watched_s == pytest.approx(3.0)
     assert e.time().watching_s == pytest.approx(3.0)
+
+
+def test_a_review_stops_a_simple_reaction_late_and_rewinds_by_the_setting():
+    """The Model Human Processor's simple reaction (100 + 70 + 70 ms) at 30 fps: 'p' comes
+    7 frames (7.2) after the drifted frame at 1x, 14 (14.4) at 2x; a stop_rewind set to it
+    lands back on that frame; the stop never passes the run's last frame, the rewind never
+    goes before the review's first."""
+    assert R_REACTION == pytest.approx(0.100 + 0.070 + 0.070)
+    ann = SimulatedAnnotator(Habits(stop_rewind_s=0.0))
+    assert ann._stop(40, 30, 60, R_REACTION, 30.0, 1.0) == (47, 47)
+    assert ann._stop(40, 30, 60, R_REACTION, 30.0, 2.0) == (54, 54)
+    assert ann._stop(40, 30, 50, R_REACTION, 30.0, 2.0) == (50, 50)  # the run ends first
+    rewinds = SimulatedAnnotator(Habits())  # stop_rewind set to their reaction
+    assert Habits().stop_rewind_s == Habits().reaction_s == R_REACTION
+    assert rewinds._stop(40, 30, 60, R_REACTION, 30.0, 2.0) == (54, 40)
+    assert rewinds._stop(32, 30, 60, R_REACTION, 30.0, 1.0) == (39, 32)
+    assert rewinds._stop(31, 30, 34, R_REACTION, 30.0, 2.0) == (34, 30)  # not before 30
 
 
 def test_negative_counts_are_refused():

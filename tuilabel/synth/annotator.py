@@ -37,7 +37,7 @@ from ..core.geometry import (
 from ..core.labels import EMPTY_PATH, MAX_POINTS, FrameLabel, Labels, PathLabel
 from ..core.lk import TrackConfig
 from ..core.track import backward_blend, propagate
-from .timemodel import AVERAGE, Operators, TimeEstimate, estimate
+from .timemodel import AVERAGE, R_REACTION, Operators, TimeEstimate, estimate
 
 #: The labeler's cursor steps: one cell (source px per column of the frame view, which is
 #: FRAME_COLUMNS wide beside the loupe in a 160x45 terminal: 10 px at 1280 wide, as the
@@ -46,7 +46,6 @@ FRAME_COLUMNS = 126
 JUMP_CELLS = 5
 MIN_STEP_PX = 20.0  # the shortest segment a person draws
 SKIP_FRAMES = 10  # the labeler's '>' and '<'
-REACTION_FRAMES = 3  # how late 'p' stops a review after the frame that needs fixing (median)
 START_ROW = 0.8  # the labeler's cursor starts at mid-width, this far down the frame
 
 
@@ -67,8 +66,11 @@ class Habits:
     #: issue 9 lays ten points on each keyframe; one who mends only what drifted leaves a
     #: line of three that loses a point at the bottom within a few dozen frames.
     lay_points: int = 0
-    #: The labeler's playback speed while reviewing ('-' / '=' set it; 1: the video's own).
-    review_speed: float = 2.0
+    #: The labeler's playback speed while reviewing ('-' / '=' set it; 1: the video's own,
+    #: the labeler's default). Faster costs more than it saves at a reaction of 0.24 s: the
+    #: stop comes more frames late, and further from where the rewind lands (on the real
+    #: walks 2x costs 0.006 s a frame more than 1x [+0.002, +0.010], 1.5x 0.002 more).
+    review_speed: float = 1.0
     #: The review starts by itself when 't' is done (the labeler's review_after_track);
     #: False: 'r' starts it.
     review_after_track: bool = True
@@ -84,17 +86,19 @@ class Habits:
     #: Press enter to release the grabbed point before 't' (the labeler releases it anyway
     #: when it moves to another frame).
     release_before_track: bool = False
+    #: How late (seconds, the median) 'p' stops a review after the frame that needs
+    #: mending: a simple reaction (:data:`~.timemodel.R_REACTION`, 0.24 s). It was 0.1 s
+    #: (three frames), uncited; at 2x the cited one costs 0.029 s a frame more on the
+    #: real walks (the steps back from where 'p' stops: 4.5 -> 14.2 per 100 frames).
+    reaction_s: float = R_REACTION
     #: How much their reaction time varies from stop to stop: the sigma of its logarithm,
-    #: around REACTION_FRAMES (reaction times are skewed to the long side; 0.3, about a
-    #: third, is an assumption: at 0.5 the figures below moved by 0.003 s a frame; 0: the
-    #: same every time, the annotator before).
+    #: around ``reaction_s`` (reaction times are skewed to the long side; 0.3, about a
+    #: third, is an assumption; 0: the same every time).
     reaction_spread: float = 0.3
     #: The labeler's stop_rewind (seconds of playback 'p' goes back when it stops a
-    #: review) as they set it: to their own reaction time, 0.1 s (0: off). Against
-    #: stepping back all the way, 0.021 s a frame less on the real walks [-0.025, -0.017],
-    #: the same keyframes and IoU (the frame they mend is the same); set at 0.15 s it
-    #: saves 0.007, at 0.2 s (twice their reaction) it costs 0.009.
-    stop_rewind_s: float = 0.1
+    #: review) as they set it: to their own reaction time (0: off; see the README's
+    #: person's time section for what it saves).
+    stop_rewind_s: float = R_REACTION
     #: How far (source px, per axis) the nearest whole-cell stop of the cursor may be from
     #: where they aim for them to put the point there rather than take the one-pixel steps
     #: (shift+arrows) the rest of the way. A cell is 10 px at 1280 wide (7 at 848): a point
@@ -311,13 +315,12 @@ class SimulatedAnnotator:
                 # 'p' stops the review a reaction time late (later in frames when it plays
                 # faster), and the labeler goes back by its stop_rewind; there they mend
                 # that frame, or step (',' or '.') to the bad one.
-                late = REACTION_FRAMES
+                reaction = self.habits.reaction_s
                 if self.habits.reaction_spread:
-                    late *= math.exp(self.reaction_rng.normal(0, self.habits.reaction_spread))
-                at = min(bad + round(late * speed), tracked[-1])
+                    reaction *= math.exp(self.reaction_rng.normal(0, self.habits.reaction_spread))
+                stopped, at = self._stop(bad, f, tracked[-1], reaction, fps, speed)
                 effort.press("review")
-                effort.watch(at - f, fps, speed)
-                at = max(f, at - round(self.habits.stop_rewind_s * fps * speed))
+                effort.watch(stopped - f, fps, speed)
                 if (
                     self.habits.correct_where_stopped
                     and truth.get(at) is not None
@@ -356,6 +359,16 @@ class SimulatedAnnotator:
                 labels.update(res.edits)
             f = bad
         return labels, effort
+
+    def _stop(
+        self, bad: int, start: int, last: int, reaction_s: float, fps: float, speed: float
+    ) -> tuple[int, int]:
+        """Where 'p' stops a review that started at ``start`` and shows frame ``bad`` drifted
+        (a reaction later, in frames of playback at ``speed``; no later than the ``last``
+        frame tracked), and where the view lands after the labeler's stop_rewind (no
+        earlier than ``start``)."""
+        stopped = min(bad + round(reaction_s * fps * speed), last)
+        return stopped, max(start, stopped - round(self.habits.stop_rewind_s * fps * speed))
 
     def _needs_fix(self, label: FrameLabel | None, truth: FrameLabel | None, f: int) -> bool:
         """Any path drifted past the tolerance, with too few points, or stopping well short

@@ -13,6 +13,10 @@ up a few operator times:
 
 To them the labeler adds the time spent *watching* frames play (``r``, ``p``, the review
 after ``t``): the frames played divided by the video's frame rate and the playback speed.
+How late ``p`` stops a review after the frame that needs mending is a reaction time, from
+the same book's Model Human Processor (ch. 2): a simple reaction is a perceptual, a
+cognitive and a motor cycle, 100 + 70 + 70 = 240 ms (range 105-470 ms). It sets how far the
+review runs on and how many frames the person steps back, not a cost of its own.
 
 Where the M's go (the model's heuristics put one before each unit of decision): one per
 keyframe (this frame needs mending), and one per *positioning gesture*: a point the person
@@ -33,6 +37,10 @@ K_SKILLED = 0.20
 M_MENTAL = 1.35
 #: P, pointing at a target on a display with a mouse (CMN 1980, Fig. 1).
 P_POINT = 1.1
+#: A simple reaction to a seen event, the Model Human Processor's cycles tau_P + tau_C +
+#: tau_M = 100 + 70 + 70 ms (CMN 1983, ch. 2; range 105-470 ms): how late 'p' stops a review
+#: after the frame that needs mending (a judgement of a line's drift is no simpler).
+R_REACTION = 0.24
 #: The thesis's annotators: 0.31 and 0.40 s a frame (its Table 3.2); the faster one is
 #: the yardstick.
 THESIS_SECONDS_PER_FRAME = 0.31

@@ -86,8 +86,9 @@ class Settings:
     review_after_track: bool = False
     #: Seconds of playback 'p' goes back when it stops a playback or a review: the time a
     #: person takes to see and press (transcription tools' "auto backstep"), so that the
-    #: view lands near the frame that made them stop. At 2x on a 30 fps video, 0.1 s is 6
-    #: frames. 0: off (stops where it is).
+    #: view lands near the frame that made them stop. A simple reaction is about 0.24 s
+    #: (the Model Human Processor's): 7 frames at 1x on a 30 fps video, 14 at 2x. 0: off
+    #: (stops where it is).
     stop_rewind: float = 0.0
 
 
