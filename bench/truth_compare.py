@@ -19,7 +19,6 @@ the sheet is what a person decides it by, and what the figures of ``bench/effort
 from __future__ import annotations
 
 import argparse
-import csv
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -29,6 +28,9 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE))
+
+from walk_truth import read_centre  # noqa: E402
 
 from tuilabel.core.frames import open_frames  # noqa: E402
 
@@ -36,22 +38,6 @@ WALKS = ("path-walk-a", "path-walk-b")
 BASE_COLOUR = (255, 255, 0)  # BGR: cyan
 OTHER_COLOUR = (255, 0, 255)  # magenta
 ZOOM = 2
-
-
-def read_centre(path: Path) -> dict[int, np.ndarray]:
-    """A ``<walk>.centre.csv``: by frame, its rows as an array of (y, x, left, right)."""
-    out: dict[int, list[list[float]]] = {}
-    with open(path, newline="") as fh:
-        for i, r in enumerate(csv.DictReader(fh), start=2):
-            try:
-                out.setdefault(int(r["frame"]), []).append(
-                    [float(r[k]) for k in ("y", "x", "left", "right")]
-                )
-            except (KeyError, TypeError, ValueError) as exc:
-                raise SystemExit(
-                    f"{path}:{i}: expected frame,y,x,left,right numbers, got {dict(r)} ({exc})"
-                ) from None
-    return {f: np.array(v) for f, v in out.items()}
 
 
 def differences(base: np.ndarray, other: np.ndarray) -> np.ndarray | None:

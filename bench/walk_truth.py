@@ -422,6 +422,23 @@ def write_outputs(name: str, truth: dict[int, FrameTruth], out: Path) -> None:
     write_labels(out / f"{name}.truth.csv", labels)
 
 
+def read_centre(path: Path) -> dict[int, np.ndarray]:
+    """A ``<walk>.centre.csv`` as :func:`write_outputs` writes it: by frame, its rows as an
+    array of (y, x, left, right)."""
+    out: dict[int, list[list[float]]] = {}
+    with open(path, newline="") as fh:
+        for i, r in enumerate(csv.DictReader(fh), start=2):
+            try:
+                out.setdefault(int(r["frame"]), []).append(
+                    [float(r[k]) for k in ("y", "x", "left", "right")]
+                )
+            except (KeyError, TypeError, ValueError) as exc:
+                raise SystemExit(
+                    f"{path}:{i}: expected frame,y,x,left,right numbers, got {dict(r)} ({exc})"
+                ) from None
+    return {f: np.array(v) for f, v in out.items()}
+
+
 def contact_sheet(video: Path, truth: dict[int, FrameTruth], path: Path, every: int = 15) -> None:
     tiles = []
     with open_frames(video) as src:

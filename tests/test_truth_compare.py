@@ -76,7 +76,7 @@ def test_a_reading_compared_with_itself_differs_nowhere(tmp_path):
 
 
 def test_a_bad_row_is_named_by_file_and_line(tmp_path):
-    mod = _script()
+    mod = _script()  # its reader is bench/walk_truth.py's, beside the writer
     path = tmp_path / "w.centre.csv"
     path.write_text("frame,y,x,left,right\n0,478.5,452.3,304.8,599.8\n1,470.5,oops,1,2\n")
     with pytest.raises(SystemExit, match=r"w\.centre\.csv:3: expected frame,y,x,left,right"):

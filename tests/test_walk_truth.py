@@ -3,7 +3,6 @@ bench/walk_truth.py as it says, and consistent with itself."""
 
 from __future__ import annotations
 
-import csv
 import importlib.util
 from pathlib import Path
 
@@ -26,13 +25,7 @@ def _script():
 
 
 def _centre(name: str) -> dict[int, np.ndarray]:
-    out: dict[int, list[list[float]]] = {}
-    with open(TRUTH / f"{name}.centre.csv", newline="") as fh:
-        for r in csv.DictReader(fh):
-            out.setdefault(int(r["frame"]), []).append(
-                [float(r[k]) for k in ("y", "x", "left", "right")]
-            )
-    return {f: np.array(v) for f, v in out.items()}
+    return _script().read_centre(TRUTH / f"{name}.centre.csv")
 
 
 @pytest.mark.parametrize("name", ["path-walk-a", "path-walk-b"])
