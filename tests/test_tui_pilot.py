@@ -10,9 +10,13 @@ from tuilabel.core.labels import read_labels
 from tuilabel.core.schema import read_schema
 from tuilabel.core.store import journal_path
 from tuilabel.tui.app import make_app
+from tuilabel.tui.keymap import Config
 from tuilabel.tui.screens import LabelScreen
 
 SIZE = (160, 50)
+#: For the sessions that look at the view where a track ends: 't' does not play its frames
+#: back by itself (review_after_track is on by default).
+NO_REVIEW = Config({}, {"review_after_track": False})
 
 
 @pytest.fixture
@@ -28,7 +32,7 @@ async def _place_three(pilot):
 
 
 async def test_full_session(video, tmp_path):
-    app = make_app(video, "tester")
+    app = make_app(video, "tester", config=NO_REVIEW)
     async with app.run_test(size=SIZE) as pilot:
         screen = app.screen
         assert isinstance(screen, LabelScreen)
@@ -186,7 +190,9 @@ async def test_keys_are_remappable(video, tmp_path):
     from tuilabel.tui.keymap import load_config
 
     cfg = tmp_path / "config.toml"
-    cfg.write_text('[keys]\nadd_point = "a"\n\n[settings]\ntrack_frames = 5\n')
+    cfg.write_text(
+        '[keys]\nadd_point = "a"\n\n[settings]\ntrack_frames = 5\nreview_after_track = false\n'
+    )
     app = make_app(video, "tester", config=load_config(cfg))
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("a", "k", "k", "k", "a", "t")
@@ -265,7 +271,7 @@ async def test_status_bar_shows_the_frames_source_and_names_as_written(tmp_path)
 
 
 async def test_review_plays_the_last_track_and_stops_at_its_end(video):
-    app = make_app(video, "tester")
+    app = make_app(video, "tester", config=NO_REVIEW)
     async with app.run_test(size=SIZE) as pilot:
         screen = app.screen
         s = app.session
@@ -294,7 +300,7 @@ async def test_two_paths_made_switched_tracked_deleted_and_saved(video, tmp_path
     """'+' starts a second path at the cursor, 's' switches, '[' ']' set the active path's
     width, 't' tracks both, 'D' deletes the active one on a frame, 'u' brings it back; the
     file saved holds both paths in their places, and the schema ticks two_paths."""
-    app = make_app(video, "tester")
+    app = make_app(video, "tester", config=NO_REVIEW)
     async with app.run_test(size=SIZE) as pilot:
         screen = app.screen
         s = app.session
@@ -363,13 +369,11 @@ async def test_line_shift_keys_move_the_line_or_its_far_part(video):
 
 
 async def test_playback_speed_keys_and_the_review_after_track(video):
-    """'=' and '-' step the playback speed, shown in the status bar; with
-    review_after_track, 't' plays back what it tracked from the run's start by itself, at
+    """'=' and '-' step the playback speed, shown in the status bar; by default
+    (review_after_track) 't' plays back what it tracked from the run's start by itself, at
     that speed; any key but p and the speed keys stops a playback at once ('.' steps on
     from where it stopped)."""
-    from tuilabel.tui.keymap import Config
-
-    app = make_app(video, "tester", config=Config({}, {"review_after_track": True}))
+    app = make_app(video, "tester")
     async with app.run_test(size=SIZE) as pilot:
         s = app.session
         screen = app.screen
@@ -396,8 +400,6 @@ async def test_p_stopping_a_review_goes_back_by_the_stop_rewind(video):
     """With stop_rewind, 'p' stopping a review goes back that much playback (seconds times
     the frame rate times the speed), no further than where the review began; other keys
     stop where they are; without it, 'p' stops where it is."""
-    from tuilabel.tui.keymap import Config
-
     settings = {"review_after_track": True, "stop_rewind": 1.0, "playback_speed": 0.25}
     app = make_app(video, "tester", config=Config({}, settings))
     async with app.run_test(size=SIZE) as pilot:

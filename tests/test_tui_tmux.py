@@ -99,9 +99,13 @@ def test_label_track_quit_in_tmux(tmp_path):
         t.keys("Space", "k", "k", "k", "k", "Space", "k", "k", "k", "k", "k", "k", "Space")
         t.wait_for("2:")  # the third point is listed in the side panel
         t.keys("t")
-        # Tracking done: the status says how it ended; the view is on its last frame.
-        screen = t.wait_for("| tracking stopped", "| tracked ", timeout=60)
-        assert "frame 0/119" not in screen
+        # Tracking done: the status says how it ended; the review that follows it (on by
+        # default) plays the run back from its start and rests on its last frame.
+        t.wait_for("| tracking stopped", "| tracked ", timeout=60)
+        end = time.monotonic() + 30
+        while "| ready |" not in (screen := t.screen()) and time.monotonic() < end:
+            time.sleep(0.2)
+        assert "| ready |" in screen and "frame 0/119" not in screen, screen
         t.keys("q")
         _wait_gone(t)
     finally:

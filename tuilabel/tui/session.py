@@ -82,14 +82,18 @@ class Settings:
     fine_palette_seconds: float = 0.4
     #: Playback ('p') and review ('r') speed, times the video's frame rate ('-' / '=').
     playback_speed: float = 1.0
-    #: 't' plays back what it tracked as soon as it is done, as 'r' would ('p' stops it).
-    review_after_track: bool = False
+    #: 't' plays back what it tracked as soon as it is done, as 'r' would ('p' stops it;
+    #: any other key stops it and acts on the frame it stopped at). On by default: the
+    #: review is what a person checks a track by, and starting it costs no key (on the real
+    #: walks the simulated person is 0.274 s a frame with this and stop_rewind off, 0.232
+    #: with both on; bench/effort.py).
+    review_after_track: bool = True
     #: Seconds of playback 'p' goes back when it stops a playback or a review: the time a
     #: person takes to see and press (transcription tools' "auto backstep"), so that the
-    #: view lands near the frame that made them stop. A simple reaction is about 0.24 s
-    #: (the Model Human Processor's): 7 frames at 1x on a 30 fps video, 14 at 2x. 0: off
-    #: (stops where it is).
-    stop_rewind: float = 0.0
+    #: view lands near the frame that made them stop. The default is a simple reaction,
+    #: 0.24 s (the Model Human Processor's): 7 frames at 1x on a 30 fps video, 14 at 2x.
+    #: 0: off (stops where it is).
+    stop_rewind: float = 0.24
 
 
 #: The playback speeds '-' and '=' step through.
