@@ -392,7 +392,8 @@ async def test_playback_speed_keys_and_the_review_after_track(video):
         await pilot.pause(0.3)
         at = s.frame
         await pilot.press("full_stop")
-        assert screen._play_timer is None and s.frame == at + 1
+        # (a frame may have played between reading it and the key: at 0.5x, one in 67 ms)
+        assert screen._play_timer is None and s.frame in (at + 1, at + 2)
         await pilot.press("q")
 
 
@@ -500,3 +501,39 @@ async def test_stepping_back_draws_from_the_views_own_cache_and_the_loupe_stays_
         np.testing.assert_array_equal(got, want)
         await pilot.press("q")
         await pilot.pause()
+
+
+async def test_tracking_goes_on_after_a_review_that_plays_to_its_end(video):
+    """By default (keep_tracking), a review after 't' that plays to the run's end with no
+    key pressed is followed by the next N frames, tracked and reviewed in turn, with no key
+    counted; 'p' stops it (a review stopped by a key does not go on). With keep_tracking
+    off, one 't' tracks N frames and its review rests on their end."""
+    settings = {"track_frames": 5, "playback_speed": 4.0, "stop_rewind": 0.0}
+    app = make_app(video, "tester", config=Config({}, settings))
+    async with app.run_test(size=SIZE) as pilot:
+        s, screen = app.session, app.screen
+        await pilot.press("e", "e", "e", "t")
+        pressed = s.keys_pressed
+        waited = 0.0
+        while (s.last_run is None or s.last_run[0] < 10) and waited < 20:
+            await pilot.pause(0.05)
+            waited += 0.05
+        assert s.last_run[0] >= 10 and s.keys_pressed == pressed  # two runs on, no key
+        await pilot.press("p")
+        await wait_idle(pilot, screen)
+        while screen._play_timer is not None:
+            await pilot.pause(0.05)
+        stopped = s.last_run
+        await pilot.pause(0.5)
+        assert s.last_run == stopped  # stopped by a key: it does not go on
+        await pilot.press("q")
+    app = make_app(video, "tester", config=Config({}, {**settings, "keep_tracking": False}))
+    async with app.run_test(size=SIZE) as pilot:
+        s, screen = app.session, app.screen
+        await pilot.press("e", "e", "e", "t")
+        await wait_idle(pilot, screen)
+        while screen._play_timer is not None:
+            await pilot.pause(0.05)
+        await pilot.pause(0.3)
+        assert s.last_run == (0, 5) and s.frame == 5 and not screen.busy
+        await pilot.press("q")

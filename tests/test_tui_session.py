@@ -303,3 +303,39 @@ def test_a_line_shift_after_the_grabbed_point_went_shifts_the_whole_line(tmp_pat
     assert s.shift_line(5.0)
     assert s.current_path().xy.tolist() == [[25.0, 47.0]]
     store.close()
+
+
+def test_tracking_goes_on_only_after_a_clean_run_from_its_end(session):
+    """keep_tracking: after a run of all its N frames with nothing stopped, from the run's
+    end, the next track follows its review; not after a run cut short by a keyframe ahead,
+    not when the view has moved, not with the setting off. The simulated annotator counts
+    its 't' presses by the same rule (``SimulatedAnnotator._goes_on``)."""
+    from tuilabel.synth.annotator import Habits, SimulatedAnnotator
+
+    ann = SimulatedAnnotator(Habits(track_frames=8))
+    session.settings.track_frames = 8
+    _place(session, [(160, 220), (165, 150), (170, 90)])
+    req = session.track_request()
+    run = propagate(session.source, req.start, req.label, 8, session.config, session.geom)
+    session.apply_track(run)
+    assert session.frame == 8 and session.tracking_goes_on() and ann._goes_on(run)
+    session.goto(5)
+    assert not session.tracking_goes_on()  # the view is not at the run's end
+    session.goto(8)
+    session.settings.keep_tracking = False
+    assert not session.tracking_goes_on()
+    assert not SimulatedAnnotator(Habits(track_frames=8, keep_tracking=False))._goes_on(run)
+    session.settings.keep_tracking = True
+    # A keyframe ahead at 12 cuts the next run short: no going on after it.
+    session.goto(12)
+    session.cursor = np.array([160.0, 220.0])
+    assert session.add_point()
+    session.goto(8)
+    req = session.track_request()
+    assert req.stop_at == [12]
+    cut = propagate(
+        session.source, 8, req.label, 8, session.config, session.geom, stop_at=req.stop_at
+    )
+    session.apply_track(cut)
+    assert cut.stop is not None and session.frame == 11
+    assert not session.tracking_goes_on() and not ann._goes_on(cut)

@@ -83,6 +83,9 @@ class Habits:
     #: Shift a drifted line (or its part from a grabbed point on) across with '{' / '}'
     #: where that costs less time than moving its points one by one.
     shift_lines: bool = True
+    #: The labeler's keep_tracking: after a review that plays a clean run to its end (no
+    #: stop), tracking goes on with no 't' (with review_after_track only).
+    keep_tracking: bool = True
     #: Press enter to release the grabbed point before 't' (the labeler releases it anyway
     #: when it moves to another frame).
     release_before_track: bool = False
@@ -299,12 +302,15 @@ class SimulatedAnnotator:
         self.cursor = np.array([w / 2.0, h * START_ROW])
         self._new_keyframe(labels, f, truth, size, effort, previous=None)
         fps, speed = source.info.fps, self.habits.review_speed
+        goes_on = False  # tracking goes on by itself (the labeler's keep_tracking)
         while f < n - 1:
             later = [k for k in labels.keyframes() if k > f]
             run = propagate(
                 source, f, labels[f], self.habits.track_frames, self.config, stop_at=later
             )
-            effort.press("t")
+            if not goes_on:
+                effort.press("t")
+            goes_on = False
             labels.update(run.frames)
             tracked = sorted(run.frames)
             at = tracked[-1] if tracked else f  # where the view is after 't'
@@ -340,6 +346,7 @@ class SimulatedAnnotator:
                 if not tracked:
                     break
                 f = tracked[-1]  # the view already lands on the last tracked frame
+                goes_on = self._goes_on(run)
                 continue
             if truth.get(bad) is None:
                 # No truth here (a frame the truth leaves out): the person labels the next
@@ -359,6 +366,18 @@ class SimulatedAnnotator:
                 labels.update(res.edits)
             f = bad
         return labels, effort
+
+    def _goes_on(self, run) -> bool:
+        """Whether the labeler tracks on by itself after this run's review played to its
+        end (as ``Session.tracking_goes_on``: a run of all its N frames, nothing stopped)."""
+        h = self.habits
+        return (
+            h.keep_tracking
+            and h.review_after_track
+            and run.stop is None
+            and not run.path_stops
+            and len(run.frames) >= h.track_frames
+        )
 
     def _stop(
         self, bad: int, start: int, last: int, reaction_s: float, fps: float, speed: float

@@ -65,6 +65,10 @@ class LabelScreen(Screen):
         self._play_f0 = 0
         self._play_from = 0  # where the playback began (a stop's rewind goes no further)
         self._play_end: int | None = None  # a review plays up to here
+        self._reviewing_track = False  # the playback is the review that follows a 't'
+        #: Tracking may go on after the review (keep_tracking): set by 't', ended by any
+        #: other key but the speed keys, pressed while a track or its review runs.
+        self._going_on = False
         self._goto: str | None = None  # digits typed after 'g', while going to a frame
         self._review_next = False  # 't' finished: review what it tracked (settings)
 
@@ -185,13 +189,15 @@ class LabelScreen(Screen):
 
     # ------------------------------------------------------------------ helpers
 
-    def _key(self, keep_playing: bool = False) -> None:
+    def _key(self, keep_playing: bool = False, goes_on: bool = False) -> None:
         """Every key of the labeler: the active time, the key count, the message cleared;
         a playback stops (the keys that steer it, ``keep_playing``, excepted) so that no key
-        acts on a frame that is moving on."""
+        acts on a frame that is moving on; tracking no longer goes on by itself after a
+        review (the speed keys, ``goes_on``, excepted)."""
         self.session.timer.tick()
         self.session.keys_pressed += 1
         self.session.last_message = ""
+        self._going_on = self._going_on and goes_on
         if not keep_playing:
             self._stop_playing()
 
@@ -234,7 +240,7 @@ class LabelScreen(Screen):
     def action_speed(self, d: int) -> None:
         """Slower or faster playback; a running playback goes on from here at the new
         speed."""
-        self._key(keep_playing=True)
+        self._key(keep_playing=True, goes_on=True)
         self.session.change_speed(d)
         if self._play_timer is not None:
             self._play_t0, self._play_f0 = time.monotonic(), self.session.frame
@@ -409,6 +415,7 @@ class LabelScreen(Screen):
 
     def _stop_playing(self) -> bool:
         """Stop a playback; False if none was running."""
+        self._reviewing_track = False
         if self._play_timer is None:
             return False
         self._play_timer.stop()
@@ -446,8 +453,10 @@ class LabelScreen(Screen):
         rate = s.info.fps * s.settings.playback_speed
         f = self._play_f0 + int((time.monotonic() - self._play_t0) * rate)
         end = s.info.frame_count - 1 if self._play_end is None else self._play_end
+        goes_on = False
         if f >= end:  # the end: stopped by itself (no key pressed)
             f = end
+            goes_on = self._reviewing_track
             self._stop_playing()
         elif self.app.terminal_behind():
             return
@@ -457,6 +466,8 @@ class LabelScreen(Screen):
             self.refresh_all(playing=playing)
             if playing:
                 self.app.ask_ack()
+        if goes_on and self._going_on and s.tracking_goes_on():  # nothing drifted: on
+            self._track(counted=False)
 
     def action_issues(self) -> None:
         self._key()
@@ -497,7 +508,12 @@ class LabelScreen(Screen):
     # ------------------------------------------------------------------ workers
 
     def action_track(self) -> None:
-        self._key()
+        self._track()
+
+    def _track(self, counted: bool = True) -> None:
+        """'t' (``counted``: a key), or tracking going on by itself after a review."""
+        if counted:
+            self._key()
         if not self._editable():
             return
         req = self.session.track_request()
@@ -505,6 +521,7 @@ class LabelScreen(Screen):
             self.update_status()
             return
         blend_k = self.session.take_blend()
+        self._going_on = True
         self.run_track(req, blend_k)
 
     def _start(self, what: str) -> None:
@@ -535,6 +552,7 @@ class LabelScreen(Screen):
         if self._review_next:
             self._review_next = False
             self._review()
+            self._reviewing_track = self._play_timer is not None
 
     @work(thread=True, exclusive=True, group="track")
     def run_track(self, req, blend_k: int | None) -> None:

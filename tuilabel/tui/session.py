@@ -94,6 +94,11 @@ class Settings:
     #: 0.24 s (the Model Human Processor's): 7 frames at 1x on a 30 fps video, 14 at 2x.
     #: 0: off (stops where it is).
     stop_rewind: float = 0.24
+    #: When the review after 't' plays to the run's end by itself (no key pressed: nothing
+    #: drifted), tracking goes on: the next N frames are tracked and reviewed in turn, with
+    #: no key, until a key stops a review, esc cancels a track, or a track stops (a
+    #: keyframe ahead, the video's end, a point lost). False: 't' again each time.
+    keep_tracking: bool = True
 
 
 #: The playback speeds '-' and '=' step through.
@@ -215,6 +220,8 @@ class Session:
         self.geom = TrackGeometry.for_size((w, h), config=self.config)
         self.last_velocity: tuple[int, dict] | None = None
         self.last_run: tuple[int, int] | None = None  # (start, last frame) of the last 't'
+        #: The last track ran its N frames with nothing stopping it or any of its paths.
+        self.last_run_clean = False
         #: Frame hints (core.hints), once the background pass is done: frame -> flags.
         self.hints: dict[int, tuple[str, ...]] = {}
         self.suggested: tuple[str, ...] = ()  # issues the frames suggest for this video
@@ -676,6 +683,19 @@ class Session:
             self.goto(run.last_frame)
             self.last_velocity = (run.last_frame, run.velocity)
             self.last_run = (run.start, run.last_frame)
+        self.last_run_clean = (
+            run.stop is None and not run.path_stops and len(changes) >= self.settings.track_frames
+        )
+
+    def tracking_goes_on(self) -> bool:
+        """Whether a review of the last track that played to its end by itself is followed
+        by the next track (settings: keep_tracking): only after a clean run, from its end."""
+        return (
+            self.settings.keep_tracking
+            and self.last_run_clean
+            and self.last_run is not None
+            and self.frame == self.last_run[1]
+        )
 
     def take_blend(self) -> int | None:
         """The keyframe whose backward blend is due (edited, and now being left)."""
