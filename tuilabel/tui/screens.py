@@ -65,9 +65,9 @@ class LabelScreen(Screen):
         self._play_f0 = 0
         self._play_from = 0  # where the playback began (a stop's rewind goes no further)
         self._play_end: int | None = None  # a review plays up to here
-        self._reviewing_track = False  # the playback is the review that follows a 't'
         #: Tracking may go on after the review (keep_tracking): set by 't', ended by any
-        #: other key but the speed keys, pressed while a track or its review runs.
+        #: other key but the speed keys ('r' and 'p' too: only the review that follows a
+        #: 't' by itself goes on).
         self._going_on = False
         self._goto: str | None = None  # digits typed after 'g', while going to a frame
         self._review_next = False  # 't' finished: review what it tracked (settings)
@@ -415,7 +415,6 @@ class LabelScreen(Screen):
 
     def _stop_playing(self) -> bool:
         """Stop a playback; False if none was running."""
-        self._reviewing_track = False
         if self._play_timer is None:
             return False
         self._play_timer.stop()
@@ -456,7 +455,7 @@ class LabelScreen(Screen):
         goes_on = False
         if f >= end:  # the end: stopped by itself (no key pressed)
             f = end
-            goes_on = self._reviewing_track
+            goes_on = self._going_on
             self._stop_playing()
         elif self.app.terminal_behind():
             return
@@ -466,7 +465,7 @@ class LabelScreen(Screen):
             self.refresh_all(playing=playing)
             if playing:
                 self.app.ask_ack()
-        if goes_on and self._going_on and s.tracking_goes_on():  # nothing drifted: on
+        if goes_on and s.tracking_goes_on():  # nothing drifted: on
             self._track(counted=False)
 
     def action_issues(self) -> None:
@@ -552,7 +551,6 @@ class LabelScreen(Screen):
         if self._review_next:
             self._review_next = False
             self._review()
-            self._reviewing_track = self._play_timer is not None
 
     @work(thread=True, exclusive=True, group="track")
     def run_track(self, req, blend_k: int | None) -> None:
