@@ -85,6 +85,7 @@ def make_sample(out_dir: str | Path = "sample_data", labels_only: bool = False) 
                         round(seconds, 1),
                         issues[who],
                         "simulated annotator (tuilabel.synth.annotator)",
+                        effort.keystrokes,
                     )
                 )
     write_schema(schema_path(out), rows)
