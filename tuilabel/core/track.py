@@ -296,6 +296,11 @@ class TrackRun:
                 out.append([p, pid, f, f])
         return [(p, pid, a, b) for p, pid, a, b in out]
 
+    def ran_through(self, n_frames: int) -> bool:
+        """Whether the run tracked all its ``n_frames`` with nothing stopping it or any of
+        its paths (what lets the labeler's keep_tracking go on from its end)."""
+        return self.stop is None and not self.path_stops and len(self.frames) >= n_frames
+
     @property
     def last_frame(self) -> int:
         return (

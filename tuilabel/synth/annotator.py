@@ -369,15 +369,9 @@ class SimulatedAnnotator:
 
     def _goes_on(self, run) -> bool:
         """Whether the labeler tracks on by itself after this run's review played to its
-        end (as ``Session.tracking_goes_on``: a run of all its N frames, nothing stopped)."""
+        end (as ``Session.tracking_goes_on``: :meth:`TrackRun.ran_through` its N frames)."""
         h = self.habits
-        return (
-            h.keep_tracking
-            and h.review_after_track
-            and run.stop is None
-            and not run.path_stops
-            and len(run.frames) >= h.track_frames
-        )
+        return h.keep_tracking and h.review_after_track and run.ran_through(h.track_frames)
 
     def _stop(
         self, bad: int, start: int, last: int, reaction_s: float, fps: float, speed: float

@@ -683,9 +683,7 @@ class Session:
             self.goto(run.last_frame)
             self.last_velocity = (run.last_frame, run.velocity)
             self.last_run = (run.start, run.last_frame)
-        self.last_run_clean = (
-            run.stop is None and not run.path_stops and len(changes) >= self.settings.track_frames
-        )
+        self.last_run_clean = run.ran_through(self.settings.track_frames)
 
     def tracking_goes_on(self) -> bool:
         """Whether a review of the last track that played to its end by itself is followed
