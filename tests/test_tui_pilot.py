@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import pytest
 from tui_helpers import sample_copy, wait_hints, wait_idle
 
@@ -536,4 +538,31 @@ async def test_tracking_goes_on_after_a_review_that_plays_to_its_end(video):
             await pilot.pause(0.05)
         await pilot.pause(0.3)
         assert s.last_run == (0, 5) and s.frame == 5 and not screen.busy
+        await pilot.press("q")
+
+
+async def test_a_review_watched_with_no_key_counts_as_active_time(video):
+    """The active time pauses after idle_seconds without a key, but a person watching the
+    review after 't' (or a tracking that goes on by itself) is at work: the frames played
+    back keep the clock going. Here the clock runs ten times fast, so the review's 30
+    frames (23 tracked, at half speed: 1.5 s) are 15 s on it, three times its idle_seconds:
+    with no key pressed, they count."""
+    settings = {"track_frames": 30, "playback_speed": 0.5, "keep_tracking": False}
+    app = make_app(video, "tester", config=Config({}, settings))
+    async with app.run_test(size=SIZE) as pilot:
+        s, screen = app.session, app.screen
+        t0 = time.monotonic()
+
+        def fast() -> float:
+            return (time.monotonic() - t0) * 10
+
+        s.timer.clock, s.timer.idle = fast, 5.0
+        await pilot.press("e", "e", "e", "t")
+        pressed, start, before = s.keys_pressed, fast(), s.timer.total
+        await wait_idle(pilot, screen)
+        while screen._play_timer is not None:
+            await pilot.pause(0.05)
+        watched = fast() - start
+        assert s.last_run == (0, 23) and s.keys_pressed == pressed and watched > 2 * 5.0
+        assert s.timer.total - before > 0.5 * watched
         await pilot.press("q")

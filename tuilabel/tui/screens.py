@@ -449,6 +449,7 @@ class LabelScreen(Screen):
         # terminal has not yet shown the frames sent (a slow SSH link), frames are dropped
         # rather than queued.
         s = self.session
+        s.timer.tick()  # a person watching a playback is at work, keys or none
         rate = s.info.fps * s.settings.playback_speed
         f = self._play_f0 + int((time.monotonic() - self._play_t0) * rate)
         end = s.info.frame_count - 1 if self._play_end is None else self._play_end
@@ -540,6 +541,7 @@ class LabelScreen(Screen):
         """A track is done: its frames applied; reviewed next where the settings say so
         (not after esc cancelled it)."""
         self.session.apply_track(run)
+        self.session.timer.tick()  # waited for (a track going on by itself: no key)
         self._review_next = (
             bool(run.frames) and self.session.settings.review_after_track and not self._cancel
         )

@@ -106,7 +106,8 @@ SPEEDS = (0.25, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0)
 
 
 class ActiveTimer:
-    """Active labeling time: gaps between key presses count unless longer than ``idle``."""
+    """Active labeling time: the gaps between ticks (a key pressed, a frame played back, a
+    track done) count unless longer than ``idle``."""
 
     def __init__(
         self, idle: float = 60.0, start: float = 0.0, clock: Callable[[], float] = time.monotonic
