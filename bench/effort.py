@@ -61,6 +61,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from tuilabel.core.frames import FrameSource, open_frames  # noqa: E402
 from tuilabel.core.labels import Labels, read_labels  # noqa: E402
@@ -187,14 +188,11 @@ class FrameSpan(FrameSource):
 def real_truth(name: str, folder: Path = TRUTH) -> tuple[Labels, dict[int, np.ndarray]]:
     """A walk's truth lines and its dense centre lines (bottom first), by frame, as
     ``bench/walk_truth.py`` wrote them into ``folder``."""
-    import csv
+    from walk_truth import read_centre  # its writer's reader (rows of y, x, left, right)
 
     truth = read_labels(folder / f"{name}.truth.csv")
-    rows: dict[int, list[tuple[float, float]]] = {}
-    with open(folder / f"{name}.centre.csv", newline="") as fh:
-        for r in csv.DictReader(fh):
-            rows.setdefault(int(r["frame"]), []).append((float(r["x"]), float(r["y"])))
-    return truth, {f: np.array(v) for f, v in rows.items()}
+    rows = read_centre(folder / f"{name}.centre.csv")
+    return truth, {f: v[:, [1, 0]].copy() for f, v in rows.items()}
 
 
 def run_real(

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import csv
+import importlib.util
 from dataclasses import replace
 from pathlib import Path
 
@@ -774,14 +774,12 @@ def test_a_line_on_the_bottom_row_lends_its_first_point_to_one_that_stops_short(
 
 def _real_truth(name: str) -> tuple[Labels, dict[int, np.ndarray]]:
     """A real walk's committed truth (bench/truth/): its lines, and its dense centre lines
-    (bottom first) by frame."""
-    truth_dir = Path(__file__).resolve().parents[1] / "bench" / "truth"
-    rows: dict[int, list[tuple[float, float]]] = {}
-    with open(truth_dir / f"{name}.centre.csv", newline="") as fh:
-        for r in csv.DictReader(fh):
-            rows.setdefault(int(r["frame"]), []).append((float(r["x"]), float(r["y"])))
-    dense = {f: np.array(v) for f, v in rows.items()}
-    return read_labels(truth_dir / f"{name}.truth.csv"), dense
+    (bottom first) by frame, read by the benchmark's own reader."""
+    bench = Path(__file__).resolve().parents[1] / "bench"
+    spec = importlib.util.spec_from_file_location("bench_effort_truth", bench / "effort.py")
+    effort = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(effort)
+    return effort.real_truth(name, bench / "truth")
 
 
 def test_a_new_line_blended_on_a_real_walk_reaches_the_bottom_row():
