@@ -270,6 +270,9 @@ operations = st.one_of(
     st.tuples(st.just("delete_path")),
     st.tuples(st.just("width"), st.sampled_from([1, -1])),
     st.tuples(st.just("shift"), st.floats(-400, 400)),  # '{' '}', past the sides too
+    # the mouse: a click (grab or add), a drag, anywhere (off the frame too)
+    st.tuples(st.just("click"), st.floats(-50, 210), st.floats(-50, 170), st.floats(1, 30)),
+    st.tuples(st.just("drag"), st.floats(-50, 210), st.floats(-50, 170)),
 )
 
 
@@ -319,6 +322,10 @@ def test_any_labeling_sequence_leaves_files_our_reader_reads(ops, motion, tracke
                 s.new_path()
             elif name == "width":
                 s.change_width(*args)
+            elif name == "click":
+                s.click(args[:2], reach=args[2])
+            elif name == "drag":
+                s.drag(args)
             elif name == "goto":
                 blend_if_due()
                 s.goto(args[0])

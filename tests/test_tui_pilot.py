@@ -566,3 +566,48 @@ async def test_a_review_watched_with_no_key_counts_as_active_time(video):
         assert s.last_run == (0, 23) and s.keys_pressed == pressed and watched > 2 * 5.0
         assert s.timer.total - before > 0.5 * watched
         await pilot.press("q")
+
+
+async def test_the_mouse_adds_grabs_and_drags_points_and_the_wheel_steps(video):
+    """Where the terminal reports the mouse: a click on the frame adds a point at the
+    active path's far end, in the cell under the pointer (drawn back into that cell); a
+    click on a point grabs it; a drag moves it, undone in one step; the wheel steps a
+    frame; each click counts as a key; the label file reads back."""
+    from textual import events
+
+    app = make_app(video, "tester", config=NO_REVIEW)
+    async with app.run_test(size=SIZE) as pilot:
+        s, screen = app.session, app.screen
+        view = screen.view
+        fit = view.fit()
+        cells = [(60, 40), (58, 30), (55, 22)]  # bottom to far, in the frame view's cells
+        for c in cells:
+            await pilot.click("#frame", offset=c)
+        path = s.current_path()
+        assert len(path) == 3 and s.keys_pressed == 3
+        drawn = fit.to_view(path.xy)  # where the overlay draws them: in the cells clicked
+        for (cx, cy), (vx, vy) in zip(cells, drawn, strict=True):
+            assert cx <= vx < cx + 1 and 2 * cy <= vy < 2 * cy + 2
+        assert path.xy[0, 1] > path.xy[1, 1] > path.xy[2, 1]
+        first = path.points[1]
+        await pilot.click("#frame", offset=cells[1])  # on point 1: grabbed, none added
+        assert s.grabbed == 1 and len(s.current_path()) == 3
+        await pilot.mouse_down("#frame", offset=cells[1])
+        for dx in (1, 3, 5):
+            await pilot.hover("#frame", offset=(cells[1][0] + dx, cells[1][1]))
+        await pilot.mouse_up("#frame", offset=(cells[1][0] + 5, cells[1][1]))
+        moved = s.current_path().points[1]
+        assert moved[0] > first[0] + 4 * s.info.size_wh[0] / fit.image_wh[0]
+        assert s.keys_pressed == 5  # four clicks and a press; hovering is no key
+        await pilot.press("u")  # the whole drag, one step
+        assert s.current_path().points[1] == first
+        await pilot._post_mouse_events([events.MouseScrollDown], "#frame", (40, 20))
+        await pilot.pause()
+        assert s.frame == 1
+        await pilot._post_mouse_events([events.MouseScrollUp], "#frame", (40, 20))
+        await pilot.pause()
+        assert s.frame == 0
+        await pilot.press("q")
+    back = read_labels(video.with_name("trail.tester.labels.csv"))
+    line = back[0].paths[0]
+    assert len(line) == 3 and line.points[1] == pytest.approx(first, abs=1e-3)

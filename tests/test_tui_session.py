@@ -73,6 +73,33 @@ def test_grab_move_release_and_drag_is_one_undo_step(session):
     assert session.current_path().points[1] == (170.0, 150.0)
 
 
+def test_a_click_grabs_the_point_under_it_or_adds_one_and_a_drag_is_one_undo_step(session):
+    """The mouse's session side: a click within reach of a point grabs it (the nearest; of
+    another path, that path becomes the active one); elsewhere it adds a point there, at
+    the far end, grabbed; a drag moves the grabbed point inside the frame, one undo step."""
+    assert session.click((160, 220), reach=6) == "add"
+    assert session.click((165, 150), reach=6) == "add"
+    path = session.current_path()
+    assert path.points == ((160.0, 220.0), (165.0, 150.0)) and session.grabbed == 1
+    assert session.click((158, 224), reach=6) == "grab"  # 4.5 px from point 0
+    assert session.grabbed == 0 and tuple(session.cursor) == (160.0, 220.0)
+    assert len(session.current_path()) == 2
+    for x in (170, 180, 400):  # past the right edge: held on the frame's last column
+        assert session.drag((x, 225))
+    assert session.current_path().points[0] == (319.0, 225.0)
+    session.undo()
+    assert session.current_path().points[0] == (160.0, 220.0)  # the whole drag, at once
+    assert session.click((200, 100), reach=6) == "add"  # far from every point: added
+    assert session.current_path().points[-1] == (200.0, 100.0) and session.grabbed == 2
+    assert session.new_path()  # path 1, its first point at the cursor
+    session.cursor = np.array([60.0, 200.0])
+    assert session.add_point() and session.path_idx == 1
+    assert session.click((161, 151), reach=6) == "grab"  # path 0's point 1
+    assert (session.path_idx, session.grabbed) == (0, 1)
+    session.release()
+    assert not session.drag((10, 10))  # nothing grabbed: a drag does nothing
+
+
 def test_undo_redo_of_tracking(session):
     _place(session, [(160, 220), (165, 150), (170, 90)])
     req = session.track_request()

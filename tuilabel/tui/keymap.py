@@ -191,6 +191,14 @@ GROUPS = {
     "adjudicate": "Adjudication (tuilabel adjudicate: n / N instead of attention)",
 }
 
+#: The mouse over the frame view, where the terminal reports it (the keys do all of it too).
+MOUSE = (
+    ("click", "on a point: grab it (its path becomes the active one); elsewhere: add a "
+     "point there, at the far end of the active path, grabbed"),
+    ("drag", "move the grabbed point (one undo step)"),
+    ("wheel", "next / previous frame"),
+)  # fmt: skip
+
 #: Groups whose keys act only on the adjudication screen.
 ADJUDICATION_GROUPS = frozenset({"adjudicate"})
 

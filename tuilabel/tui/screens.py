@@ -22,7 +22,7 @@ from ..core.schema import ISSUES
 from ..core.track import backward_blend, propagate
 from .background import video_hints_low
 from .halfblock import StyleCache
-from .keymap import GROUPS, KEYS, bindings, key_display
+from .keymap import GROUPS, KEYS, MOUSE, bindings, key_display
 from .session import Session, issue_names, speed_words
 from .widgets import FrameView, Loupe, StatusBar
 
@@ -71,6 +71,7 @@ class LabelScreen(Screen):
         self._going_on = False
         self._goto: str | None = None  # digits typed after 'g', while going to a frame
         self._review_next = False  # 't' finished: review what it tracked (settings)
+        self._dragging = False  # the mouse button went down on the frame, on or for a point
 
     def compose(self) -> ComposeResult:
         g = self.app.graphics
@@ -179,6 +180,36 @@ class LabelScreen(Screen):
         if s.suggested and not s.suggestions_reviewed:
             lines += ["", "[dim]suggested: " + ", ".join(ISSUES[i] for i in s.suggested) + "[/]"]
         self.query_one("#info", Static).update("\n".join(lines))
+
+    def on_frame_view_pointer(self, message: FrameView.Pointer) -> None:
+        """The mouse over the frame (where the terminal reports it): a click grabs the point
+        under it, or adds one there (both counted as a key); a drag moves the grabbed point;
+        the wheel steps a frame."""
+        s = self.session
+        if message.kind == "wheel":
+            self.action_step(message.step)
+        elif message.kind == "up":
+            self._dragging = False
+        elif message.kind == "down":
+            self._key()
+            self._dragging = False
+            if message.xy is not None and self._editable():
+                cw, ch = self._cell_source_px()
+                self._dragging = bool(s.click(message.xy, reach=max(cw, ch, 4.0)))
+                self.refresh_all()
+            else:
+                self.update_status()
+        elif message.kind == "drag" and self._dragging and not self.busy:
+            s.timer.tick()
+            s.drag(message.xy)
+            self.refresh_all()
+
+    def _cell_source_px(self) -> tuple[float, float]:
+        """A cell's width and height in source pixels: how finely the mouse points."""
+        fit = self.view.fit()
+        g = self.view.graphics
+        cw, ch = g.cell_wh if g is not None else (1, 2)
+        return cw / fit.scale, ch / fit.scale
 
     def on_frame_view_still(self, _message: FrameView.Still) -> None:
         """Sixel: the view has been still a moment; the loupe gets its finer palette too."""
@@ -686,6 +717,9 @@ class HelpScreen(ModalScreen[None]):
                 if k.group == group:
                     keys = keymap.get(k.id, k.keys)
                     table.add_row(key_display(keys), k.description)
+        table.add_row("", "[b]Mouse, where the terminal reports it (tmux: set -g mouse on)[/b]")
+        for gesture, what in MOUSE:
+            table.add_row(gesture, what)
         with Vertical():
             yield Label(" tuilabel: keys (ctrl+p: command palette; esc closes)")
             yield table

@@ -483,6 +483,52 @@ class Session:
             merge_key=("move", self.frame, self.path_idx, path.ids[self.grabbed]),
         )
 
+    # ------------------------------------------------------------------ the mouse
+
+    def click(self, xy, reach: float) -> str:
+        """A mouse click at source pixel ``xy``: on a point of this frame (the nearest within
+        ``reach`` px, of any path: its path becomes the active one), that point is grabbed;
+        elsewhere a point is added there at the active path's far end (as ``space`` with the
+        cursor there), and grabbed, so that a drag or the arrows adjust it. Returns "grab",
+        "add", or "" when nothing could be done (the message says why)."""
+        xy = self._inside(xy)
+        near = self.point_near(xy, reach)
+        if near is not None:
+            self.path_idx, self.grabbed = near
+            self.cursor = np.array(self.current_path().points[self.grabbed], float)
+            self.last_message = f"point {self.grabbed} grabbed (drag, or the arrows, move it)"
+            return "grab"
+        self.cursor = xy
+        if not self.add_point():
+            return ""
+        self.grabbed = len(self.current_path()) - 1
+        return "add"
+
+    def drag(self, xy) -> bool:
+        """The mouse moved to source pixel ``xy`` with its button held: the grabbed point and
+        the cursor go there (one undo step however long the drag, as with the arrows)."""
+        if self.grabbed is None:
+            return False
+        self.move(*(self._inside(xy) - self.cursor))
+        return True
+
+    def point_near(self, xy, reach: float) -> tuple[int, int] | None:
+        """(path, point) of this frame's point nearest source pixel ``xy``, if within
+        ``reach`` px (the active path's on a tie)."""
+        lab = self.current()
+        best = None
+        for p, path in (lab.drawn if lab is not None else {}).items():
+            d = np.linalg.norm(path.xy - np.asarray(xy, float), axis=1)
+            i = int(np.argmin(d))
+            key = (float(d[i]), p != self.path_idx)
+            if d[i] <= reach and (best is None or key < best[0]):
+                best = (key, (p, i))
+        return None if best is None else best[1]
+
+    def _inside(self, xy) -> np.ndarray:
+        w, h = self.info.size_wh
+        return np.clip(np.asarray(xy, float), (0, 0), (w - 1, h - 1))
+
     def shift_line(self, dx: float) -> bool:
         """Move the active line across by ``dx`` source px: the whole line, or, with a
         point grabbed, that point and every point after it (a drifted far end); each point

@@ -7,6 +7,7 @@ import collections
 import numpy as np
 from rich.segment import Segment
 from rich.style import Style
+from textual import events
 from textual.filter import ANSIToTruecolor, LineFilter
 from textual.geometry import Region
 from textual.message import Message
@@ -122,6 +123,12 @@ PREVIEW_STILL_SECONDS = 0.4
 def graphics_px(view_h: int) -> int:
     """Overlay scale in graphics modes: about one half-block pixel's worth of lines."""
     return max(1, int(round(view_h / 240)))
+
+
+def _pointer(event: events.MouseEvent) -> tuple[float, float]:
+    """Where the pointer is, in cells from the widget's top left: fractional where the
+    terminal reports the mouse in pixels (Textual's ``pointer_x``), else the cell."""
+    return getattr(event, "pointer_x", event.x), getattr(event, "pointer_y", event.y)
 
 
 class FrameView(PixelWidget):
@@ -307,6 +314,55 @@ class FrameView(PixelWidget):
     class Still(Message):
         """The frame has been still for ``fine_palette_seconds``: the pictures beside it
         (the loupe) may go finer too."""
+
+    class Pointer(Message):
+        """The mouse over the frame: ``kind`` "down" (the left button pressed: ``xy`` the
+        source pixel under it, None off the picture), "drag" (moved with it held), "up",
+        or "wheel" (``step`` +1 down, -1 up)."""
+
+        def __init__(self, kind: str, xy: np.ndarray | None = None, step: int = 0) -> None:
+            super().__init__()
+            self.kind, self.xy, self.step = kind, xy, step
+
+    def source_at(self, cx: float, cy: float) -> np.ndarray | None:
+        """The source pixel under the pointer at (``cx``, ``cy``) cells from this view's top
+        left: fractional where the terminal reports the mouse in pixels, else a cell's
+        number (its middle is taken). None off the picture."""
+        if float(cx).is_integer() and float(cy).is_integer():
+            cx, cy = cx + 0.5, cy + 0.5
+        fit = self.fit()
+        cw, ch = self.graphics.cell_wh if self.graphics is not None else (1, 2)
+        (ox, oy), (iw, ih), (sw, sh) = fit.offset, fit.image_wh, fit.source_wh
+        x, y = (cx * cw - ox) * sw / iw, (cy * ch - oy) * sh / ih
+        if not (0 <= x <= sw and 0 <= y <= sh):
+            return None
+        return np.array([min(x, sw - 1.0), min(y, sh - 1.0)])
+
+    def on_mouse_down(self, event: events.MouseDown) -> None:
+        if event.button != 1:
+            return
+        event.stop()
+        self.capture_mouse()
+        self.post_message(self.Pointer("down", self.source_at(*_pointer(event))))
+
+    def on_mouse_move(self, event: events.MouseMove) -> None:
+        if self.app.mouse_captured is self:  # the button went down here and is held
+            xy = self.source_at(*_pointer(event))
+            if xy is not None:
+                self.post_message(self.Pointer("drag", xy))
+
+    def on_mouse_up(self, event: events.MouseUp) -> None:
+        if self.app.mouse_captured is self:
+            self.release_mouse()
+            self.post_message(self.Pointer("up"))
+
+    def on_mouse_scroll_down(self, event: events.MouseScrollDown) -> None:
+        event.stop()
+        self.post_message(self.Pointer("wheel", step=1))
+
+    def on_mouse_scroll_up(self, event: events.MouseScrollUp) -> None:
+        event.stop()
+        self.post_message(self.Pointer("wheel", step=-1))
 
     def _still(self) -> None:
         """The frame has been still for a moment: the finer (adaptive) palette, or with
