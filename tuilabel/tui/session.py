@@ -470,8 +470,7 @@ class Session:
         self.grabbed = None
 
     def move(self, dx: float, dy: float) -> None:
-        w, h = self.info.size_wh
-        self.cursor = np.clip(self.cursor + (dx, dy), (0, 0), (w - 1, h - 1))
+        self.cursor = self._inside(self.cursor + (dx, dy))
         path = self.current_path()
         if self.grabbed is None or path is None or self.grabbed >= len(path):
             return

@@ -324,6 +324,11 @@ class FrameView(PixelWidget):
             super().__init__()
             self.kind, self.xy, self.step = kind, xy, step
 
+        def can_replace(self, message: Message) -> bool:
+            """A drag waiting behind another is dropped for it (each one commits an edit:
+            where the screen falls behind the pointer, only the latest is drawn)."""
+            return self.kind == "drag" and type(message) is type(self) and message.kind == "drag"
+
     def source_at(self, cx: float, cy: float) -> np.ndarray | None:
         """The source pixel under the pointer at (``cx``, ``cy``) cells from this view's top
         left: fractional where the terminal reports the mouse in pixels, else a cell's
