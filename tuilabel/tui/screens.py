@@ -206,10 +206,9 @@ class LabelScreen(Screen):
 
     def _cell_source_px(self) -> tuple[float, float]:
         """A cell's width and height in source pixels: how finely the mouse points."""
-        fit = self.view.fit()
-        g = self.view.graphics
-        cw, ch = g.cell_wh if g is not None else (1, 2)
-        return cw / fit.scale, ch / fit.scale
+        scale = self.view.fit().scale
+        cw, ch = self.view.cell_wh
+        return cw / scale, ch / scale
 
     def on_frame_view_still(self, _message: FrameView.Still) -> None:
         """Sixel: the view has been still a moment; the loupe gets its finer palette too."""
@@ -242,7 +241,7 @@ class LabelScreen(Screen):
     def _coarse(self) -> float:
         """One cell's width in source pixels (in graphics modes too, where the view has
         several pixels per cell): the arrow keys' step."""
-        return max(1.0, round(self.view.cell_px / self.view.fit().scale))
+        return max(1.0, round(self._cell_source_px()[0]))
 
     def _leave_frame(self) -> None:
         k = self.session.take_blend()

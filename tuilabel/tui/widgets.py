@@ -176,9 +176,9 @@ class FrameView(PixelWidget):
         return Fit(self.session.info.size_wh, (self.size.width, self.size.height * 2))
 
     @property
-    def cell_px(self) -> int:
-        """View pixels per cell, across."""
-        return self.graphics.cell_wh[0] if self.graphics is not None else 1
+    def cell_wh(self) -> tuple[int, int]:
+        """View pixels per cell, across and down."""
+        return self.graphics.cell_wh if self.graphics is not None else (1, 2)
 
     @property
     def _px(self) -> int:
@@ -336,7 +336,7 @@ class FrameView(PixelWidget):
         if float(cx).is_integer() and float(cy).is_integer():
             cx, cy = cx + 0.5, cy + 0.5
         fit = self.fit()
-        cw, ch = self.graphics.cell_wh if self.graphics is not None else (1, 2)
+        cw, ch = self.cell_wh
         (ox, oy), (iw, ih), (sw, sh) = fit.offset, fit.image_wh, fit.source_wh
         x, y = (cx * cw - ox) * sw / iw, (cy * ch - oy) * sh / ih
         if not (0 <= x <= sw and 0 <= y <= sh):
