@@ -90,6 +90,15 @@ class Fit:
         xy = np.asarray(xy, float)
         return np.stack([xy[..., 0] * sx + ox, xy[..., 1] * sy + oy], axis=-1)
 
+    def to_source(self, xy: np.ndarray) -> np.ndarray:
+        """View pixel coordinates -> source pixel coordinates (continuous): the inverse of
+        :meth:`to_view`."""
+        sx = self.image_wh[0] / self.source_wh[0]
+        sy = self.image_wh[1] / self.source_wh[1]
+        ox, oy = self.offset
+        xy = np.asarray(xy, float)
+        return np.stack([(xy[..., 0] - ox) / sx, (xy[..., 1] - oy) / sy], axis=-1)
+
 
 def draw_digit(img: np.ndarray, text: str, x: int, y: int, colour, px: int = 1) -> None:
     """``text``'s digits in the 3x5 font, each font pixel ``px`` x ``px`` image pixels."""

@@ -337,8 +337,8 @@ class FrameView(PixelWidget):
             cx, cy = cx + 0.5, cy + 0.5
         fit = self.fit()
         cw, ch = self.cell_wh
-        (ox, oy), (iw, ih), (sw, sh) = fit.offset, fit.image_wh, fit.source_wh
-        x, y = (cx * cw - ox) * sw / iw, (cy * ch - oy) * sh / ih
+        x, y = fit.to_source(np.array([cx * cw, cy * ch]))
+        sw, sh = fit.source_wh
         if not (0 <= x <= sw and 0 <= y <= sh):
             return None
         return np.array([min(x, sw - 1.0), min(y, sh - 1.0)])
