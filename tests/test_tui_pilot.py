@@ -570,9 +570,10 @@ async def test_a_review_watched_with_no_key_counts_as_active_time(video):
 
 async def test_the_mouse_adds_grabs_and_drags_points_and_the_wheel_steps(video):
     """Where the terminal reports the mouse: a click on the frame adds a point at the
-    active path's far end, in the cell under the pointer (drawn back into that cell); a
-    click on a point grabs it; a drag moves it, undone in one step; the wheel steps a
-    frame; each click counts as a key; the label file reads back."""
+    active path's far end, in the cell under the pointer (drawn back into that cell; in
+    the frame's lowest cell, on its bottom row); a click on a point grabs it; a drag moves
+    it, undone in one step; the wheel steps a frame; each click counts as a key; the label
+    file reads back."""
     from textual import events
 
     app = make_app(video, "tester", config=NO_REVIEW)
@@ -604,6 +605,10 @@ async def test_the_mouse_adds_grabs_and_drags_points_and_the_wheel_steps(video):
         await pilot._post_mouse_events([events.MouseScrollDown], "#frame", (40, 20))
         await pilot.pause()
         assert s.frame == 1
+        lowest = (fit.offset[1] + fit.image_wh[1] - 1) // 2  # the frame's lowest cell row
+        await pilot.click("#frame", offset=(60, lowest))
+        assert s.current_path().points[0][1] == s.info.size_wh[1] - 1  # on the bottom row
+        await pilot.press("u")
         await pilot._post_mouse_events([events.MouseScrollUp], "#frame", (40, 20))
         await pilot.pause()
         assert s.frame == 0

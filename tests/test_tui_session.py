@@ -11,7 +11,7 @@ from tuilabel.core.labels import FrameLabel, read_labels
 from tuilabel.core.lk import TrackConfig
 from tuilabel.core.schema import read_schema
 from tuilabel.core.store import LabelStore
-from tuilabel.core.track import propagate
+from tuilabel.core.track import backward_blend, propagate
 from tuilabel.tui.session import (
     ActiveTimer,
     Session,
@@ -98,6 +98,48 @@ def test_a_click_grabs_the_point_under_it_or_adds_one_and_a_drag_is_one_undo_ste
     assert (session.path_idx, session.grabbed) == (0, 1)
     session.release()
     assert not session.drag((10, 10))  # nothing grabbed: a drag does nothing
+
+
+def _mend_by_mouse_and_blend(s, reach: float) -> list[float]:
+    """A line laid by clicks from the frame's lowest cell, tracked 20 frames, its first point
+    dragged across along that cell at frame 20, the blend run: each frame's first row."""
+    for xy in ((160, 234), (165, 150), (170, 90)):  # 234: the middle of the lowest cell
+        assert s.click(xy, reach) == "add"
+    req = s.track_request()
+    s.apply_track(propagate(s.source, req.start, req.label, 20, s.config, s.geom))
+    assert s.click(s.current_path().points[0], reach) == "grab"
+    assert s.drag((150, 234), reach)
+    s.release()
+    s.goto(0)
+    s.apply_blend(backward_blend(s.source, s.labels, s.take_blend(), s.config, s.geom))
+    return [s.labels[f].paths[0].points[0][1] for f in range(21)]
+
+
+def test_a_click_or_drag_in_the_lowest_cell_puts_the_point_on_the_bottom_row(session):
+    """The middle of the frame's lowest cell is not its bottom row (239 here): a path's
+    first point left there would start above the bottom, a distant path, whose polygon
+    leaves the bottom rows out and whose backward track lifts it off the bottom over the
+    blended frames (seen on the real walks: 70 px up over 30 frames). Within a cell of the
+    bottom row, a click, a drag and a path's first point go on it; higher up, they stay."""
+    rows = _mend_by_mouse_and_blend(session, reach=10)
+    assert rows == [239.0] * 21  # held on the bottom row at both keyframes and between
+    assert session.click((100, 228), reach=10) == "add"  # 11 px up: not the lowest cell
+    assert session.current_path().points[-1] == (100.0, 228.0)
+    session.goto(30)
+    session.cursor = np.array([100.0, 233.0])
+    assert session.add_point(reach=10)  # a path's first point, by the keys
+    assert session.current_path().points[0] == (100.0, 239.0)
+    session.cursor = np.array([120.0, 233.0])
+    assert session.add_point(reach=10)  # not its first: where the cursor is
+    assert session.current_path().points[1] == (120.0, 233.0)
+
+
+def test_without_the_snap_a_mend_above_the_bottom_row_lifts_the_blended_line(session):
+    """What the snap prevents (pixel-exact pointing, reach 0): the first point at row 234
+    at frame 20 is carried up, off the bottom row, over the frames blended before it."""
+    rows = _mend_by_mouse_and_blend(session, reach=0)
+    assert rows[0] == 234.0 and rows[20] == 234.0
+    assert min(rows[5:20]) < 239.0 - 2.0
 
 
 def test_undo_redo_of_tracking(session):

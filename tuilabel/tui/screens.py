@@ -201,7 +201,7 @@ class LabelScreen(Screen):
                 self.update_status()
         elif message.kind == "drag" and self._dragging and not self.busy:
             s.timer.tick()
-            s.drag(message.xy)
+            s.drag(message.xy, reach=self._cell_source_px()[1])
             self.refresh_all()
 
     def _cell_source_px(self) -> tuple[float, float]:
@@ -290,7 +290,7 @@ class LabelScreen(Screen):
             self.refresh_all()
 
     def action_add_point(self) -> None:
-        self._edit(self.session.add_point)
+        self._edit(lambda: self.session.add_point(reach=self._cell_source_px()[1]))
 
     def action_extend_point(self) -> None:
         self._edit(self.session.extend_point)
@@ -320,7 +320,7 @@ class LabelScreen(Screen):
         self._edit(self.session.copy_previous)
 
     def action_new_path(self) -> None:
-        self._edit(self.session.new_path)
+        self._edit(lambda: self.session.new_path(reach=self._cell_source_px()[1]))
 
     def action_switch_path(self, step: int) -> None:
         self._edit(lambda: self.session.switch_path(step))

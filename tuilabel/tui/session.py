@@ -343,16 +343,17 @@ class Session:
         lab = self.current()
         return list(lab.drawn) if lab else []
 
-    def new_path(self) -> bool:
-        """Start a new path on this frame, its first point at the cursor. It takes a number
-        no frame has used, so it is not mistaken for another path tracked elsewhere."""
+    def new_path(self, reach: float = 0.0) -> bool:
+        """Start a new path on this frame, its first point at the cursor (on the bottom row
+        if within ``reach`` of it, see :meth:`add_point`). It takes a number no frame has
+        used, so it is not mistaken for another path tracked elsewhere."""
         used = max((len(f.paths) for f in self.labels.frames.values()), default=0)
         if used >= MAX_PATHS:
             self.last_message = f"at most {MAX_PATHS} paths"
             return False
         self.path_idx = used
         self.grabbed = None
-        self.add_point()
+        self.add_point(reach)
         self.last_message = f"path {self.path_idx} started (s switches paths)"
         return True
 
@@ -391,13 +392,20 @@ class Session:
         """An id no frame of this path has used (a reused one would mix points in blends)."""
         return max(self.labels.next_point_id(self.path_idx), max(ids, default=-1) + 1)
 
-    def add_point(self) -> bool:
+    def add_point(self, reach: float = 0.0) -> bool:
+        """Add a point at the cursor, at the active path's far end. A path's first point
+        within ``reach`` px of the bottom row (a cell, as finely as the person points) goes
+        on it: a path starts there, and one that starts above it is a distant path, whose
+        polygon starts at its first point and whose tracking holds no point on the bottom
+        row."""
         path = self.current_path()
         pts = list(path.points) if path else []
         ids = list(path.ids) if path else []
         if len(pts) >= MAX_POINTS:
             self.last_message = f"a path has at most {MAX_POINTS} points"
             return False
+        if not pts:
+            self.cursor = self._onto_bottom(self.cursor, reach)
         pts.append((float(self.cursor[0]), float(self.cursor[1])))
         pid = self._new_point_id(ids)
         ids.append(pid)
@@ -497,18 +505,19 @@ class Session:
             self.cursor = np.array(self.current_path().points[self.grabbed], float)
             self.last_message = f"point {self.grabbed} grabbed (drag, or the arrows, move it)"
             return "grab"
-        self.cursor = xy
+        self.cursor = self._onto_bottom(xy, reach)
         if not self.add_point():
             return ""
         self.grabbed = len(self.current_path()) - 1
         return "add"
 
-    def drag(self, xy) -> bool:
+    def drag(self, xy, reach: float = 0.0) -> bool:
         """The mouse moved to source pixel ``xy`` with its button held: the grabbed point and
-        the cursor go there (one undo step however long the drag, as with the arrows)."""
+        the cursor go there (one undo step however long the drag, as with the arrows); within
+        ``reach`` px of the bottom row, onto it, as a click."""
         if self.grabbed is None:
             return False
-        self.move(*(self._inside(xy) - self.cursor))
+        self.move(*(self._onto_bottom(xy, reach) - self.cursor))
         return True
 
     def point_near(self, xy, reach: float) -> tuple[int, int] | None:
@@ -527,6 +536,16 @@ class Session:
     def _inside(self, xy) -> np.ndarray:
         w, h = self.info.size_wh
         return np.clip(np.asarray(xy, float), (0, 0), (w - 1, h - 1))
+
+    def _onto_bottom(self, xy, reach: float) -> np.ndarray:
+        """``xy`` inside the frame, and on the bottom row if less than ``reach`` px above it:
+        a pointer (or a cursor) in the frame's lowest cell means the bottom, which the middle
+        of that cell is not."""
+        xy = self._inside(xy)
+        bottom = self.info.size_wh[1] - 1.0
+        if bottom - xy[1] < reach:
+            xy[1] = bottom
+        return xy
 
     def shift_line(self, dx: float) -> bool:
         """Move the active line across by ``dx`` source px: the whole line, or, with a
