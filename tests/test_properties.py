@@ -254,7 +254,7 @@ def _moving_texture(seed: int, dx: float, dy: float, zoom: float) -> list[np.nda
 inside_x = st.floats(0, SEQ_SIZE[0] - 1, allow_nan=False)
 inside_y = st.floats(0, SEQ_SIZE[1] - 1, allow_nan=False)
 operations = st.one_of(
-    st.tuples(st.just("add"), inside_x, inside_y),
+    st.tuples(st.just("add"), inside_x, inside_y, st.floats(0, 20)),  # reach: the bottom row
     st.tuples(st.just("extend")),
     st.tuples(st.just("insert")),
     st.tuples(st.just("grab"), st.sampled_from([1, -1])),
@@ -265,14 +265,14 @@ operations = st.one_of(
     st.tuples(st.just("track")),
     st.tuples(st.just("undo")),
     st.tuples(st.just("redo")),
-    st.tuples(st.just("new_path"), inside_x, inside_y),  # several paths, distant ones too
+    st.tuples(st.just("new_path"), inside_x, inside_y, st.floats(0, 20)),  # distant ones too
     st.tuples(st.just("switch_path"), st.sampled_from([1, -1])),
     st.tuples(st.just("delete_path")),
     st.tuples(st.just("width"), st.sampled_from([1, -1])),
     st.tuples(st.just("shift"), st.floats(-400, 400)),  # '{' '}', past the sides too
     # the mouse: a click (grab or add), a drag, anywhere (off the frame too)
     st.tuples(st.just("click"), st.floats(-50, 210), st.floats(-50, 170), st.floats(1, 30)),
-    st.tuples(st.just("drag"), st.floats(-50, 210), st.floats(-50, 170)),
+    st.tuples(st.just("drag"), st.floats(-50, 210), st.floats(-50, 170), st.floats(0, 30)),
 )
 
 
@@ -313,19 +313,19 @@ def test_any_labeling_sequence_leaves_files_our_reader_reads(ops, motion, tracke
         for op in ops:
             name, *args = op
             if name == "add":
-                s.cursor = np.array(args, float)
-                s.add_point()
+                s.cursor = np.array(args[:2], float)
+                s.add_point(reach=args[2])
             elif name == "move":
                 s.move(*args)
             elif name == "new_path":
-                s.cursor = np.array(args, float)
-                s.new_path()
+                s.cursor = np.array(args[:2], float)
+                s.new_path(reach=args[2])
             elif name == "width":
                 s.change_width(*args)
             elif name == "click":
                 s.click(args[:2], reach=args[2])
             elif name == "drag":
-                s.drag(args)
+                s.drag(args[:2], reach=args[2])
             elif name == "goto":
                 blend_if_due()
                 s.goto(args[0])
