@@ -616,3 +616,32 @@ async def test_the_mouse_adds_grabs_and_drags_points_and_the_wheel_steps(video):
     back = read_labels(video.with_name("trail.tester.labels.csv"))
     line = back[0].paths[0]
     assert len(line) == 3 and line.points[1] == pytest.approx(first, abs=1e-3)
+
+
+async def test_the_help_screen_shows_every_binding_in_full_down_to_the_last(video):
+    """Every key's and mouse gesture's description is on the help screen whole (a long one
+    goes on in the rows below, none runs past the box), and the table scrolls to its last
+    row inside the box (the table filled the box under its title line, so its last rows
+    were cut off below the border)."""
+    from textual.widgets import DataTable
+
+    from tuilabel.tui.keymap import KEYS, MOUSE
+
+    app = make_app(video, "tester", config=NO_REVIEW)
+    async with app.run_test(size=(160, 30)) as pilot:
+        await pilot.press("question_mark")
+        await pilot.pause()
+        table = app.screen.query_one(DataTable)
+        width = [c.width for c in table.columns.values()][1]
+        cells = [str(table.get_row_at(i)[1]) for i in range(table.row_count)]
+        assert max(len(c.removeprefix("[b]").removesuffix("[/b]")) for c in cells) <= width
+        text = " ".join(c for c in cells)
+        for description in [k.description for k in KEYS] + [what for _, what in MOUSE]:
+            assert description in text
+        for _ in range(table.row_count):
+            await pilot.press("down")
+        await pilot.pause()
+        assert table.cursor_row == table.row_count - 1 and table.scroll_y == table.max_scroll_y
+        box = table.parent.content_region
+        assert table.region.y + table.region.height <= box.y + box.height
+        await pilot.press("escape", "q")

@@ -194,8 +194,9 @@ GROUPS = {
 #: The mouse over the frame view, where the terminal reports it (the keys do all of it too).
 MOUSE = (
     ("click", "on a point: grab it (its path becomes the active one); elsewhere: add a "
-     "point there, at the far end of the active path, grabbed"),
-    ("drag", "move the grabbed point (one undo step)"),
+     "point there, at the far end of the active path, grabbed (in the lowest cell: on "
+     "the bottom row)"),
+    ("drag", "move the grabbed point (one undo step; in the lowest cell: on the bottom row)"),
     ("wheel", "next / previous frame"),
 )  # fmt: skip
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -701,24 +702,38 @@ class HelpScreen(ModalScreen[None]):
     DEFAULT_CSS = """
     HelpScreen { align: center middle; }
     HelpScreen > Vertical { width: 80; height: 90%; border: round $accent; }
+    HelpScreen DataTable { height: 1fr; }
     """
     BINDINGS = [Binding("escape,q,question_mark,f1", "close", "close")]
 
+    WIDTH = 80  # the box's width, its border included (DEFAULT_CSS)
+
     def compose(self) -> ComposeResult:
         keymap = getattr(self.app, "keymap", {}) or {}
-        table = DataTable(zebra_stripes=True, cursor_type="row")
-        table.add_columns("keys", "action")
+        rows: list[tuple[str, str]] = []
         for group, title in GROUPS.items():
             # The title in the wide column: in the keys column it made that column as wide
             # as the longest title, and cut every description short.
-            table.add_row("", f"[b]{title}[/b]")
+            rows.append(("", f"[b]{title}[/b]"))
             for k in KEYS:
                 if k.group == group:
-                    keys = keymap.get(k.id, k.keys)
-                    table.add_row(key_display(keys), k.description)
-        table.add_row("", "[b]Mouse, where the terminal reports it (tmux: set -g mouse on)[/b]")
-        for gesture, what in MOUSE:
-            table.add_row(gesture, what)
+                    rows.append((key_display(keymap.get(k.id, k.keys)), k.description))
+        rows.append(("", "[b]Mouse, where the terminal reports it (tmux: set -g mouse on)[/b]"))
+        rows += list(MOUSE)
+        table = DataTable(zebra_stripes=True, cursor_type="row")
+        keys_w = max(len(keys) for keys, _ in rows)
+        # What the box leaves the descriptions (its border, the cells' padding, a scroll
+        # bar): a longer one goes on in the rows below rather than past the box's edge.
+        # (Rows of one line each: the table's own wrapping rows could not be scrolled to
+        # the end.)
+        what_w = self.WIDTH - 2 - keys_w - 4 - 2
+        table.add_column("keys", width=keys_w)
+        table.add_column("action", width=what_w)
+        for keys, what in rows:
+            bold = what.startswith("[b]")
+            lines = textwrap.wrap(what.removeprefix("[b]").removesuffix("[/b]"), what_w)
+            for i, line in enumerate(lines):
+                table.add_row(keys if i == 0 else "", f"[b]{line}[/b]" if bold else line)
         with Vertical():
             yield Label(" tuilabel: keys (ctrl+p: command palette; esc closes)")
             yield table
