@@ -620,9 +620,9 @@ async def test_the_mouse_adds_grabs_and_drags_points_and_the_wheel_steps(video):
 
 async def test_the_help_screen_shows_every_binding_in_full_down_to_the_last(video):
     """Every key's and mouse gesture's description is on the help screen whole (a long one
-    goes on in the rows below, none runs past the box), and the table scrolls to its last
-    row inside the box (the table filled the box under its title line, so its last rows
-    were cut off below the border)."""
+    goes on in the rows below; they ran past the box's right edge), and the table scrolls
+    to its last row inside the box (at the box's full height under its title line, its
+    bottom line is under the border)."""
     from textual.widgets import DataTable
 
     from tuilabel.tui.keymap import KEYS, MOUSE
