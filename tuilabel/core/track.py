@@ -335,6 +335,9 @@ class _Step:
     lk: LKResult | None = None  # the point tracker's step (its patches and prediction error)
     ground: GroundState | None = None  # the ground tracker's features
     lost: str | None = None  # the ground tracker lost the ground: why (nothing else is set)
+    #: The points the step started from, and their keys (set by :meth:`_Tracker.step`).
+    start_xy: np.ndarray | None = None
+    start_keys: tuple[tuple[int, int], ...] = ()
 
 
 def _points_step(prev, nxt, xy, vel, reuse, config, pred_err) -> _Step:
@@ -372,6 +375,8 @@ class _Lines:
     carried: Patches | None = None
     pred_err: float = np.inf  # the worst prediction error of the last step
     ground: GroundState | None = None  # the ground features (method "ground")
+    #: The caller's velocities by (path, pid), for the first step only (then None).
+    given: dict[tuple[int, int], np.ndarray] | None = None
 
     @classmethod
     def of(cls, label: FrameLabel, geom: TrackGeometry, config: TrackConfig) -> _Lines:
@@ -433,6 +438,9 @@ def propagate(
     dropped instead and the run goes on while any point is left. The frame where the run
     stopped is not labeled; ``TrackRun.stop`` says why. ``velocity`` (by (path, pid), as a
     run leaves it in ``TrackRun.velocity``) predicts the first step.
+
+    This is the loop: each step is :meth:`_Tracker.step` (the tracker's own, on the frames'
+    pyramids), then :func:`_commit` (the boundary rules, the frame labeled).
     """
     config = config or TrackConfig()
     geom = geom or TrackGeometry.for_size(source.info.size_wh, config=config)
@@ -441,12 +449,12 @@ def propagate(
     if not label.paths or all(len(p) == 0 for p in label.paths):
         raise TrackingError(f"frame {start} has no points to track")
     geom = _anchor_geometry(geom, config)
-    stop_set = set(stop_at)
     run = TrackRun(start=start, direction=direction)
     lines = _Lines.of(label, geom, config)
+    lines.given = velocity
     # A big frame is tracked on a coarser level of its pyramid (points there / scale).
     level = config.work_level(source.info.size_wh)
-    scale, horizon = 2.0**level, geom.horizon / 2.0**level
+    tracker = _Tracker(source, config, level, geom.horizon / 2.0**level, direction, set(stop_at))
     widths = [p.width for p in label.paths]
     total = max(0, int(n_frames))
     # Decodes frames f + 1 and f + 2 while frame f is tracked (none past the run's last).
@@ -463,7 +471,7 @@ def propagate(
             f = start + direction * step
             if progress is not None:
                 progress(step - 1, total)
-            if (stop := _stop_before(f, source, stop_set, cancel)) is not None:
+            if (stop := _stop_before(f, source, tracker.stop_set, cancel)) is not None:
                 run.stop = stop
                 break
             try:
@@ -472,49 +480,14 @@ def propagate(
             except FrameDecodeError as e:
                 run.stop = StopEvent(f, DECODE, detail=str(e))
                 break
-            xy, keys = lines.points()
-            if keys != lines.keys:  # points were dropped (or this is the first step): realign
-                vel, reuse = _realign(keys, lines.keys, lines.vel, velocity, lines.carried)
-            else:
-                vel, reuse = lines.vel, lines.carried
-            wxy, wvel = (
-                (xy, vel) if level == 0 else (xy / scale, None if vel is None else vel / scale)
-            )
-            if config.method == "ground":
-                again = partial(
-                    _reacquire, source, prev_pyr, wxy, wvel, config, horizon, level, f,
-                    direction, max_skip=min(MAX_SKIP, total - step), stop_set=stop_set,
-                )  # fmt: skip
-                res = _ground_step(
-                    prev_pyr, next_pyr, wxy, wvel, lines.ground, config, horizon, again
-                )
-                if res.lost is not None:  # the ground is lost: every path with it
-                    p0 = next(i for i, (p, _) in enumerate(lines.paths) if len(p))
-                    run.stop = StopEvent(f, LOST, p0, 0, lines.paths[p0][1][0], res.lost)
-                    break
-                lines.ground = res.ground
-            else:
-                res = _points_step(prev_pyr, next_pyr, wxy, wvel, reuse, config, lines.pred_err)
-            if level:
-                res.xy = res.xy * scale  # back to source pixels
-            for s in range(res.skipped):  # the frames jumped over (a bad frame), interpolated
-                mid = xy + (s + 1) / (res.skipped + 1) * (res.xy - xy)
-                run.frames[f + direction * s] = _tracked_frame(lines.split(mid), widths)
-            step += res.skipped
-            f = start + direction * step
-            new_paths, ended = _apply_rules(lines, res, f, geom, config, drop_lost, run)
-            if not any(len(p) for p, _ in new_paths):
-                run.stop = ended[0]  # nothing left to track
-                run.path_stops.extend(ended[1:])
+            res = tracker.step(prev_pyr, next_pyr, lines, f, room=min(MAX_SKIP, total - step))
+            if isinstance(res, StopEvent):
+                run.stop = res
                 break
-            run.path_stops.extend(ended)
-            lines.paths, lines.keys, velocity = new_paths, keys, None
-            lines.vel = (res.xy - xy) / (res.skipped + 1)  # per frame, frames jumped too
-            lk = res.lk
-            lines.carried = lk.next_patches if lk is not None else None
-            pred = lk.pred_error if lk is not None else None
-            lines.pred_err = float(pred.max()) if pred is not None else np.inf
-            run.frames[f] = _tracked_frame(lines.paths, widths)
+            step += res.skipped
+            if stop := _commit(lines, res, f, direction, geom, config, drop_lost, run, widths):
+                run.stop = stop
+                break
             prev_pyr = res.pyramid
     finally:
         frames.close()
@@ -523,6 +496,87 @@ def propagate(
     if lines.vel is not None:
         run.velocity = dict(zip(lines.keys, lines.vel, strict=True))
     return run
+
+
+@dataclass(frozen=True)
+class _Tracker:
+    """What each step of a run shares: the video, the tracker, the pyramid level it works
+    on (points there are source pixels / 2**level), the horizon on that level."""
+
+    source: FrameSource
+    config: TrackConfig
+    level: int
+    horizon: float
+    direction: int
+    stop_set: set[int]
+
+    def step(self, prev_pyr, next_pyr, lines: _Lines, f: int, room: int) -> _Step | StopEvent:
+        """The lines' points tracked from the last frame to frame ``f`` by this run's tracker
+        (the ground's motion, or each point's own LK), in source pixels; the robust tracker
+        may jump over up to ``room`` bad frames. Where it loses the ground, the stop (every
+        path with it)."""
+        xy, keys = lines.points()
+        if keys != lines.keys:  # points were dropped (or this is the first step): realign
+            vel, reuse = _realign(keys, lines.keys, lines.vel, lines.given, lines.carried)
+        else:
+            vel, reuse = lines.vel, lines.carried
+        scale, config = 2.0**self.level, self.config
+        wxy, wvel = (
+            (xy, vel) if self.level == 0 else (xy / scale, None if vel is None else vel / scale)
+        )
+        if config.method == "ground":
+            again = partial(
+                _reacquire, self.source, prev_pyr, wxy, wvel, config, self.horizon, self.level,
+                f, self.direction, max_skip=room, stop_set=self.stop_set,
+            )  # fmt: skip
+            res = _ground_step(
+                prev_pyr, next_pyr, wxy, wvel, lines.ground, config, self.horizon, again
+            )
+            if res.lost is not None:
+                p0 = next(i for i, (p, _) in enumerate(lines.paths) if len(p))
+                return StopEvent(f, LOST, p0, 0, lines.paths[p0][1][0], res.lost)
+        else:
+            res = _points_step(prev_pyr, next_pyr, wxy, wvel, reuse, config, lines.pred_err)
+        if self.level:
+            res.xy = res.xy * scale  # back to source pixels
+        res.start_xy, res.start_keys = xy, keys
+        return res
+
+
+def _commit(
+    lines: _Lines,
+    res: _Step,
+    f: int,
+    direction: int,
+    geom: TrackGeometry,
+    config: TrackConfig,
+    drop_lost: bool,
+    run: TrackRun,
+    widths: list,
+) -> StopEvent | None:
+    """A step's points into the run: the frames it jumped over interpolated, the boundary
+    rules at the frame it reached (``f`` plus the frames jumped), that frame labeled and
+    what the next step carries over kept in ``lines``; the stop, when no path is left."""
+    xy, keys = res.start_xy, res.start_keys
+    for s in range(res.skipped):  # the frames jumped over (a bad frame), interpolated
+        mid = xy + (s + 1) / (res.skipped + 1) * (res.xy - xy)
+        run.frames[f + direction * s] = _tracked_frame(lines.split(mid), widths)
+    f += direction * res.skipped
+    if config.method == "ground":
+        lines.ground = res.ground
+    new_paths, ended = _apply_rules(lines, res, f, geom, config, drop_lost, run)
+    if not any(len(p) for p, _ in new_paths):
+        run.path_stops.extend(ended[1:])
+        return ended[0]  # nothing left to track
+    run.path_stops.extend(ended)
+    lines.paths, lines.keys, lines.given = new_paths, keys, None
+    lines.vel = (res.xy - xy) / (res.skipped + 1)  # per frame, frames jumped too
+    lk = res.lk
+    lines.carried = lk.next_patches if lk is not None else None
+    pred = lk.pred_error if lk is not None else None
+    lines.pred_err = float(pred.max()) if pred is not None else np.inf
+    run.frames[f] = _tracked_frame(lines.paths, widths)
+    return None
 
 
 def _apply_rules(
