@@ -620,9 +620,11 @@ async def test_the_mouse_adds_grabs_and_drags_points_and_the_wheel_steps(video):
 
 async def test_the_help_screen_shows_every_binding_in_full_down_to_the_last(video):
     """Every key's and mouse gesture's description is on the help screen whole (a long one
-    goes on in the rows below; they ran past the box's right edge), and the table scrolls
-    to its last row inside the box (at the box's full height under its title line, its
-    bottom line is under the border)."""
+    wraps in a taller row; they ran past the box's right edge), and the table scrolls to
+    its last row inside the box (at the box's full height under its title line, its bottom
+    line is under the border)."""
+    import textwrap
+
     from textual.widgets import DataTable
 
     from tuilabel.tui.keymap import KEYS, MOUSE
@@ -632,12 +634,16 @@ async def test_the_help_screen_shows_every_binding_in_full_down_to_the_last(vide
         await pilot.press("question_mark")
         await pilot.pause()
         table = app.screen.query_one(DataTable)
-        width = [c.width for c in table.columns.values()][1]
-        cells = [str(table.get_row_at(i)[1]) for i in range(table.row_count)]
-        assert max(len(c.removeprefix("[b]").removesuffix("[/b]")) for c in cells) <= width
-        text = " ".join(c for c in cells)
+        keys_w, width = [c.width for c in table.columns.values()]
+        assert keys_w + width + 2 * len(table.columns) <= table.size.width - 2  # a scroll bar
+        shown = {}
+        for row in table.ordered_rows:
+            what = str(table.get_row(row.key)[1]).removeprefix("[b]").removesuffix("[/b]")
+            shown[what] = row.height
+            assert row.height >= len(textwrap.wrap(what, width))  # every line of it shown
         for description in [k.description for k in KEYS] + [what for _, what in MOUSE]:
-            assert description in text
+            assert description in shown
+        assert max(shown.values()) > 1  # the long ones do wrap
         for _ in range(table.row_count):
             await pilot.press("down")
         await pilot.pause()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import textwrap
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -723,17 +722,11 @@ class HelpScreen(ModalScreen[None]):
         table = DataTable(zebra_stripes=True, cursor_type="row")
         keys_w = max(len(keys) for keys, _ in rows)
         # What the box leaves the descriptions (its border, the cells' padding, a scroll
-        # bar): a longer one goes on in the rows below rather than past the box's edge.
-        # (Rows of one line each: the table's own wrapping rows could not be scrolled to
-        # the end.)
-        what_w = self.WIDTH - 2 - keys_w - 4 - 2
+        # bar): a longer one wraps in a taller row rather than running past the box's edge.
         table.add_column("keys", width=keys_w)
-        table.add_column("action", width=what_w)
+        table.add_column("action", width=self.WIDTH - 2 - keys_w - 4 - 2)
         for keys, what in rows:
-            bold = what.startswith("[b]")
-            lines = textwrap.wrap(what.removeprefix("[b]").removesuffix("[/b]"), what_w)
-            for i, line in enumerate(lines):
-                table.add_row(keys if i == 0 else "", f"[b]{line}[/b]" if bold else line)
+            table.add_row(keys, what, height=None)
         with Vertical():
             yield Label(" tuilabel: keys (ctrl+p: command palette; esc closes)")
             yield table
