@@ -133,9 +133,11 @@ def main(argv: list[str] | None = None) -> None:
         if len(v):
             p95 = np.percentile(v, 95)
             print(f"  row {r}: off the true centre by {v.mean():.1f} px (p95 {p95:.1f})")
-    annotator = args.labels.name.removesuffix(".labels.csv").rpartition(".")[2]
+    stem, _, annotator = args.labels.name.removesuffix(".labels.csv").rpartition(".")
     schema = args.schema or args.labels.with_name("schema.csv")
-    rows = [r for r in read_schema(schema) if r.annotator == annotator]
+    rows = [
+        r for r in read_schema(schema) if r.annotator == annotator and Path(r.video).stem == stem
+    ]
     for r in rows:
         per = r.active_seconds / r.frames if r.frames else float("nan")
         keys = f", {r.keys / r.frames:.2f} keys" if r.keys is not None and r.frames else ""

@@ -98,11 +98,17 @@ def test_the_command_prints_the_figures_and_the_schema_row(tmp_path, capsys):
     folder = _truth_folder(tmp_path)
     labels = tmp_path / "path-walk-a.ann.labels.csv"
     write_labels(labels, _frames({f: [(410, 479), (410, 279)] for f in range(10)}))
+    others = [  # the same annotator's other video, another annotator's row of this one
+        SchemaRow("ann", "path-walk-b.mp4", 20, 20, 1, 9.0, keys=9),
+        SchemaRow("bob", "path-walk-a.mp4", 10, 10, 1, 9.0, keys=9),
+    ]
     write_schema(
-        tmp_path / "schema.csv", [SchemaRow("ann", "path-walk-a.mp4", 10, 10, 1, 2.5, keys=4)]
+        tmp_path / "schema.csv",
+        [SchemaRow("ann", "path-walk-a.mp4", 10, 10, 1, 2.5, keys=4), *others],
     )
     mod.main([str(labels), "--truth", str(folder)])
     out = capsys.readouterr().out
+    assert out.count("schema (") == 1 and "path-walk-b.mp4" not in out
     assert "keyframes 10.00 per 100" in out
     assert "row 475: off the true centre by 10.0 px" in out
     assert "0.250 s active, 0.40 keys a frame, x thesis 1.24" in out
