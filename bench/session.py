@@ -36,6 +36,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
+from bottom_rows import x_on_row  # noqa: E402
 from effort import TRUTH, WALKS, real_truth  # noqa: E402
 
 from tuilabel.core.geometry import PathShape, frame_polygon  # noqa: E402
@@ -49,11 +50,8 @@ ROWS = (475, 440, 400, 350, 300)  # where the lateral offset is printed
 
 def _x_at(line: np.ndarray, y: float) -> float:
     """The line's x on row ``y`` (NaN where it does not reach that row)."""
-    ys, xs = line[:, 1], line[:, 0]
-    if len(line) < 2 or not ys.min() <= y <= ys.max():
-        return float("nan")
-    order = np.argsort(ys)
-    return float(np.interp(y, ys[order], xs[order]))
+    x = x_on_row(line, y)
+    return float("nan") if x is None else x
 
 
 def score(labels: Labels, truth: Labels, dense: dict[int, np.ndarray], size_wh) -> dict:
