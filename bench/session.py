@@ -39,6 +39,7 @@ sys.path.insert(0, str(HERE))
 from bottom_rows import x_on_row  # noqa: E402
 from effort import TRUTH, WALKS, real_truth  # noqa: E402
 
+from tuilabel.core.errors import TuilabelError  # noqa: E402
 from tuilabel.core.geometry import PathShape, frame_polygon  # noqa: E402
 from tuilabel.core.labels import Labels, read_labels  # noqa: E402
 from tuilabel.core.schema import read_schema  # noqa: E402
@@ -119,8 +120,11 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
 
     walk = args.walk or walk_of(args.labels)
-    truth, dense = real_truth(walk, args.truth)
-    s = score(read_labels(args.labels), truth, dense, args.size)
+    try:
+        truth, dense = real_truth(walk, args.truth)
+        s = score(read_labels(args.labels), truth, dense, args.size)
+    except TuilabelError as e:  # a bad or missing file: its one line, no traceback
+        raise SystemExit(str(e)) from None
     first, last = min(truth.frames), max(truth.frames)
     print(f"{args.labels} against {walk}'s truth, frames {first}-{last} ({s['frames']} frames)")
     print(f"  labeled {s['labeled']} of them; keyframes {s['keyframes_per_100']:.2f} per 100")

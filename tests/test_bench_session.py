@@ -114,3 +114,7 @@ def test_the_command_prints_the_figures_and_the_schema_row(tmp_path, capsys):
     assert "0.250 s active, 0.40 keys a frame, x thesis 1.24" in out
     with pytest.raises(SystemExit, match="not a label file of path-walk-a or path-walk-b"):
         mod.main([str(tmp_path / "other.ann.labels.csv"), "--truth", str(folder)])
+    bad = tmp_path / "path-walk-a.bad.labels.csv"
+    bad.write_text("frame,path,point,x,y,source,pid\n0,0,0,abc,1,manual,0\n")
+    with pytest.raises(SystemExit, match=r"bad.labels.csv: 1 bad row\(s\): line 2: x 'abc'"):
+        mod.main([str(bad), "--truth", str(folder)])
