@@ -698,14 +698,13 @@ class IssuesScreen(ModalScreen[tuple[list[str], str] | None]):
 class HelpScreen(ModalScreen[None]):
     """Every binding, generated from the keymap (as remapped by the config)."""
 
-    DEFAULT_CSS = """
-    HelpScreen { align: center middle; }
-    HelpScreen > Vertical { width: 80; height: 90%; border: round $accent; }
-    HelpScreen DataTable { height: 1fr; }
+    WIDTH = 80  # the box's width, its border included
+    DEFAULT_CSS = f"""
+    HelpScreen {{ align: center middle; }}
+    HelpScreen > Vertical {{ width: {WIDTH}; height: 90%; border: round $accent; }}
+    HelpScreen DataTable {{ height: 1fr; }}
     """
     BINDINGS = [Binding("escape,q,question_mark,f1", "close", "close")]
-
-    WIDTH = 80  # the box's width, its border included (DEFAULT_CSS)
 
     def compose(self) -> ComposeResult:
         keymap = getattr(self.app, "keymap", {}) or {}
