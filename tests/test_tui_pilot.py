@@ -568,6 +568,24 @@ async def test_a_review_watched_with_no_key_counts_as_active_time(video):
         await pilot.press("q")
 
 
+async def test_the_active_time_counts_the_look_before_the_first_key_and_after_the_last(
+    video, tmp_path
+):
+    """A person who opens a video looks at its frame before the first key (where does the
+    path go?) and at the last frame before 'q': both are labeling time. Here: a look of
+    0.6 s, one key, 0.6 s more, then 'q'; without the ticks at the opening and at 'q' the
+    schema said 0 s (a single key has no gap to count)."""
+    app = make_app(video, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause(0.6)
+        await pilot.press("full_stop")
+        await pilot.pause(0.6)
+        await pilot.press("q")
+        await pilot.pause()
+    row = read_schema(tmp_path / "schema.csv")[0]
+    assert row.keys == 2 and row.active_seconds >= 1.1, row
+
+
 async def test_the_mouse_adds_grabs_and_drags_points_and_the_wheel_steps(video):
     """Where the terminal reports the mouse: a click on the frame adds a point at the
     active path's far end, in the cell under the pointer (drawn back into that cell; in

@@ -347,6 +347,7 @@ class LabelerApp(App):
         a full disk) raises after the lock is released with the journal kept: nothing lost."""
         if self.session is None:
             return
+        self.session.timer.tick()  # the look after the last key, up to q / the next video
         try:
             self.session.save()
         finally:

@@ -86,6 +86,9 @@ class LabelScreen(Screen):
         yield Footer()
 
     def on_mount(self) -> None:
+        # The active time starts when the frame is first shown: the look before the first
+        # key (where does the path go?) is labeling time too.
+        self.session.timer.tick()
         self.refresh_all()
         self.prefetch()
         self.find_hints()
