@@ -85,13 +85,19 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("table", type=Path, metavar="TABLE.csv")
     p.set_defaults(func=cmd_knee)
 
-    p = sub.add_parser("overlay", help="review video: A's path red, B's blue, overlap mixed")
-    p.add_argument("video", type=Path, metavar="VIDEO")
-    p.add_argument("a", type=Path, metavar="A")
-    p.add_argument("b", type=Path, metavar="B", nargs="?")
+    p = sub.add_parser(
+        "overlay",
+        help="review video: A's path red, B's blue, overlap mixed",
+        description="Every frame of VIDEO with A's path polygon and line in red, B's in "
+        "blue (their overlap mixed), the frame number and the frame's IoU; give -o OUT.mp4 "
+        "or --frames DIR.",
+    )
+    p.add_argument("video", type=Path, metavar="VIDEO", help="the video the labels belong to")
+    p.add_argument("a", type=Path, metavar="A", help="a label file of VIDEO")
+    p.add_argument("b", type=Path, metavar="B", nargs="?", help="another one (optional)")
     p.add_argument("-o", "--out", type=Path, metavar="OUT.mp4")
     p.add_argument("--frames", type=Path, metavar="DIR", help="write PNG frames instead")
-    p.add_argument("--width", type=WIDTH)
+    p.add_argument("--width", type=WIDTH, help="max path width, source px (300 at 1280 wide)")
     p.set_defaults(func=cmd_overlay)
 
     p = sub.add_parser(

@@ -64,11 +64,11 @@ def cmd_import(args: argparse.Namespace) -> int:
     text = format_labels(got.labels)
     write_output(out, text, [args.file, args.video])
     read_labels(out, got.size_wh)  # what we write, we read back
-    n_paths = sum(len(got.labels[f].paths) for f in got.labels.frames)
+    per_frame = [len(got.labels[f].paths) for f in got.labels.frames]
     kind = "CVAT for video 1.1" if got.mode == "video" else "CVAT for images 1.1"
     print(
-        f"imported {len(got.labels.frames)} frame(s), {n_paths} path(s) from {args.file} "
-        f"({kind}) into {out}"
+        f"imported {len(per_frame)} frame(s), {sum(per_frame)} path line(s) on them "
+        f"(at most {max(per_frame, default=0)} a frame) from {args.file} ({kind}) into {out}"
     )
     if got.resampled:
         print(f"resampled {got.resampled} line(s) of more than 10 points to 10 along their length")
