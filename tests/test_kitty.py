@@ -22,6 +22,7 @@ from PIL import Image
 from xvfb import labeler_script, settled, video_frame, window_size, xvfb
 
 from tuilabel.tui.overlay import Fit, frame_image
+from tuilabel.tui.widgets import STATUS_ROWS
 
 ROOT = Path(__file__).resolve().parents[1]
 TOOLS = ("Xvfb", "kitty", "xdotool", "import")
@@ -121,9 +122,8 @@ def _region(img, box, origin=(0, 0)):
 def _panel(shot, size, cell, origin) -> np.ndarray:
     """The side panel under the loupe, and the footer's row (no renderer name, no clock)."""
     (cols, rows), (cw, ch), (dx, dy) = size, cell, origin
-    info = shot[
-        dy + LOUPE_ROWS * ch : dy + (rows - 2) * ch, dx + (cols - SIDE) * cw : dx + cols * cw
-    ]
+    above = rows - 1 - STATUS_ROWS  # the rows above the status bar and the footer
+    info = shot[dy + LOUPE_ROWS * ch : dy + above * ch, dx + (cols - SIDE) * cw : dx + cols * cw]
     footer = shot[dy + (rows - 1) * ch : dy + rows * ch, dx : dx + (cols - SIDE) * cw]
     return np.concatenate([info.reshape(-1, 3), footer.reshape(-1, 3)])
 
@@ -142,7 +142,7 @@ def test_labeler_draws_kitty_pictures_and_clean_text_in_a_real_kitty(display, tm
         size2, cell2 = term.layout()
         assert (size2, cell2) == (size, cell)
         (cols, rows), (cw, ch) = size, cell
-        fit = Fit((1280, 720), ((cols - SIDE) * cw, (rows - 2) * ch))
+        fit = Fit((1280, 720), ((cols - SIDE) * cw, (rows - 1 - STATUS_ROWS) * ch))
         box = _box(fit)
         want = frame_image(video_frame(term.video, 0), fit)
         shot = term.settled(ready=lambda s: _origin(s, want, box) is not None)

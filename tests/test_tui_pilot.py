@@ -272,6 +272,24 @@ async def test_status_bar_shows_the_frames_source_and_names_as_written(tmp_path)
         await pilot.press("q")
 
 
+async def test_the_last_message_has_a_row_of_its_own_on_the_status_bar(video):
+    """Why tracking stopped or what a key did is on the status bar's second row, whole,
+    where the first row is full: appended to the first row at 160 columns, "no other path
+    on this frame (+ starts one)" was cut off after "no other path"."""
+    from tuilabel.tui.widgets import StatusBar
+
+    app = make_app(video, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        await pilot.press("s")
+        await pilot.pause()
+        status = app.screen.query_one(StatusBar)
+        first, second = (status.render_line(y).text.strip() for y in (0, 1))
+        assert first.startswith("frame 0/119") and "keyframes 0" in first
+        assert second == "no other path on this frame (+ starts one)"
+        await pilot.press("q")
+
+
 async def test_review_plays_the_last_track_and_stops_at_its_end(video):
     app = make_app(video, "tester", config=NO_REVIEW)
     async with app.run_test(size=SIZE) as pilot:

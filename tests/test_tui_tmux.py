@@ -14,6 +14,7 @@ from tui_helpers import sample_copy
 
 from tuilabel.core.labels import read_labels
 from tuilabel.core.schema import read_schema
+from tuilabel.tui.widgets import STATUS_ROWS
 
 pytestmark = pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed")
 
@@ -334,7 +335,7 @@ def test_half_blocks_show_the_frame_cell_exact(tmp_path):
         cells = _cells(cap)
         ok, bgr = cv2.VideoCapture(str(video)).read()
         assert ok
-        view = (cols - 34, (rows - 2) * 2)
+        view = (cols - 34, (rows - 1 - STATUS_ROWS) * 2)
         fit = Fit((1280, 720), view)
         want = xterm256(frame_image(bgr, fit))
         ox, oy = fit.offset

@@ -23,7 +23,7 @@ from xvfb import labeler_script, screenshot, settled, video_frame, window_size, 
 
 from tuilabel.tui import sixel
 from tuilabel.tui.overlay import POINT, SELECTED, Fit, frame_image
-from tuilabel.tui.widgets import PREVIEW_STILL_SECONDS
+from tuilabel.tui.widgets import PREVIEW_STILL_SECONDS, STATUS_ROWS
 
 ROOT = Path(__file__).resolve().parents[1]
 TOOLS = ("Xvfb", "xterm", "xdotool", "import")
@@ -106,7 +106,7 @@ def _layout(term: XTerm):
     cols, rows, xpix, ypix = window_size(term.winsize, term.proc, "xterm (no font?)")
     assert (cols, rows) == (COLS, ROWS)
     cw, ch = xpix // cols, ypix // rows
-    view = ((COLS - SIDE) * cw, (ROWS - 2) * ch)
+    view = ((COLS - SIDE) * cw, (ROWS - 1 - STATUS_ROWS) * ch)
     return (cw, ch), view
 
 
@@ -169,8 +169,9 @@ def test_labeler_draws_sixel_frames_in_xterm(xterm):
         x0, y0, x1, y1 = b
         return img[y0 + dy : y1 + dy, x0 + dx : x1 + dx]
 
-    # The status bar (second row from the bottom): text on the panel colour, not picture.
-    status = shot[dy + (ROWS - 2) * ch : dy + (ROWS - 1) * ch, dx : dx + COLS * cw]
+    # The status bar (the rows above the footer): text on the panel colour, not picture.
+    rows = slice(dy + (ROWS - 1 - STATUS_ROWS) * ch, dy + (ROWS - 1) * ch)
+    status = shot[rows, dx : dx + COLS * cw]
     colours, counts = np.unique(status.reshape(-1, 3), axis=0, return_counts=True)
     panel = colours[np.argmax(counts)]
     assert counts.max() > 0.5 * status.shape[0] * status.shape[1]
@@ -182,9 +183,7 @@ def test_labeler_draws_sixel_frames_in_xterm(xterm):
     np.testing.assert_array_equal(
         region(shot, box), _expected(xterm, 1, fit)[box[1] : box[3], box[0] : box[2]]
     )
-    assert (
-        status == shot[dy + (ROWS - 2) * ch : dy + (ROWS - 1) * ch, dx : dx + COLS * cw]
-    ).mean() > 0.8
+    assert (status == shot[rows, dx : dx + COLS * cw]).mean() > 0.8
 
     # A point placed, grabbed and moved up: its dot goes with it.
     xterm.key("space")

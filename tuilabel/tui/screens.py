@@ -150,12 +150,13 @@ class LabelScreen(Screen):
             f"blend {'on' if s.settings.blend else 'off'} | "
             f"{s.annotator} {_fmt_time(s.timer.total)} | {self.app.render_choice.label}"
         )
+        # The second row: what the frames suggest here and the last message, whole (on the
+        # first row a message was cut off past its fields: "tracking stopped: ... first and").
         flags = s.hints.get(s.frame)
-        if flags:
-            text += " | " + issue_names(flags)
+        notes = [issue_names(flags)] if flags else []
         if s.last_message:
-            text += f" | {s.last_message}"
-        self.query_one(StatusBar).update(text)
+            notes.append(s.last_message)
+        self.query_one(StatusBar).update(text + "\n " + " | ".join(notes))
         path = s.current_path()
         lines = [f"[b]{escape(s.video_name)}[/b]"]
         for (r, g, b), words in s.legend():

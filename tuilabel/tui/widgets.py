@@ -559,11 +559,22 @@ class Loupe(PixelWidget):
         return self._strips[y] if y < len(self._strips) else Strip.blank(w)
 
 
-class StatusBar(Static):
-    """One line of plain text: ``[tracked]``, file names and messages are shown as written,
-    never read as markup."""
+#: The status bar's rows (the state; the frame's flags and the last message), above the
+#: footer's one: the frame view and the side panel have the screen's rows less these.
+STATUS_ROWS = 2
 
-    DEFAULT_CSS = "StatusBar { height: 1; background: $panel; color: $text; }"
+
+class StatusBar(Static):
+    """Two rows of plain text, the state and then the frame's suggestions and the last
+    message, each cut at the screen's edge (never wrapped into the other); ``[tracked]``,
+    file names and messages are shown as written, never read as markup."""
+
+    DEFAULT_CSS = f"""
+    StatusBar {{
+        height: {STATUS_ROWS}; background: $panel; color: $text;
+        text-wrap: nowrap; text-overflow: ellipsis;
+    }}
+    """
 
     def __init__(self, *args, **kwargs) -> None:
         kwargs.setdefault("markup", False)
