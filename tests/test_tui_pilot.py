@@ -130,15 +130,21 @@ async def test_bad_label_file_is_reported_and_left_alone(video, tmp_path):
 
 
 async def test_too_small_a_terminal_shows_a_message(video):
+    """The message says, whole (wrapped in the frame view's 26 columns), how big the
+    terminal must be; the loupe shrinks into the side panel rather than drawing over the
+    status bar and the footer (at 16 rows it did, below 19 rows)."""
     app = make_app(video, "tester")
     async with app.run_test(size=(60, 14)) as pilot:
         await pilot.pause()
-        text = "".join(
-            seg.text
+        text = " ".join(
+            "".join(seg.text for seg in app.screen.view.render_line(y)._segments).strip()
             for y in range(app.screen.view.size.height)
-            for seg in app.screen.view.render_line(y)._segments
         )
-        assert "terminal too small" in text
+        assert "terminal too small (60x14): the labeler needs at least 74x15" in " ".join(
+            text.split()
+        )
+        side, loupe = app.screen.query_one("#side").region, app.screen.query_one("#loupe")
+        assert side.contains_region(loupe.region) and loupe.size.height >= 4
         await pilot.press("space", "q")  # still usable
     assert app.return_code in (0, None)
 

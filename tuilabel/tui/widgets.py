@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import collections
+import textwrap
 
 import numpy as np
 from rich.segment import Segment
@@ -84,9 +85,11 @@ class PixelWidget(Widget):
 MESSAGE_STYLE = Style(color="#ffd75f")  # truecolor: no ANSI colour for the filter to map
 
 
-def _message_strips(text: str, width: int, height: int) -> list[Strip]:
+def _message_strips(text: str, width: int, height: int, wrap: bool = False) -> list[Strip]:
+    """``text`` centred on the middle row (``wrap``: in lines of ``width``, from there on)."""
     style = MESSAGE_STYLE
-    lines = [""] * (height // 2) + [text.center(width)[:width]]
+    words = textwrap.wrap(text, max(width, 1)) if wrap else [text]
+    lines = [""] * (height // 2) + [line.center(width)[:width] for line in words]
     strips = [Strip([Segment(line.ljust(width)[:width], style)], width) for line in lines]
     blank = Strip([Segment(" " * width)], width)
     return strips + [blank] * (height - len(strips))
@@ -448,8 +451,10 @@ class FrameView(PixelWidget):
         if w < MIN_COLS or h < MIN_ROWS:
             if y == 0:
                 self._base_key = None
-            msg = f"terminal too small: need at least {MIN_COLS}x{MIN_ROWS} for the frame"
-            return _message_strips(msg, w, h)[y] if y < h else Strip.blank(w)
+            sw, sh = self.screen.size
+            need = (sw - w + max(w, MIN_COLS), sh - h + max(h, MIN_ROWS))
+            msg = f"terminal too small ({sw}x{sh}): the labeler needs at least {need[0]}x{need[1]}"
+            return _message_strips(msg, w, h, wrap=True)[y] if y < h else Strip.blank(w)
         if self.graphics is not None:
             if self.message and y == h // 2:
                 return _message_strips(self.message, w, h)[y]
@@ -468,7 +473,7 @@ class Loupe(PixelWidget):
     In graphics modes its cells stay blank and the crop goes to the :class:`Graphics` layer
     at the terminal's pixels (each source pixel 6x6 of them)."""
 
-    DEFAULT_CSS = "Loupe { width: 32; height: 16; }"
+    DEFAULT_CSS = "Loupe { width: 32; height: 3fr; max-height: 16; }"
     ZOOM = 2
 
     def __init__(
