@@ -285,7 +285,8 @@ operations = st.one_of(
 def test_any_labeling_sequence_leaves_files_our_reader_reads(ops, motion, tracker):
     """Edits, tracks (any tracker, any motion: off the sides, over the bottom, into the
     distance), blends on leaving an edited keyframe, undo/redo: after each step the journal
-    replays, and at the end the saved label file reads back (inside the frame, in full)."""
+    replays, and at the end the saved label file reads back (inside the frame, in full), or,
+    where nothing is labeled, no file was made."""
     from tuilabel.core.frames import ArrayFrames
     from tuilabel.core.lk import TrackConfig
     from tuilabel.core.track import backward_blend, propagate
@@ -349,8 +350,10 @@ def test_any_labeling_sequence_leaves_files_our_reader_reads(ops, motion, tracke
             assert _same_labels(replayed, s.labels, atol=6e-4)
         blend_if_due()
         s.save()
-        # (the file holds coordinates to 1/1000 px)
-        assert _same_labels(read_labels(path, SEQ_SIZE), s.labels, atol=6e-4)
+        if not len(s.labels):  # nothing labeled in a new file: none written, none read
+            assert not path.exists()
+        else:  # (the file holds coordinates to 1/1000 px)
+            assert _same_labels(read_labels(path, SEQ_SIZE), s.labels, atol=6e-4)
     finally:
         store.close()
 

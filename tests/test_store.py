@@ -284,3 +284,22 @@ def test_a_store_with_nothing_changed_does_not_write_its_file_again(tmp_path):
     s.save()
     assert stamp() != before and "decided" in p.read_text().splitlines()[0]
     s.close()
+
+
+def test_a_video_opened_and_left_unlabeled_gets_no_label_file(tmp_path):
+    """No file and nothing labeled (a video opened, looked at, left; or a point placed and
+    undone): the save writes no file of a header alone, and leaves no journal. Once a frame
+    is labeled the file is written, and reads back."""
+    p = tmp_path / "v.a.labels.csv"
+    s = LabelStore(p, SIZE, lock=True)
+    s.save()
+    s.commit({4: _line()})
+    s.commit({4: None})
+    s.save()
+    s.close()
+    assert not p.exists() and not journal_path(p).exists()
+    s = LabelStore(p, SIZE, lock=True)
+    s.commit({2: _line()})
+    s.save()
+    s.close()
+    assert sorted(read_labels(p, SIZE).frames) == [2] and not journal_path(p).exists()

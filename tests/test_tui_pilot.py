@@ -597,17 +597,47 @@ async def test_the_active_time_counts_the_look_before_the_first_key_and_after_th
 ):
     """A person who opens a video looks at its frame before the first key (where does the
     path go?) and at the last frame before 'q': both are labeling time. Here: a look of
-    0.6 s, one key, 0.6 s more, then 'q'; without the ticks at the opening and at 'q' the
-    schema said 0 s (a single key has no gap to count)."""
+    0.6 s, one key (a point placed), 0.6 s more, then 'q'; without the ticks at the
+    opening and at 'q' the schema said 0 s (a single key has no gap to count)."""
     app = make_app(video, "tester")
     async with app.run_test(size=SIZE) as pilot:
         await pilot.pause(0.6)
-        await pilot.press("full_stop")
+        await pilot.press("space")
         await pilot.pause(0.6)
         await pilot.press("q")
         await pilot.pause()
     row = read_schema(tmp_path / "schema.csv")[0]
     assert row.keys == 2 and row.active_seconds >= 1.1, row
+
+
+async def test_a_video_opened_and_left_leaves_no_label_file_and_no_schema_row(video, tmp_path):
+    """Opening a video to look at it and leaving (q) leaves no trace: no label file of a
+    header alone, no schema row of seconds looked (Table 3.2 would count it a video labeled
+    in no time). An issue ticked is kept, with its row; so are a label and its row."""
+    labels, schema = tmp_path / "trail.tester.labels.csv", tmp_path / "schema.csv"
+    app = make_app(video, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("full_stop", "full_stop", "q")
+        await pilot.pause()
+    assert not labels.exists() and not journal_path(labels).exists()
+    assert not schema.exists()
+    app = make_app(video, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("i")
+        await pilot.pause()
+        await pilot.press("space", "tab", "enter")  # curves, the first issue; the notes: done
+        await pilot.pause()
+        await pilot.press("q")
+        await pilot.pause()
+    assert not labels.exists()
+    (row,) = read_schema(schema)
+    assert row.labeled_frames == 0 and row.issues == ("curves",)
+    app = make_app(video, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("space", "q")
+        await pilot.pause()
+    (row,) = read_schema(schema)
+    assert len(read_labels(labels)) == 1 == row.labeled_frames and row.issues == ("curves",)
 
 
 async def test_the_mouse_adds_grabs_and_drags_points_and_the_wheel_steps(video):

@@ -444,8 +444,11 @@ class LabelStore:
         if not self.locked:
             raise RuntimeError(f"{self.path}: save() needs the writer's lock; call lock() first")
         unchanged = self._disk is not None and self._on_disk == self.labels.state()
-        if unchanged and not self.changed_on_disk() and self.set_aside_to is None:
-            # Nothing to write (opened, looked at, quit: an hour's file is not rewritten).
+        # No file and nothing labeled (a video opened and left): no file of a header alone.
+        nothing = self._disk is None and not len(self.labels) and not self.labels.with_decided
+        if (unchanged or nothing) and not self.changed_on_disk() and self.set_aside_to is None:
+            # Nothing to write (opened, looked at, quit: an hour's file is not rewritten, and
+            # a video never labeled gets no file).
             assert self._fd is not None
             if os.fstat(self._fd).st_size:
                 os.ftruncate(self._fd, 0)

@@ -207,6 +207,9 @@ class Session:
         self.schema_row = row or SchemaRow(
             self.annotator, self.video_name, self.source.info.frame_count
         )
+        #: The schema has this video's row (else it gets one once there is something to
+        #: keep: a labeled frame, an issue or a note).
+        self._row_kept = row is not None
         # The issue two_paths is ticked for the annotator when a frame holds two paths: on a
         # video's first opening if its labels have one (an import), and when an edit makes
         # the first one. Unticked by them, it stays so (it is their call, not ours).
@@ -806,7 +809,11 @@ class Session:
             active_seconds=round(self.timer.total, 1),
             keys=self.keys_pressed,
         )
-        update_schema(self.schema_file, self.schema_row)
+        row = self.schema_row
+        if not (self._row_kept or row.labeled_frames or row.issues or row.notes):
+            return  # a video opened and left: no row of seconds looked (Table 3.2 counts rows)
+        update_schema(self.schema_file, row)
+        self._row_kept = True
 
 
 def open_session(
