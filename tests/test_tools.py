@@ -606,6 +606,31 @@ def test_keys_per_frame_beside_seconds_per_frame(tmp_path, capsys):
     assert "keys_per_frame" in out and "0.40" in out
 
 
+def test_stats_leaves_out_rows_of_videos_opened_and_left(tmp_path, capsys):
+    """A row with no labeled frame, issue or note (older labelers wrote one for a video
+    opened and left) is not a video labeled in 0.1 min: left out, and said so; a row with
+    an issue and no label (a dead end) stays. Only such rows: one line, exit 2."""
+    f = tmp_path / "schema.csv"
+    write_schema(
+        f,
+        [
+            SchemaRow("ann", "a.mp4", 900, 900, 20, 300.0, keys=450),
+            SchemaRow("ann", "b.mp4", 300, 0, 0, 6.0, keys=1),  # opened and left
+            SchemaRow("ann", "c.mp4", 600, 0, 0, 60.0, issues=("dead_end",), keys=9),
+        ],
+    )
+    assert main(["stats", str(f)]) == 0
+    out = capsys.readouterr().out
+    assert "left out 1 row(s) of videos opened and left" in out
+    (line,) = [x for x in out.splitlines() if x.split()[:1] == ["ann"]][:1]
+    assert line.split()[1] == "2" and float(line.split()[2]) == pytest.approx(3.0)  # mean min
+    write_schema(f, [SchemaRow("ann", "b.mp4", 300, 0, 0, 6.0, keys=1)])
+    assert main(["stats", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert "no row with a labeled frame, an issue or a note (1 of videos opened and left)" in err
+    assert len(err.strip().splitlines()) == 1
+
+
 @pytest.mark.parametrize("times", [[0.03], [2.0, 2.0], [0.5, 1.7, 3.2]])
 def test_label_time_histogram_counts_every_video_and_shows_no_negative_minutes(times):
     """One annotator with one video of 0.03 min (numpy alone bins -0.47 to 0.53), two of the

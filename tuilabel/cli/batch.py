@@ -298,7 +298,19 @@ def cmd_export(args: argparse.Namespace) -> int:
 def cmd_stats(args: argparse.Namespace) -> int:
     from ..tools import stats as st
 
-    data = st.by_annotator(st.load_rows(args.schemas))
+    rows = st.load_rows(args.schemas)
+    kept = [r for r in rows if not st.untouched(r)]
+    if not kept:
+        raise TuilabelError(
+            f"{', '.join(map(str, args.schemas))}: no row with a labeled frame, an issue or "
+            f"a note ({len(rows)} of videos opened and left)"
+        )
+    if len(kept) < len(rows):
+        print(
+            f"left out {len(rows) - len(kept)} row(s) of videos opened and left (no labeled "
+            "frame, issue or note)\n"
+        )
+    data = st.by_annotator(kept)
     tables = {
         "time": st.time_table(data),
         "skewness": st.skew_table(data),

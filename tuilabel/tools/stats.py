@@ -39,6 +39,12 @@ def load_rows(paths: list[Path]) -> list[SchemaRow]:
     return rows
 
 
+def untouched(row: SchemaRow) -> bool:
+    """A video opened and left: no frame labeled, no issue, no note. The labeler writes no
+    such row now; older ones did, and their seconds would be a video labeled in no time."""
+    return not (row.labeled_frames or row.issues or row.notes)
+
+
 def by_annotator(rows: list[SchemaRow]) -> list[AnnotatorStats]:
     groups: dict[str, list[SchemaRow]] = {}
     for r in rows:
