@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import pytest
 from tui_helpers import sample_copy, wait_hints, wait_idle
@@ -638,6 +639,61 @@ async def test_a_video_opened_and_left_leaves_no_label_file_and_no_schema_row(vi
         await pilot.pause()
     (row,) = read_schema(schema)
     assert len(read_labels(labels)) == 1 == row.labeled_frames and row.issues == ("curves",)
+
+
+async def test_out_puts_the_label_files_and_the_schema_in_a_folder_of_their_own(video, tmp_path):
+    """--out DIR (videos one can read but not write): the label file and schema.csv go in
+    DIR, made if need be, and nothing beside the video; the project's list reads them there."""
+    out = tmp_path / "mine" / "labels"
+    app = make_app(video, "tester", out=out)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("space", "q")
+        await pilot.pause()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine", "trail.mp4"]
+    assert len(read_labels(out / "trail.tester.labels.csv")) == 1
+    (row,) = read_schema(out / "schema.csv")
+    assert (row.video, row.labeled_frames) == ("trail.mp4", 1)
+    app = make_app(tmp_path, "tester", out=out)
+    (entry,) = app.video_entries()
+    assert entry.labeled == pytest.approx(1 / 120)
+
+
+def test_a_folder_the_labeler_cannot_write_is_one_line_before_it_opens(
+    video, tmp_path, monkeypatch
+):
+    """The label file and schema.csv go beside the video: where that folder is not
+    writable, one line says so (and how to put them elsewhere) before the session opens,
+    not a refused save at 'q' after the work. (Run as root, os.access is told the folder is
+    read-only.)"""
+    import os
+
+    from tuilabel.core.errors import TuilabelError
+
+    real = os.access
+    elsewhere = tmp_path / "w"
+    elsewhere.mkdir()
+    monkeypatch.setattr(
+        "tuilabel.tui.app.os.access", lambda p, mode: Path(p) != tmp_path and real(p, mode)
+    )
+    with pytest.raises(TuilabelError) as e:
+        make_app(video, "tester")
+    assert str(e.value) == (
+        f"{tmp_path}: not writable, and the label file trail.tester.labels.csv is written "
+        "there; --out DIR puts the label files and schema.csv in a folder you can write"
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["trail.mp4", "w"]  # no journal
+    with pytest.raises(TuilabelError, match="not writable, and schema.csv is written there"):
+        make_app(video, "tester", labels=str(elsewhere / "x.csv"))  # the schema: beside it
+    monkeypatch.undo()
+    with pytest.raises(TuilabelError, match="x.csv: the folder .*nowhere does not exist"):
+        make_app(video, "tester", labels=str(tmp_path / "nowhere" / "x.csv"))
+    monkeypatch.setattr(
+        "tuilabel.tui.app.os.access", lambda p, mode: Path(p) != tmp_path and real(p, mode)
+    )
+    make_app(video, "tester", out=tmp_path / "out").close_session()  # elsewhere: it opens
+    (tmp_path / "file").write_text("")
+    with pytest.raises(TuilabelError, match="--out .*file: is a file, not a folder"):
+        make_app(video, "tester", out=tmp_path / "file")
 
 
 async def test_the_mouse_adds_grabs_and_drags_points_and_the_wheel_steps(video):

@@ -18,12 +18,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description=(
             "Label the walking path of a video, an image folder, or a folder of videos "
             "(project mode). The label file defaults to VIDEO_STEM.ANNOTATOR.labels.csv beside "
-            "the video; the schema file is schema.csv in the video's folder. Press ? for keys."
+            "the video; the schema file is schema.csv in the video's folder (both in --out DIR "
+            "if given). Press ? for keys."
         ),
     )
     p.add_argument("path", metavar="PATH", help="video, image folder, or folder of videos")
     p.add_argument("--annotator", help="your name (default: your login name)")
     p.add_argument("--labels", metavar="FILE", help="label file (default: beside the video)")
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        help="put the label files (VIDEO_STEM.ANNOTATOR.labels.csv) and schema.csv in DIR, "
+        "made if need be, not beside the videos: for videos in a folder you can read but "
+        "not write",
+    )
     add_screen_options(p)
     p.add_argument(
         "--drop-bad-rows",
@@ -84,7 +92,7 @@ def cmd_label(args: argparse.Namespace) -> int:
 
     def build(set_aside: bool):
         track = TrackConfig.named(args.tracker)
-        return make_app(args.path, annotator, args.labels, config, track, set_aside)
+        return make_app(args.path, annotator, args.labels, config, track, set_aside, out=args.out)
 
     try:
         app = build(args.drop_bad_rows)

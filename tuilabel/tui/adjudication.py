@@ -211,7 +211,10 @@ class AdjudicatorApp(LabelerApp):
 
     def _open(self, video: Path) -> None:
         from ..core.frames import open_frames
+        from .app import check_writable
 
+        check_writable(self.out_path.parent, f"the consensus file {self.out_path.name}")
+        check_writable(Path(video).parent, "the adjudication's row of schema.csv")
         source = open_frames(video, random_access=True)
         try:
             size = source.info.size_wh

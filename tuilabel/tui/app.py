@@ -82,6 +82,7 @@ class LabelerApp(App):
         config: TrackConfig | None = None,
         set_aside: bool = False,
         render: Choice | None = None,
+        out: Path | None = None,
     ) -> None:
         super().__init__()
         self.render_choice = Choice("halfblock", "")
@@ -103,6 +104,17 @@ class LabelerApp(App):
         self.path = Path(path)
         self.annotator = annotator
         self.labels_path = labels
+        #: ``--out``: the label files and schema.csv go here, not beside the videos (videos
+        #: on a share one can read but not write, or a dataset's folder left as it is).
+        self.out_dir = Path(out) if out is not None else None
+        if self.out_dir is not None:
+            if self.out_dir.exists() and not self.out_dir.is_dir():
+                raise TuilabelError(f"--out {self.out_dir}: is a file, not a folder")
+            try:
+                self.out_dir.mkdir(parents=True, exist_ok=True)
+            except OSError as e:
+                msg = f"--out {self.out_dir}: cannot make it ({e.strerror})"
+                raise TuilabelError(msg) from None
         self.settings = settings or Settings()
         self.keymap = keymap or {}
         self.track_config = config or TrackConfig.robust()
@@ -297,17 +309,35 @@ class LabelerApp(App):
 
     # ------------------------------------------------------------------ sessions
 
+    def label_path_for(self, video: Path) -> Path:
+        """The label file of ``video``: ``--labels``, else its default name beside it or in
+        ``--out``."""
+        if self.labels_path is not None:
+            return self.labels_path
+        path = default_label_path(video, self.annotator)
+        return self.out_dir / path.name if self.out_dir is not None else path
+
+    def schema_folder(self, video: Path) -> Path:
+        """Where schema.csv is: ``--out``, else the project's folder or the video's."""
+        if self.out_dir is not None:
+            return self.out_dir
+        return self.path if self.project else Path(video).parent
+
     def _open(self, video: Path) -> None:
+        label_path, folder = self.label_path_for(video), self.schema_folder(video)
+        hint = OUT_HINT if self.out_dir is None and self.labels_path is None else ""
+        check_writable(label_path.parent, f"the label file {label_path.name}", hint)
+        check_writable(folder, "schema.csv", OUT_HINT if self.out_dir is None else "")
         source = open_frames(video, random_access=True)
         try:
             self.session = open_session(
                 video,
                 source,
                 self.annotator,
-                self.labels_path,
+                label_path,
                 replace(self.settings),
                 self.track_config,
-                dataset=self.path if self.project else None,
+                dataset=folder,
                 set_aside=self.set_aside,
             )
         except BaseException:
@@ -378,7 +408,7 @@ class LabelerApp(App):
         self.notify("every video is labeled to the end")
 
     def video_entries(self) -> list[VideoEntry]:
-        rows = read_schema(schema_path(self.path))
+        rows = read_schema(schema_path(self.out_dir or self.path))
         out = []
         for v in self.videos:
             row = find_row(rows, self.annotator, v.name)
@@ -388,7 +418,7 @@ class LabelerApp(App):
                 if not frames:
                     with open_frames(v, cache_bytes=0) as src:
                         frames = src.info.frame_count
-                lab_path = default_label_path(v, self.annotator)
+                lab_path = self.label_path_for(v)
                 n = len(read_labels(lab_path)) if lab_path.exists() else 0
             except TuilabelError as e:
                 error, n = str(e), 0
@@ -457,6 +487,18 @@ def settings_from(config: Config | None) -> Settings:
     return settings
 
 
+#: What to do about a folder the labeler cannot write (none once ``--out`` is given).
+OUT_HINT = "; --out DIR puts the label files and schema.csv in a folder you can write"
+
+
+def check_writable(folder: Path, what: str, hint: str = "") -> None:
+    """One line before a session opens, not a refused save at 'q' after an hour's work (a
+    folder that does not exist the label store names, with the file)."""
+    folder = folder if str(folder) else Path(".")
+    if folder.is_dir() and not os.access(folder, os.W_OK | os.X_OK):
+        raise TuilabelError(f"{folder}: not writable, and {what} is written there{hint}")
+
+
 def make_app(
     path: str | os.PathLike[str],
     annotator: str,
@@ -465,6 +507,7 @@ def make_app(
     track: TrackConfig | None = None,
     set_aside: bool = False,
     render: Choice | None = None,
+    out: str | os.PathLike[str] | None = None,
 ) -> LabelerApp:
     """The app factory: the CLI and the tests build the labeler the same way."""
     settings = settings_from(config)
@@ -478,4 +521,5 @@ def make_app(
         track,
         set_aside,
         render,
+        Path(out) if out is not None else None,
     )
