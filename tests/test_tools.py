@@ -606,6 +606,27 @@ def test_keys_per_frame_beside_seconds_per_frame(tmp_path, capsys):
     assert "keys_per_frame" in out and "0.40" in out
 
 
+def test_seconds_and_keys_per_frame_count_the_frames_labeled(tmp_path):
+    """A video labeled half way (150 of its 300 frames in 60 s, 30 keys) costs 0.4 s and
+    0.2 keys a frame labeled, not 0.2 s and 0.1 keys over frames nobody labeled; with a
+    video labeled to the end (600 frames, 120 s, 60 keys): 180 s / 750 frames."""
+    f = tmp_path / "schema.csv"
+    write_schema(f, [SchemaRow("ann", "a.mp4", 300, 150, 4, 60.0, keys=30)])
+    t = st.time_table(st.by_annotator(st.load_rows([f]))).set_index("annotator")
+    assert t.loc["ann", "seconds_per_frame"] == pytest.approx(0.4)
+    assert t.loc["ann", "keys_per_frame"] == pytest.approx(0.2)
+    write_schema(
+        f,
+        [
+            SchemaRow("ann", "a.mp4", 300, 150, 4, 60.0, keys=30),
+            SchemaRow("ann", "b.mp4", 600, 600, 9, 120.0, keys=60),
+        ],
+    )
+    t = st.time_table(st.by_annotator(st.load_rows([f]))).set_index("annotator")
+    assert t.loc["ann", "seconds_per_frame"] == pytest.approx(180 / 750)
+    assert t.loc["ann", "keys_per_frame"] == pytest.approx(90 / 750)
+
+
 def test_stats_leaves_out_rows_of_videos_opened_and_left(tmp_path, capsys):
     """A row with no labeled frame, issue or note (older labelers wrote one for a video
     opened and left) is not a video labeled in 0.1 min: left out, and said so; a row with

@@ -22,6 +22,13 @@ class AnnotatorStats:
     issues: list[tuple[str, ...]]
     #: Keys pressed per video (NaN where the schema row did not count them).
     keys: np.ndarray | None = None
+    #: Frames labeled per video (the frames, where not given): what a second per frame
+    #: divides by, so that a video labeled half way is not half the cost a frame.
+    labeled: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.labeled is None:
+            self.labeled = self.frames
 
     @property
     def n(self) -> int:
@@ -56,6 +63,7 @@ def by_annotator(rows: list[SchemaRow]) -> list[AnnotatorStats]:
             np.array([r.frames for r in rs]),
             [r.issues for r in rs],
             np.array([np.nan if r.keys is None else r.keys for r in rs], float),
+            np.array([r.labeled_frames for r in rs]),
         )
         for a, rs in sorted(groups.items())
     ]
@@ -74,8 +82,9 @@ def fisher_pearson(x: np.ndarray) -> float:
 
 
 def time_table(stats: list[AnnotatorStats]) -> pd.DataFrame:
-    """Table 3.2 (minutes per video) with seconds per frame, and keys per frame over the
-    videos whose rows counted keys (NaN where none did)."""
+    """Table 3.2 (minutes per video) with seconds per frame labeled, and keys per frame
+    labeled over the videos whose rows counted keys (NaN where none did). A video labeled
+    to the end: its frames; one labeled half way: the half."""
     rows = []
     for s in stats:
         m = s.minutes
@@ -88,7 +97,7 @@ def time_table(stats: list[AnnotatorStats]) -> pd.DataFrame:
                 "sd_min": float(np.std(m, ddof=1)) if s.n > 1 else math.nan,
                 "min_min": float(np.min(m)),
                 "max_min": float(np.max(m)),
-                "seconds_per_frame": float(np.sum(m) * 60 / max(1, np.sum(s.frames))),
+                "seconds_per_frame": float(np.sum(m) * 60 / max(1, np.sum(s.labeled))),
                 "keys_per_frame": _keys_per_frame(s),
             }
         )
@@ -99,7 +108,7 @@ def _keys_per_frame(s: AnnotatorStats) -> float:
     counted = ~np.isnan(s.keys) if s.keys is not None else np.zeros(s.n, bool)
     if not counted.any():
         return math.nan
-    return float(np.sum(s.keys[counted]) / max(1, np.sum(s.frames[counted])))
+    return float(np.sum(s.keys[counted]) / max(1, np.sum(s.labeled[counted])))
 
 
 def skew_table(stats: list[AnnotatorStats]) -> pd.DataFrame:
