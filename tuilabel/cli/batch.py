@@ -299,7 +299,7 @@ def cmd_stats(args: argparse.Namespace) -> int:
     from ..tools import stats as st
 
     rows = st.load_rows(args.schemas)
-    kept = [r for r in rows if not st.untouched(r)]
+    kept = [r for r in rows if not r.untouched]
     if not kept:
         raise TuilabelError(
             f"{', '.join(map(str, args.schemas))}: no row with a labeled frame, an issue or "

@@ -89,6 +89,13 @@ class SchemaRow:
     def key(self) -> tuple[str, str]:
         return self.annotator, self.video
 
+    @property
+    def untouched(self) -> bool:
+        """A video opened and left: no frame labeled, no issue, no note. The labeler keeps
+        no such row (older ones wrote them); its seconds would be a video labeled in no
+        time."""
+        return not (self.labeled_frames or self.issues or self.notes)
+
     def with_issue(self, issue: str, on: bool) -> SchemaRow:
         """This row with ``issue`` switched on or off (order kept as in :data:`ISSUES`)."""
         have = set(self.issues) | {issue} if on else set(self.issues) - {issue}

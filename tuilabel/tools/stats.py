@@ -18,17 +18,12 @@ from .plots import new_axes, save_figure
 class AnnotatorStats:
     annotator: str
     minutes: np.ndarray  # label time per video
-    frames: np.ndarray
+    #: Frames labeled per video: what a second per frame divides by, so that a video
+    #: labeled half way is not half the cost a frame.
+    labeled: np.ndarray
     issues: list[tuple[str, ...]]
     #: Keys pressed per video (NaN where the schema row did not count them).
     keys: np.ndarray | None = None
-    #: Frames labeled per video (the frames, where not given): what a second per frame
-    #: divides by, so that a video labeled half way is not half the cost a frame.
-    labeled: np.ndarray | None = None
-
-    def __post_init__(self) -> None:
-        if self.labeled is None:
-            self.labeled = self.frames
 
     @property
     def n(self) -> int:
@@ -46,12 +41,6 @@ def load_rows(paths: list[Path]) -> list[SchemaRow]:
     return rows
 
 
-def untouched(row: SchemaRow) -> bool:
-    """A video opened and left: no frame labeled, no issue, no note. The labeler writes no
-    such row now; older ones did, and their seconds would be a video labeled in no time."""
-    return not (row.labeled_frames or row.issues or row.notes)
-
-
 def by_annotator(rows: list[SchemaRow]) -> list[AnnotatorStats]:
     groups: dict[str, list[SchemaRow]] = {}
     for r in rows:
@@ -60,10 +49,9 @@ def by_annotator(rows: list[SchemaRow]) -> list[AnnotatorStats]:
         AnnotatorStats(
             a,
             np.array([r.active_seconds / 60 for r in rs]),
-            np.array([r.frames for r in rs]),
+            np.array([r.labeled_frames for r in rs]),
             [r.issues for r in rs],
             np.array([np.nan if r.keys is None else r.keys for r in rs], float),
-            np.array([r.labeled_frames for r in rs]),
         )
         for a, rs in sorted(groups.items())
     ]

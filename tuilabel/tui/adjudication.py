@@ -20,7 +20,7 @@ from ..core.labels import FrameLabel, Labels
 from ..core.lk import TrackConfig
 from ..core.schema import schema_path
 from ..core.store import LabelStore, load_labels
-from .app import LabelerApp
+from .app import LabelerApp, check_writable
 from .keymap import bindings
 from .overlay import A_COLOUR, B_COLOUR, CONSENSUS, Layer
 from .screens import LabelScreen
@@ -211,7 +211,6 @@ class AdjudicatorApp(LabelerApp):
 
     def _open(self, video: Path) -> None:
         from ..core.frames import open_frames
-        from .app import check_writable
 
         check_writable(self.out_path.parent, f"the consensus file {self.out_path.name}")
         check_writable(Path(video).parent, "the adjudication's row of schema.csv")

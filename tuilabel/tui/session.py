@@ -809,10 +809,9 @@ class Session:
             active_seconds=round(self.timer.total, 1),
             keys=self.keys_pressed,
         )
-        row = self.schema_row
-        if not (self._row_kept or row.labeled_frames or row.issues or row.notes):
+        if not self._row_kept and self.schema_row.untouched:
             return  # a video opened and left: no row of seconds looked (Table 3.2 counts rows)
-        update_schema(self.schema_file, row)
+        update_schema(self.schema_file, self.schema_row)
         self._row_kept = True
 
 
