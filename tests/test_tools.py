@@ -168,6 +168,30 @@ def test_agree_folders_paired_by_video(two_annotators, tmp_path, capsys):
     assert f"mean IoU {mean:.4f} over 7 frames" in text
 
 
+def test_agree_and_sweep_pick_two_annotators_out_of_one_folder(two_annotators, capsys):
+    """The labeler leaves every annotator's files beside the videos: --annotators ann bob
+    pairs the two out of one folder (the same IoU as their two files given by name; the
+    file of a third annotator there is not read), where without it the folder's two files
+    of one video are one line; so are names with no files."""
+    a, b = two_annotators
+    for f in b.iterdir():
+        f.rename(a / f.name)
+    write_labels(a / "walk.carol.labels.csv", Labels({0: FrameLabel.single([[9.0, 9], [1, 1]])}))
+    ann, bob = a / "walk.ann.labels.csv", a / "walk.bob.labels.csv"
+    assert main(["agree", str(ann), str(bob)]) == 0
+    by_name = capsys.readouterr().out.splitlines()[-1]
+    assert main(["agree", str(a), str(a), "--annotators", "ann", "bob"]) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[-1] == by_name and "unpaired: " + str(a / "other.ann") in out
+    assert main(["sweep", str(a), str(a), "--annotators", "ann", "bob", "--widths", "300"]) == 0
+    assert "knee" in capsys.readouterr().out
+    assert main(["agree", str(a), str(a)]) == 2
+    err = capsys.readouterr().err
+    assert "two label files for video 'walk'" in err and "--annotators A_NAME B_NAME" in err
+    assert main(["agree", str(a), str(a), "--annotators", "ann", "dan"]) == 2
+    assert "no label files of ann and dan of the same video in both" in capsys.readouterr().err
+
+
 def test_agree_skip_empty_and_bad_input(two_annotators, tmp_path, capsys):
     a, b = two_annotators
     assert main(["agree", str(a / "walk.ann.labels.csv"), str(tmp_path / "nope.csv")]) == 2

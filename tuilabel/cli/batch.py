@@ -29,6 +29,10 @@ def _notes(results) -> None:
             note(text)
 
 
+def _names(args: argparse.Namespace) -> tuple[str, str] | None:
+    return tuple(args.annotators) if args.annotators else None
+
+
 def _pair_arguments(p: argparse.ArgumentParser) -> None:
     """What agree and sweep share: the two annotators' labels and how frames are compared."""
     p.add_argument("a", metavar="A")
@@ -46,6 +50,13 @@ def _pair_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="also the IoU of each path with its partner (paths paired by the overlap of "
         "their polygons); the frame's score stays that of the union of its paths",
+    )
+    p.add_argument(
+        "--annotators",
+        nargs=2,
+        metavar=("A_NAME", "B_NAME"),
+        help="with folders: A's files are A_NAME's (VIDEO.A_NAME.labels.csv), B's B_NAME's; "
+        "A and B may then be one folder, as the labeler leaves them beside the videos",
     )
 
 
@@ -155,7 +166,7 @@ def cmd_agree(args: argparse.Namespace) -> int:
     )
     from ..tools.pairs import pair_label_files
 
-    pairs, unpaired = pair_label_files(Path(args.a), Path(args.b))
+    pairs, unpaired = pair_label_files(Path(args.a), Path(args.b), _names(args))
     paths_out = None
     if args.per_path and args.per_frame:
         paths_out = args.per_frame.with_name(args.per_frame.stem + ".paths.csv")
@@ -218,7 +229,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from ..tools.pairs import pair_label_files
 
     widths = parse_widths(args.widths)
-    pairs, unpaired = pair_label_files(Path(args.a), Path(args.b))
+    pairs, unpaired = pair_label_files(Path(args.a), Path(args.b), _names(args))
     check_outputs([args.out, args.plot], _pair_inputs(pairs, args))
     if args.out is not None and args.plot is not None and same_file(args.out, args.plot):
         raise TuilabelError(f"-o and --plot name the same file {args.out}")

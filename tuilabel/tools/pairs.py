@@ -70,8 +70,13 @@ class Pair:
     b: Path
 
 
-def pair_label_files(a: Path, b: Path) -> tuple[list[Pair], list[Path]]:
-    """Two label files of one video, or two folders paired by video; (pairs, unpaired)."""
+def pair_label_files(
+    a: Path, b: Path, annotators: tuple[str, str] | None = None
+) -> tuple[list[Pair], list[Path]]:
+    """Two label files of one video, or two folders paired by video; (pairs, unpaired).
+    ``annotators`` (A's name, B's): in the folders, only their files
+    (``VIDEO.NAME.labels.csv``), so that A and B may be one folder holding both, as the
+    labeler leaves them beside the videos (two files are taken as given)."""
     a, b = Path(a), Path(b)
     for p in (a, b):
         if not p.exists():
@@ -79,26 +84,31 @@ def pair_label_files(a: Path, b: Path) -> tuple[list[Pair], list[Path]]:
     if a.is_file() and b.is_file():
         return [Pair(video_key(a), a, b)], []
     if a.is_dir() and b.is_dir():
-        fa = _by_key(a)
-        fb = _by_key(b)
+        name_a, name_b = annotators or (None, None)
+        fa = _by_key(a, name_a)
+        fb = _by_key(b, name_b)
         pairs = [Pair(k, fa[k], fb[k]) for k in sorted(set(fa) & set(fb))]
         unpaired = [fa[k] for k in sorted(set(fa) - set(fb))] + [
             fb[k] for k in sorted(set(fb) - set(fa))
         ]
         if not pairs:
-            raise TuilabelError(f"{a} and {b}: no label files of the same video in both")
+            whose = f" of {name_a} and {name_b}" if annotators else ""
+            raise TuilabelError(f"{a} and {b}: no label files{whose} of the same video in both")
         return pairs, unpaired
     raise TuilabelError(f"{a}, {b}: give two label files, or two folders of label files")
 
 
-def _by_key(folder: Path) -> dict[str, Path]:
+def _by_key(folder: Path, annotator: str | None = None) -> dict[str, Path]:
     out: dict[str, Path] = {}
     for f in label_files(folder):
+        if annotator is not None and annotator_of(f) != annotator:
+            continue
         k = video_key(f)
         if k in out:
             raise TuilabelError(
                 f"{folder}: two label files for video {k!r} ({out[k].name}, "
-                f"{f.name}); keep one annotator's files per folder"
+                f"{f.name}); keep one annotator's files per folder, or name the two with "
+                "--annotators A_NAME B_NAME"
             )
         out[k] = f
     return out
