@@ -696,6 +696,21 @@ def test_a_folder_the_labeler_cannot_write_is_one_line_before_it_opens(
         make_app(video, "tester", out=tmp_path / "file")
 
 
+async def test_help_and_quit_are_in_the_footer_at_80_columns(video):
+    """A newcomer in an 80x24 terminal sees how to get help and how to leave: '? help' and
+    'q quit' are among the footer's first keys (last, they were past its right edge)."""
+    from textual.widgets._footer import FooterKey
+
+    app = make_app(video, "tester")
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        shown = {k.description: k.region for k in app.screen.query(FooterKey)}
+        for what in ("help", "quit"):
+            region = shown[what]
+            assert region.width and region.right <= 80 - len("^p palette"), (what, region)
+        await pilot.press("q")
+
+
 async def test_the_mouse_adds_grabs_and_drags_points_and_the_wheel_steps(video):
     """Where the terminal reports the mouse: a click on the frame adds a point at the
     active path's far end, in the cell under the pointer (drawn back into that cell; in

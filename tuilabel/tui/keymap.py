@@ -224,14 +224,21 @@ def key_display(keys: str) -> str:
     return "  ".join(_DISPLAY.get(k.strip(), k.strip()) for k in keys.split(","))
 
 
+#: The footer's first keys: how to get help and how to leave, seen at any width (at 80
+#: columns the footer ends after "n attention": these two, last, were cut off).
+FOOTER_FIRST = ("help", "quit")
+
+
 def bindings(adjudication: bool = False) -> list[Binding]:
-    """The labeler's bindings; ``adjudication``: those the adjudication screen adds."""
+    """The labeler's bindings, in the footer's order; ``adjudication``: those the
+    adjudication screen adds."""
+    keys = [k for k in KEYS if (k.group in ADJUDICATION_GROUPS) == adjudication]
+    keys.sort(key=lambda k: k.id not in FOOTER_FIRST)  # stable: the rest keep their order
     return [
         Binding(
             k.keys, k.action, k.footer or k.description, show=k.show, id=k.id, tooltip=k.description
         )
-        for k in KEYS
-        if (k.group in ADJUDICATION_GROUPS) == adjudication
+        for k in keys
     ]
 
 
