@@ -335,9 +335,9 @@ class LabelerApp(App):
                 source,
                 self.annotator,
                 label_path,
+                folder,
                 replace(self.settings),
                 self.track_config,
-                dataset=folder,
                 set_aside=self.set_aside,
             )
         except BaseException:
@@ -408,7 +408,7 @@ class LabelerApp(App):
         self.notify("every video is labeled to the end")
 
     def video_entries(self) -> list[VideoEntry]:
-        rows = read_schema(schema_path(self.out_dir or self.path))
+        rows = read_schema(schema_path(self.schema_folder(self.path)))
         out = []
         for v in self.videos:
             row = find_row(rows, self.annotator, v.name)

@@ -819,17 +819,17 @@ def open_session(
     video: Path,
     source: FrameSource,
     annotator: str,
-    labels: Path | None,
+    label_path: Path,
+    folder: Path,
     settings: Settings,
     config: TrackConfig | None = None,
-    dataset: Path | None = None,
     set_aside: bool = False,
 ) -> Session:
-    """A session on ``video`` (already opened as ``source``), locking its label file; with
-    ``set_aside``, rows of it the reader refuses go to a side file first."""
-    label_path = labels or default_label_path(video, annotator)
+    """A session on ``video`` (already opened as ``source``), locking its label file
+    ``label_path``, its schema row in ``folder``'s schema.csv (the app decides both: beside
+    the video, or in ``--out``); with ``set_aside``, rows of the label file the reader
+    refuses go to a side file first."""
     store = LabelStore(label_path, source.info.size_wh, lock=True, set_aside=set_aside)
-    folder = dataset or Path(video).parent
     try:
         return Session(
             SharedFrames(source),
