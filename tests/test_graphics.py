@@ -540,7 +540,6 @@ def test_labeler_sends_the_frame_as_a_sixel_picture(tmp_path):
             np.testing.assert_array_equal(rgb, sixel.shown_fixed(view._picture))
             cx, cy = np.round(view.fit().to_view(app.session.cursor)).astype(int)
             assert tuple(rgb[cy, cx]) == red
-            assert "sixel" in str(app.screen.query_one("#status").render())
             await pilot.press("l")
             await pilot.pause()
             moved = _pictures(sent())
@@ -554,6 +553,11 @@ def test_labeler_sends_the_frame_as_a_sixel_picture(tmp_path):
             await pilot.pause()
             app._pictures_after(None)  # what the help screen's first update does
             assert app.graphics.hidden and not app.graphics.pending
+            # The renderer is the status bar's least needed field: shown where it fits.
+            await pilot.press("escape")
+            await pilot.resize_terminal(200, 40)
+            await pilot.pause()
+            assert "sixel" in app.screen.query_one("#status").render_line(0).text
 
     asyncio.run(run())
 

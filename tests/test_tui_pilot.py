@@ -297,6 +297,48 @@ async def test_the_last_message_has_a_row_of_its_own_on_the_status_bar(video):
         await pilot.press("q")
 
 
+def test_status_fields_drop_the_least_needed_first_and_keep_their_order():
+    """A hand-worked fit: the highest rank goes first, of equal ranks the rightmost; rank 0
+    stays even where it alone is too wide; empty fields take no separator."""
+    from tuilabel.tui.widgets import fit_fields
+
+    fields = [(0, "frame 1"), (2, "aa"), (1, ""), (0, "ready"), (2, "bb"), (3, "cccc")]
+    whole = "frame 1 | aa | ready | bb | cccc"
+    assert fit_fields(fields, len(whole)) == whole
+    assert fit_fields(fields, len(whole) - 1) == "frame 1 | aa | ready | bb"  # rank 3 first
+    assert fit_fields(fields, 25) == "frame 1 | aa | ready | bb"
+    assert fit_fields(fields, 24) == "frame 1 | aa | ready"  # then the rightmost rank 2
+    assert fit_fields(fields, 17) == "frame 1 | ready"
+    assert fit_fields(fields, 3) == "frame 1 | ready"  # rank 0 stays; the bar cuts it
+
+
+async def test_at_80_columns_the_status_row_keeps_the_active_path_and_the_state(video):
+    """At 80 columns the first row's fields were cut off in their order after "play 1x":
+    with two paths on the frame the active path's number was lost. Now the least needed
+    fields go first (renderer, blend, width, ...), the frame, the state, the keyframes and
+    the active path stay, and a wider terminal gets the others back."""
+    from tuilabel.tui.widgets import StatusBar
+
+    app = make_app(video, "tester", config=NO_REVIEW)
+    async with app.run_test(size=(80, 24)) as pilot:
+        s = app.session
+        await _place_three(pilot)
+        await pilot.press(*"llllllll", "plus", *"kkkkk", "space")
+        assert s.path_idx == 1
+        status = app.screen.query_one(StatusBar)
+        first = status.render_line(0).text.rstrip()
+        assert len(first) <= 80 and "…" not in first
+        for words in ("frame 0/119", "keyframes 1", "| ready", "path 1 (2 on frame)"):
+            assert words in first, (words, first)
+        assert "blend" not in first
+        await pilot.resize_terminal(200, 40)
+        await pilot.pause()
+        first = status.render_line(0).text
+        for words in ("path 1 (2 on frame)", "blend on", "tester 0:", "width"):
+            assert words in first, (words, first)
+        await pilot.press("q")
+
+
 async def test_review_plays_the_last_track_and_stops_at_its_end(video):
     app = make_app(video, "tester", config=NO_REVIEW)
     async with app.run_test(size=SIZE) as pilot:

@@ -95,7 +95,7 @@ class AdjudicationSession(Session):
             (CONSENSUS, f"consensus: {how or 'undecided'}"),
         ]
 
-    def mode_words(self) -> str:
+    def mode_fields(self) -> list[tuple[int, str]]:
         f = self.frame
         if f in self.ious:
             agree = f"A|B IoU {self.ious[f]:.2f} (rank {self.rank[f] + 1}/{len(self.order)})"
@@ -103,7 +103,9 @@ class AdjudicationSession(Session):
             agree = "A|B: neither labeled this frame"
         how = self.labels.decided.get(f)
         state = f"decided {how}" if how else ("undecided" if f in self.labels else "unlabeled")
-        return f"{agree} | {state} | {self.left()} to decide"
+        # The agreement outranks all but the frame and the state: it is what the adjudicator
+        # decides on (at 80 columns the left count and the decision go first).
+        return [(1, agree), (2, state), (3, f"{self.left()} to decide")]
 
     # ------------------------------------------------------------------ deciding
 

@@ -140,23 +140,29 @@ class LabelScreen(Screen):
             state = f"point {s.grabbed} grabbed"
         lab = s.current()
         src = lab.source if lab else "unlabeled"
-        mode = s.mode_words()
-        text = (
-            f" frame {s.frame}/{n - 1} {_fmt_stamp(t)} [{src}] | {mode + ' | ' if mode else ''}"
-            "labeled "
-            f"{s.labeled_fraction():.0%} | keyframes {len(s.labels.keyframes())} | {state} | "
-            f"play {speed_words(s.settings.playback_speed)} | "
-            f"{_path_words(s)}width {_width(s):.0f} | "
-            f"blend {'on' if s.settings.blend else 'off'} | "
-            f"{s.annotator} {_fmt_time(s.timer.total)} | {self.app.render_choice.label}"
-        )
+        # (rank, words): at a narrow width the highest ranks go first (fit_fields), so the
+        # frame, the state and the active path stay; at 80 columns the fields were cut off
+        # in their order after "play 1x", the annotator's time and the renderer with them.
+        fields = [
+            (0, f"frame {s.frame}/{n - 1} {_fmt_stamp(t)} [{src}]"),
+            *s.mode_fields(),
+            (4, f"labeled {s.labeled_fraction():.0%}"),
+            (3, f"keyframes {len(s.labels.keyframes())}"),
+            (0, state),
+            (5, f"play {speed_words(s.settings.playback_speed)}"),
+            (2, _path_words(s)),
+            (6, f"width {_width(s):.0f}"),
+            (7, f"blend {'on' if s.settings.blend else 'off'}"),
+            (5, f"{s.annotator} {_fmt_time(s.timer.total)}"),
+            (8, self.app.render_choice.label),
+        ]
         # The second row: what the frames suggest here and the last message, whole (on the
         # first row a message was cut off past its fields: "tracking stopped: ... first and").
         flags = s.hints.get(s.frame)
         notes = [issue_names(flags)] if flags else []
         if s.last_message:
             notes.append(s.last_message)
-        self.query_one(StatusBar).update(text + "\n " + " | ".join(notes))
+        self.query_one(StatusBar).show(fields, " | ".join(notes))
         path = s.current_path()
         lines = [f"[b]{escape(s.video_name)}[/b]"]
         for (r, g, b), words in s.legend():
@@ -753,12 +759,12 @@ class VideoEntry:
 
 
 def _path_words(s) -> str:
-    """``path 1 (2 on frame) | `` in the status line when a frame has several paths (or the
+    """``path 1 (2 on frame)`` in the status line when a frame has several paths (or the
     active one is not the first)."""
     numbers = s.path_numbers()
     if len(numbers) <= 1 and s.path_idx == 0:
         return ""
-    return f"path {s.path_idx} ({len(numbers)} on frame) | "
+    return f"path {s.path_idx} ({len(numbers)} on frame)"
 
 
 def _width(s) -> float:

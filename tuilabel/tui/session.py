@@ -260,9 +260,10 @@ class Session:
         none when labeling."""
         return []
 
-    def mode_words(self) -> str:
-        """What the status line says first about this kind of session; nothing here."""
-        return ""
+    def mode_fields(self) -> list[tuple[int, str]]:
+        """What the status line says first about this kind of session, as its ``(rank,
+        words)`` fields (see :func:`~.widgets.fit_fields`); nothing here."""
+        return []
 
     def legend(self) -> list[tuple[tuple[int, int, int], str]]:
         """(colour, words) for the side panel: what the colours of the other layers are."""

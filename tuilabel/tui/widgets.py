@@ -569,10 +569,30 @@ class Loupe(PixelWidget):
 STATUS_ROWS = 2
 
 
+def fit_fields(fields: list[tuple[int, str]], width: int, sep: str = " | ") -> str:
+    """The fields' words joined by ``sep``, in their order, within ``width`` cells: where
+    they do not all fit, the least needed go first (the highest rank; of equal ranks the
+    rightmost), so a narrow terminal keeps the frame, the state and the keyframes rather
+    than the first fields up to its edge. Fields of rank 0 always stay (the status bar cuts
+    what is still too long at its edge)."""
+    kept = [(rank, i, words) for i, (rank, words) in enumerate(fields) if words]
+
+    def length(items) -> int:
+        return sum(len(w) for _, _, w in items) + len(sep) * max(0, len(items) - 1)
+
+    while length(kept) > width:
+        drop = max((item for item in kept if item[0] > 0), default=None)
+        if drop is None:
+            break
+        kept.remove(drop)
+    return sep.join(w for _, _, w in kept)
+
+
 class StatusBar(Static):
     """Two rows of plain text, the state and then the frame's suggestions and the last
     message, each cut at the screen's edge (never wrapped into the other); ``[tracked]``,
-    file names and messages are shown as written, never read as markup."""
+    file names and messages are shown as written, never read as markup. The first row's
+    fields are fitted to the bar's width (:func:`fit_fields`), again when it changes."""
 
     DEFAULT_CSS = f"""
     StatusBar {{
@@ -584,3 +604,24 @@ class StatusBar(Static):
     def __init__(self, *args, **kwargs) -> None:
         kwargs.setdefault("markup", False)
         super().__init__(*args, **kwargs)
+        self._fields: list[tuple[int, str]] = []
+        self._second = ""
+
+    def show(self, fields: list[tuple[int, str]], second: str) -> None:
+        """The first row's ``(rank, words)`` fields (see :func:`fit_fields`) and the
+        second row's words."""
+        self._fields, self._second = fields, second
+        self._show()
+
+    def _show(self) -> None:
+        # One cell of margin at each end, as the rows always had.
+        first = (
+            fit_fields(self._fields, max(1, self.size.width - 2))
+            if self.size.width
+            else (" | ".join(w for _, w in self._fields if w))
+        )
+        self.update(f" {first}\n {self._second}")
+
+    def on_resize(self) -> None:
+        if self._fields:
+            self._show()
