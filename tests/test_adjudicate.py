@@ -449,6 +449,49 @@ def test_adjudicate_refuses_an_out_that_is_a_or_b_and_missing_inputs(trail, caps
     assert read_labels(trail / "trail.bob.labels.csv")  # untouched
 
 
+async def test_videos_nobody_may_write_are_adjudicated_with_out_elsewhere(
+    trail, tmp_path_factory, monkeypatch, capsys
+):
+    """The schema row goes beside OUT: with the videos on a share nobody may write, the
+    default OUT is one line naming the way out (-o), and with -o in a folder one can write,
+    the consensus file, its journal and the adjudication's row all go there, nothing beside
+    the video (the row went beside the video, so such a share had no way out). (Run as root,
+    os.access is told the folder is read-only.)"""
+    import os
+
+    real = os.access
+    monkeypatch.setattr(
+        "tuilabel.tui.app.os.access", lambda p, mode: Path(p) != trail and real(p, mode)
+    )
+    args = ["adjudicate", *(str(trail / n) for n in ("trail.mp4", "trail.alice.labels.csv"))]
+    args.append(str(trail / "trail.bob.labels.csv"))
+    assert main(args) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"tuilabel: error: {trail}: not writable, and the consensus file "
+        "trail.consensus.labels.csv, with the adjudication's row of schema.csv, is written "
+        "there; -o OUT puts the "
+        "consensus file and the adjudication's row in a folder you can write"
+    )
+    before = sorted(p.name for p in trail.iterdir())
+    mine = tmp_path_factory.mktemp("mine")
+    out = mine / "trail.consensus.labels.csv"
+    app = AdjudicatorApp(
+        trail / "trail.mp4",
+        trail / "trail.alice.labels.csv",
+        trail / "trail.bob.labels.csv",
+        out,
+        "carol",
+    )
+    async with app.run_test(size=(160, 50)) as pilot:
+        await pilot.press("1", "q")
+        await pilot.pause()
+    assert sorted(p.name for p in trail.iterdir()) == before
+    assert sorted(p.name for p in mine.iterdir()) == ["schema.csv", "trail.consensus.labels.csv"]
+    (row,) = read_schema(mine / "schema.csv")
+    assert (row.annotator, row.video) == ("carol.adjudication", "trail.mp4")
+    assert read_labels(out).decided
+
+
 def test_agree_worst_lists_the_lowest_iou_frames_in_order(trail, capsys, tmp_path):
     a, b = str(trail / "trail.alice.labels.csv"), str(trail / "trail.bob.labels.csv")
     per = tmp_path / "per.csv"

@@ -33,7 +33,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         type=Path,
         metavar="OUT",
         help="the consensus label file (default VIDEO_STEM.consensus.labels.csv beside the "
-        "video; never A or B)",
+        "video; never A or B); the adjudication's row goes to schema.csv in its folder",
     )
     p.add_argument("--annotator", help="your name (default: your login name)")
     p.add_argument(

@@ -28,6 +28,8 @@ from .session import Session, Settings, SharedFrames, check_annotator
 
 #: Frames at or above this IoU of A and B are decided without a person (``--below``).
 DEFAULT_BELOW = 0.9
+OUT_HINT = "; -o OUT puts the consensus file and the adjudication's row in a folder you can write"
+
 #: The schema row of an adjudication: the adjudicator's name and this, so that its time is
 #: not added to their own labeling of the video.
 SCHEMA_SUFFIX = ".adjudication"
@@ -205,6 +207,7 @@ class AdjudicatorApp(LabelerApp):
     ) -> None:
         self.a_path, self.b_path = Path(a), Path(b)
         self.out_path = Path(out) if out else consensus_path(video)
+        self.out_given = out is not None
         self.below = below
         check_inputs(Path(video), self.a_path, self.b_path, self.out_path)
         settings = settings or Settings()
@@ -214,8 +217,14 @@ class AdjudicatorApp(LabelerApp):
     def _open(self, video: Path) -> None:
         from ..core.frames import open_frames
 
-        check_writable(self.out_path.parent, f"the consensus file {self.out_path.name}")
-        check_writable(Path(video).parent, "the adjudication's row of schema.csv")
+        # The adjudication's schema row goes beside OUT (beside the video by default): with
+        # the team's files in the labeler's --out DIR and OUT there too, the row joins the
+        # team's schema.csv; beside a video on a read-only share it had no way out.
+        check_writable(
+            self.out_path.parent,
+            f"the consensus file {self.out_path.name}, with the adjudication's row of schema.csv,",
+            "" if self.out_given else OUT_HINT,
+        )
         source = open_frames(video, random_access=True)
         try:
             size = source.info.size_wh
@@ -231,7 +240,7 @@ class AdjudicatorApp(LabelerApp):
                 store,
                 check_annotator(self.annotator + SCHEMA_SUFFIX),
                 Path(video).name,
-                schema_path(Path(video).parent),
+                schema_path(self.out_path.parent),
                 self.settings,
                 self.track_config,
                 a=a,
