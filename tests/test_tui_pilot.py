@@ -738,6 +738,50 @@ def test_a_folder_the_labeler_cannot_write_is_one_line_before_it_opens(
         make_app(video, "tester", out=tmp_path / "file")
 
 
+async def test_ctrl_q_saves_and_quits_as_q_does(video, tmp_path):
+    """Textual's own quit key (ctrl+q; the palette's Quit runs the same action) left the
+    edits in the journal only: no label file and no schema row, the session's time lost."""
+    out = tmp_path / "mine"
+    app = make_app(video, "tester", out=out)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("e", "e", "ctrl+q")
+        await pilot.pause()
+    assert not app.is_running
+    assert sorted(p.name for p in out.iterdir()) == ["schema.csv", "trail.tester.labels.csv"]
+    assert len(read_labels(out / "trail.tester.labels.csv")[0].paths[0]) == 2
+    (row,) = read_schema(out / "schema.csv")
+    assert row.keys == 2 and row.labeled_frames == 1
+
+
+async def test_the_command_palette_runs_the_labelers_actions_by_name(video):
+    """ctrl+p lists the labeler's own actions by what they do, with their keys as the
+    config maps them (it had only Textual's: keys, quit, screenshot, theme): typing
+    "track forward" and enter tracks as 't' does."""
+    from textual.command import CommandPalette
+
+    config = Config({"track": "T"}, {"review_after_track": False})
+    app = make_app(video, "tester", config=config)
+    async with app.run_test(size=SIZE) as pilot:
+        s = app.session
+        screen = app.screen
+        await _place_three(pilot)
+        commands = {c.title: c.help for c in app.get_system_commands(screen)}
+        assert commands["track forward N frames"] == "keys: T"
+        assert commands["start another path, its first point at the cursor"] == "keys: +"
+        assert commands["Quit"] == "save and quit, as q does"
+        await pilot.press("ctrl+p")
+        await pilot.pause()
+        assert isinstance(app.screen, CommandPalette)
+        await pilot.press(*"track forward")
+        await pilot.pause(0.5)
+        await pilot.press("enter")
+        await pilot.pause()
+        assert app.screen is screen
+        await wait_idle(pilot, screen)
+        assert s.labels.keyframes() == [0] and len(s.labels) > 1  # tracked on
+        await pilot.press("q")
+
+
 async def test_help_and_quit_are_in_the_footer_at_80_columns(video):
     """A newcomer in an 80x24 terminal sees how to get help and how to leave: '? help' and
     'q quit' are among the footer's first keys (last, they were past its right edge)."""

@@ -9,13 +9,16 @@ import select
 import signal
 import sys
 import time
+from collections.abc import Iterable
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 
 from textual import constants, events
 from textual._compositor import ChopsUpdate
-from textual.app import App
+from textual.app import App, SystemCommand
 from textual.message import Message
+from textual.screen import Screen
 
 from ..core.errors import TuilabelError
 from ..core.frames import VIDEO_SUFFIXES, open_frames
@@ -24,7 +27,7 @@ from ..core.lk import TrackConfig
 from ..core.schema import find_row, read_schema, schema_path
 from .graphics import Graphics
 from .halfblock import StyleCache
-from .keymap import Config
+from .keymap import KEYS, Config, key_display
 from .probe import Choice
 from .replies import ReplyFilter
 from .screens import LabelScreen, VideoEntry, VideoListScreen
@@ -460,6 +463,35 @@ class LabelerApp(App):
                 severity="warning",
                 timeout=20,
             )
+
+    async def action_quit(self) -> None:
+        """Textual's quit (ctrl+q, the command palette's Quit) saves and leaves as 'q' does:
+        it left the edits in the journal only, with no label file written and no schema
+        row (the time and keys of the session lost)."""
+        self.action_save_and_quit()
+
+    def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
+        """The command palette (ctrl+p): the screen's own actions, found by what they do,
+        each with its keys as the config maps them (the cursor's moves when searched
+        for); then Textual's own, its Quit saving as 'q' does."""
+        group = {k.id: k.group for k in KEYS}
+        found: dict[str, tuple[str, list[str], object]] = {}
+        for key, active in screen.active_bindings.items():
+            b = active.binding
+            if b.id in group and active.enabled:
+                _, keys, _ = found.setdefault(
+                    b.id,
+                    (b.tooltip or b.description, [], partial(active.node.run_action, b.action)),
+                )
+                keys.append(key)
+        for id_, (title, keys, run) in found.items():
+            yield SystemCommand(
+                title, "keys: " + key_display(",".join(keys)), run, group[id_] != "move"
+            )
+        for command in super().get_system_commands(screen):
+            if command.title == "Quit":
+                command = command._replace(help="save and quit, as q does")
+            yield command
 
     def action_save_and_quit(self) -> None:
         """Save and leave; a save that fails leaves with its one-line error and status 2

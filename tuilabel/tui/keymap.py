@@ -216,6 +216,7 @@ _DISPLAY = {
     "right_curly_bracket": "}",
     "minus": "-",
     "equals_sign": "=",
+    "plus": "+",
 }
 
 
