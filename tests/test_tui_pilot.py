@@ -195,6 +195,48 @@ async def test_project_mode_lists_videos_and_survives_a_broken_one(tmp_path):
     assert read_labels(tmp_path / "trail.tester.labels.csv")[0].is_keyframe
 
 
+def _shown(widget) -> str:
+    """What of a widget's text is on screen: its rows, each cut where its region is clipped
+    (by the screen's edge or its container's)."""
+    geometry = widget.screen.find_widget(widget)
+    seen = geometry.region.intersection(geometry.clip)
+    x0 = seen.x - geometry.region.x
+    rows = [widget.render_line(y).text[x0 : x0 + seen.width] for y in range(seen.height)]
+    return " ".join(r.strip() for r in rows)
+
+
+async def test_titles_of_the_video_list_and_the_issues_dialog_wrap_whole(tmp_path):
+    """Their one-line titles were cut off at the edge: the video list's at 80 columns
+    ("... ctrl+l bac"), the issues dialog's at any width, its box being 60 wide ("...,
+    tab to notes, e": how to save was never seen); in a short terminal the dialog ran past
+    the screen."""
+    from textual.widgets import Label
+
+    from tuilabel.tui.screens import IssuesScreen
+
+    sample_copy(tmp_path)
+    app = make_app(tmp_path, "tester")
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        assert _shown(app.screen.query_one(Label)).endswith("ctrl+l back here)")
+        await pilot.press("enter")
+        await pilot.pause()
+        await pilot.press("i")
+        await pilot.pause()
+        assert isinstance(app.screen, IssuesScreen)
+        title = _shown(app.screen.query_one(Label))
+        assert title.startswith("Issues met") and title.endswith("esc saves)")
+        # The smallest terminal the labeler takes: the list gives up rows, the title and
+        # the notes stay on screen (they ran off it, the dialog being 22 rows).
+        await pilot.resize_terminal(74, 15)
+        await pilot.pause()
+        title = _shown(app.screen.query_one(Label))
+        assert title.startswith("Issues met") and title.endswith("esc saves)")
+        notes = app.screen.query_one("Input")
+        assert notes.region.y >= 0 and notes.region.bottom <= 15 - 1
+        await pilot.press("escape", "q")
+
+
 async def test_keys_are_remappable(video, tmp_path):
     from tuilabel.tui.keymap import load_config
 

@@ -669,8 +669,11 @@ class IssuesScreen(ModalScreen[tuple[list[str], str] | None]):
 
     DEFAULT_CSS = """
     IssuesScreen { align: center middle; }
-    IssuesScreen Vertical { width: 60; height: auto; border: round $accent; padding: 0 1; }
+    IssuesScreen Vertical {
+        width: 60; height: auto; max-height: 100%; border: round $accent; padding: 0 1;
+    }
     IssuesScreen SelectionList { height: 13; }
+    IssuesScreen Label { width: 1fr; }
     """
     BINDINGS = [Binding("escape", "close", "save and close"), Binding("ctrl+s", "close", "save")]
 
@@ -695,6 +698,13 @@ class IssuesScreen(ModalScreen[tuple[list[str], str] | None]):
                 ]
             )  # fmt: skip
             yield Input(value=self.notes, placeholder="notes")
+
+    def on_resize(self) -> None:
+        # The list gives up rows where the screen is short (at 15 rows the dialog ran past
+        # it, the title and the notes off screen): the border, the title's two rows, the
+        # suggestion's and the notes' three stay.
+        rest = 2 + 2 + (1 if self.suggested else 0) + 3
+        self.query_one(SelectionList).styles.height = max(3, min(13, self.size.height - rest))
 
     def action_close(self) -> None:
         chosen = list(self.query_one(SelectionList).selected)
@@ -785,6 +795,8 @@ class VideoListScreen(Screen):
     """Project mode: the folder's videos for this annotator."""
 
     BINDINGS = [Binding("q", "app.save_and_quit", "quit"), Binding("r", "reload", "reload")]
+    # The title wraps (at 80 columns it was cut off at "ctrl+l bac").
+    DEFAULT_CSS = "VideoListScreen > Label { width: 1fr; }"
 
     def compose(self) -> ComposeResult:
         yield Label(
