@@ -237,6 +237,26 @@ async def test_titles_of_the_video_list_and_the_issues_dialog_wrap_whole(tmp_pat
         await pilot.press("escape", "q")
 
 
+async def test_the_help_box_fits_a_terminal_narrower_than_it(video):
+    """The help box was 80 columns wide at any width: at 74 its right edge and the ends of
+    the descriptions were off the screen. Now it narrows, and its descriptions wrap inside."""
+    from textual.containers import Vertical
+    from textual.widgets import DataTable
+
+    from tuilabel.tui.screens import HelpScreen
+
+    app = make_app(video, "tester")
+    async with app.run_test(size=(74, 15)) as pilot:
+        await pilot.press("question_mark")
+        await pilot.pause()
+        assert isinstance(app.screen, HelpScreen)
+        box = app.screen.query_one(Vertical)
+        assert box.region.x >= 0 and box.region.right <= 74
+        table = app.screen.query_one(DataTable)
+        assert sum(c.get_render_width(table) for c in table.columns.values()) <= box.size.width
+        await pilot.press("escape", "q")
+
+
 async def test_keys_are_remappable(video, tmp_path):
     from tuilabel.tui.keymap import load_config
 

@@ -740,13 +740,18 @@ class HelpScreen(ModalScreen[None]):
         rows += list(MOUSE)
         table = DataTable(zebra_stripes=True, cursor_type="row")
         keys_w = max(len(keys) for keys, _ in rows)
+        # The box, narrower in a terminal narrower than it (at 74 columns its right edge
+        # and the descriptions' ends were off the screen).
+        width = min(self.WIDTH, self.app.size.width or self.WIDTH)
         # What the box leaves the descriptions (its border, the cells' padding, a scroll
         # bar): a longer one wraps in a taller row rather than running past the box's edge.
         table.add_column("keys", width=keys_w)
-        table.add_column("action", width=self.WIDTH - 2 - keys_w - 4 - 2)
+        table.add_column("action", width=width - 2 - keys_w - 4 - 2)
         for keys, what in rows:
             table.add_row(keys, what, height=None)
-        with Vertical():
+        box = Vertical()
+        box.styles.width = width
+        with box:
             yield Label(" tuilabel: keys (ctrl+p: command palette; esc closes)")
             yield table
 
