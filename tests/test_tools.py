@@ -3,6 +3,7 @@ independent computation."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import cv2
@@ -372,6 +373,48 @@ def test_export_masks_equal_rasterised_polygons_and_resume(dataset, tmp_path, ca
     (out / "masks" / "walk1" / "000003.png").unlink()
     assert main(["export", str(dataset), str(dataset), "-o", str(out), "--workers", "1"]) == 0
     _check_export(out, dataset)
+
+
+def test_export_every_n_takes_the_labeled_frames_numbered_a_multiple_of_n(
+    dataset, tmp_path, capsys
+):
+    """--every 3 of frames 0, 3, 7 (two videos): 0 and 3 of each, in every image format the
+    same frames (the images, the masks, the manifest, COCO's images, YOLO's label files);
+    cvat, the tracks whole, refuses it in one line."""
+    out = tmp_path / "ds"
+    assert main(["export", str(dataset), str(dataset), "-o", str(out), "--every", "3"]) == 0
+    assert "exported 4 frames of 2 video(s)" in capsys.readouterr().out
+    rows = (out / "manifest.csv").read_text().splitlines()[1:]
+    assert sorted((r.split(",")[0], int(r.split(",")[1])) for r in rows) == [
+        ("walk1", 0), ("walk1", 3), ("walk2", 0), ("walk2", 3)
+    ]  # fmt: skip
+    assert sorted(p.name for p in (out / "images" / "walk1").iterdir()) == [
+        "000000.jpg", "000003.jpg"
+    ]  # fmt: skip
+    assert sorted(p.name for p in (out / "masks" / "walk2").iterdir()) == [
+        "000000.png", "000003.png"
+    ]  # fmt: skip
+    coco = tmp_path / "coco"
+    assert main(["export", str(dataset), str(dataset), "-o", str(coco), "--format", "coco",
+                 "--every", "3"]) == 0  # fmt: skip
+    images = json.loads((coco / "annotations.json").read_text())["images"]
+    assert sorted((i["video"], i["frame"]) for i in images) == sorted(
+        (r.split(",")[0], int(r.split(",")[1])) for r in rows
+    )
+    yolo = tmp_path / "yolo"
+    assert main(["export", str(dataset), str(dataset), "-o", str(yolo), "--format", "yolo",
+                 "--every", "3"]) == 0  # fmt: skip
+    assert sorted(p.name for p in (yolo / "labels" / "walk1").iterdir()) == [
+        "000000.txt", "000003.txt"
+    ]  # fmt: skip
+    capsys.readouterr()
+    assert main(["export", str(dataset), str(dataset), "-o", str(tmp_path / "cv"),
+                 "--format", "cvat", "--every", "3"]) == 2  # fmt: skip
+    err = capsys.readouterr().err.strip()
+    assert "--every 3 is for the image formats" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "cv").exists()
+    assert main(["export", str(dataset), str(dataset), "-o", str(out), "--every", "0"]) == 2
+    assert "--every" in capsys.readouterr().err
 
 
 def test_export_on_a_local_dask_cluster(dataset, tmp_path):

@@ -114,14 +114,19 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "export",
         help="dataset export: frame images and binary path masks",
-        description="For every labeled frame: the image and a 1-bit mask PNG "
+        description="For every labeled frame (or those numbered a multiple of --every N): the "
+        "image and a 1-bit mask PNG "
         "(255 inside the path polygon), DATASET/images/VIDEO/FRAME and "
         "DATASET/masks/VIDEO/FRAME.png, plus manifest.csv. Resumable.",
     )
     p.add_argument("videos", type=Path, metavar="VIDEOS", help="a video or a folder of videos")
     p.add_argument("labels", type=Path, metavar="LABELS", help="a label file or a folder")
     p.add_argument("-o", "--out", type=Path, required=True, metavar="DATASET")
-    p.add_argument("--width", type=WIDTH)
+    p.add_argument(
+        "--width",
+        type=WIDTH,
+        help="max path width, source px (default: each path's own, else 300 at 1280 wide)",
+    )
     p.add_argument("--image-format", choices=("jpg", "png"), default="jpg")
     p.add_argument(
         "--workers",
@@ -143,6 +148,15 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         help="masks: images + mask PNGs + manifest.csv (default); coco: images + "
         "annotations.json (RLE); yolo: images + labels/*.txt + data.yaml; cvat: "
         "annotations/VIDEO.xml (CVAT for video 1.1 polylines, no images)",
+    )
+    p.add_argument(
+        "--every",
+        type=arg_number(1, 10**6, integer=True),
+        default=1,
+        metavar="N",
+        help="only the labeled frames whose number is a multiple of N (default 1: all; 30 "
+        "at 30 fps: one a second, as neighbouring frames are near copies); the same frames "
+        "for every annotator and format",
     )
     p.set_defaults(func=cmd_export)
 
@@ -295,7 +309,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     check_outputs([args.out], [args.videos, args.labels])
     jobs = plan(
         args.videos, args.labels, args.out, args.width, args.image_format, args.annotator,
-        args.format, args.instances,
+        args.format, args.instances, args.every,
     )  # fmt: skip
     made = run_export(jobs, args.workers, args.scheduler, progress=Progress("videos", 2))
     if args.format == "masks":

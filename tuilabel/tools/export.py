@@ -62,6 +62,7 @@ class Job:
     image_format: str
     fmt: str = "masks"
     instances: bool = False
+    every: int = 1  # only frames whose number is a multiple of this
 
 
 def plan(
@@ -73,10 +74,17 @@ def plan(
     annotator: str | None = None,
     fmt: str = "masks",
     instances: bool = False,
+    every: int = 1,
 ) -> list[Job]:
-    """One job per (video, label file)."""
+    """One job per (video, label file); ``every``: only the labeled frames whose number is a
+    multiple of it (the same frames for every annotator and format, and on a resumed run)."""
     if fmt not in FORMATS:
         raise TuilabelError(f"--format {show(fmt)}: expected one of {', '.join(FORMATS)}")
+    if every != 1 and fmt == "cvat":
+        raise TuilabelError(
+            f"--every {every} is for the image formats; --format cvat exports the labels' "
+            "tracks whole (no images), for CVAT to edit"
+        )
     if instances and fmt != "masks":
         raise TuilabelError(
             f"--instances is for --format masks; --format {fmt} already keeps each path "
@@ -91,7 +99,7 @@ def plan(
         if labels.is_dir():
             cands = [f for f in label_files(labels) if video_key(f) == videos.stem]
             labels = _pick(videos.stem, cands, annotator, labels)
-        return [Job(str(videos), str(labels), str(out), width, image_format, fmt, instances)]
+        return [Job(str(videos), str(labels), str(out), width, image_format, fmt, instances, every)]
     if labels.is_file():
         raise TuilabelError(f"{labels} is one label file: give one video, not the folder {videos}")
     by_key: dict[str, list[Path]] = {}
@@ -104,7 +112,7 @@ def plan(
             cands = [c for c in cands if annotator_of(c) == annotator]
         if cands:
             f = _pick(v.stem, cands, annotator, labels)
-            jobs.append(Job(str(v), str(f), str(out), width, image_format, fmt, instances))
+            jobs.append(Job(str(v), str(f), str(out), width, image_format, fmt, instances, every))
     if not jobs:
         raise TuilabelError(f"{labels}: no label file matches a video in {videos}")
     return jobs
@@ -169,7 +177,7 @@ def export_video(job: Job) -> VideoExport:
                 inst_dir.mkdir(parents=True, exist_ok=True)
         if job.fmt == "yolo":
             txt_dir.mkdir(parents=True, exist_ok=True)
-        for f in sorted(labels.frames):
+        for f in sorted(f for f in labels.frames if f % job.every == 0):
             img_path = img_dir / f"{f:06d}.{job.image_format}"
             if not img_path.exists():
                 frame = src.read(f)
