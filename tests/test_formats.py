@@ -103,6 +103,90 @@ def test_yolo_polygons_filled_by_opencv_overlap_our_masks(exports):
     assert inter / union >= 0.995
 
 
+def _ultralytics_folders(yaml_file: Path) -> dict[str, list[Path]]:
+    """data.yaml's train and val image folders as Ultralytics resolves them from
+    ``data=yaml_file`` (check_det_dataset): with no ``path:`` key, the root is the file's
+    folder (``path: .`` was its datasets_dir setting or the folder it ran in)."""
+    import yaml
+
+    data = yaml.safe_load(yaml_file.read_text())
+    assert "path" not in data and data["names"] == {0: "path"}
+    lists = {k: data[k] if isinstance(data[k], list) else [data[k]] for k in ("train", "val")}
+    return {k: [yaml_file.parent / f for f in v] for k, v in lists.items()}
+
+
+def _images_and_labels(folders: list[Path]) -> dict[Path, Path]:
+    """Every image under the folders and its label file by Ultralytics' rule (img2label_paths:
+    the last /images/ of the path made /labels/, the suffix .txt)."""
+    out = {}
+    for folder in folders:
+        assert folder.is_dir(), folder
+        for img in sorted(folder.rglob("*.jpg")):
+            head, _, tail = str(img).rpartition("/images/")
+            out[img] = Path(f"{head}/labels/{tail}").with_suffix(".txt")
+    return out
+
+
+def test_yolo_data_yaml_finds_every_image_and_its_labels_from_its_own_folder(exports):
+    folders = _ultralytics_folders(exports["yolo"] / "data.yaml")
+    assert folders["train"] == folders["val"]  # no --val: no held-out set
+    pairs = _images_and_labels(folders["train"])
+    assert len(pairs) == len(read_labels(SAMPLE / "trail.alice.labels.csv").frames)
+    assert all(txt.is_file() for txt in pairs.values())
+
+
+def test_export_val_holds_whole_videos_out_in_every_format(tmp_path):
+    """--val trail of the sample's two videos: trail's frames are the validation set and
+    fork's the training set, in the manifest's split column, in COCO's two extra documents
+    (a partition of annotations.json's images, each with ids of its own) and in data.yaml's
+    folders; a name that is no video, or every video, or cvat: one line, nothing made."""
+    base = [SAMPLE, SAMPLE, "--annotator", "alice", "--val", "trail", "--every", "20"]
+    r = _tuilabel("export", *base[:2], "-o", tmp_path / "m", *base[2:])
+    assert r.returncode == 0, r.stderr
+    rows = (tmp_path / "m" / "manifest.csv").read_text().splitlines()
+    assert rows[0] == "video,frame,image,mask,mask_area,split"
+    split = {tuple(r.split(",")[:2]): r.split(",")[-1] for r in rows[1:]}
+    assert {v for (video, _), v in split.items() if video == "trail"} == {"val"}
+    assert {v for (video, _), v in split.items() if video == "fork"} == {"train"}
+    assert len(split) == 12  # frames 0, 20, ... 100 of each
+
+    r = _tuilabel("export", *base[:2], "-o", tmp_path / "c", "--format", "coco", *base[2:])
+    assert r.returncode == 0, r.stderr
+    docs = {n: json.loads((tmp_path / "c" / f"{n}.json").read_text())
+            for n in ("annotations", "annotations_train", "annotations_val")}  # fmt: skip
+    seen = {n: {(i["video"], i["frame"]) for i in d["images"]} for n, d in docs.items()}
+    assert seen["annotations_train"] | seen["annotations_val"] == seen["annotations"]
+    assert not seen["annotations_train"] & seen["annotations_val"]
+    assert {v for v, _ in seen["annotations_val"]} == {"trail"}
+    for d in docs.values():
+        ids = {i["id"] for i in d["images"]}
+        assert (
+            ids == set(range(1, len(ids) + 1)) and {a["image_id"] for a in d["annotations"]} <= ids
+        )
+    assert sum(
+        len(docs[n]["annotations"]) for n in ("annotations_train", "annotations_val")
+    ) == len(docs["annotations"]["annotations"])
+
+    r = _tuilabel("export", *base[:2], "-o", tmp_path / "y", "--format", "yolo", *base[2:])
+    assert r.returncode == 0, r.stderr
+    folders = _ultralytics_folders(tmp_path / "y" / "data.yaml")
+    for part, video in (("train", "fork"), ("val", "trail")):
+        pairs = _images_and_labels(folders[part])
+        assert {img.parent.name for img in pairs} == {video} and len(pairs) == 6
+        assert all(txt.is_file() for txt in pairs.values())
+
+    for extra, says in (
+        (["--val", "nope"], "--val nope: no such video in the export (its videos: fork, trail)"),
+        (["--val", "trail,fork"], "--val trail,fork: every video of the export"),
+        (["--val", "trail", "--format", "cvat"], "--val is for the image formats"),
+    ):
+        r = _tuilabel(
+            "export", SAMPLE, SAMPLE, "-o", tmp_path / "x", "--annotator", "alice", *extra
+        )
+        assert r.returncode == 2 and says in r.stderr and len(r.stderr.strip().splitlines()) == 1
+        assert not (tmp_path / "x").exists()
+
+
 def test_cvat_export_is_valid_cvat_xml_and_comes_back_identical(exports, tmp_path):
     import xmlschema
 

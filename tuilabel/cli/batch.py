@@ -158,6 +158,15 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         "at 30 fps: one a second, as neighbouring frames are near copies); the same frames "
         "for every annotator and format",
     )
+    p.add_argument(
+        "--val",
+        type=lambda v: tuple(x.strip() for x in v.split(",") if x.strip()),
+        default=(),
+        metavar="VIDEO[,VIDEO...]",
+        help="hold these videos (names without the suffix) out for validation, whole, and "
+        "train on the others: a split column in manifest.csv, annotations_train.json and "
+        "_val.json beside annotations.json, data.yaml's train and val folders",
+    )
     p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("stats", help="labeling time and issue statistics from schema files")
@@ -309,7 +318,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     check_outputs([args.out], [args.videos, args.labels])
     jobs = plan(
         args.videos, args.labels, args.out, args.width, args.image_format, args.annotator,
-        args.format, args.instances, args.every,
+        args.format, args.instances, args.every, args.val,
     )  # fmt: skip
     made = run_export(jobs, args.workers, args.scheduler, progress=Progress("videos", 2))
     if args.format == "masks":

@@ -32,7 +32,7 @@ import os
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import cv2
@@ -50,6 +50,7 @@ from .pairs import annotator_of, label_files, video_key
 
 MANIFEST_COLUMNS = ("video", "frame", "image", "mask", "mask_area")
 INSTANCES_COLUMN = "instances"
+SPLIT_COLUMN = "split"
 FORMATS = ("masks", "coco", "yolo", "cvat")
 
 
@@ -63,6 +64,7 @@ class Job:
     fmt: str = "masks"
     instances: bool = False
     every: int = 1  # only frames whose number is a multiple of this
+    split: str = ""  # "train" or "val" where --val splits the videos; "" where it does not
 
 
 def plan(
@@ -75,9 +77,45 @@ def plan(
     fmt: str = "masks",
     instances: bool = False,
     every: int = 1,
+    val: tuple[str, ...] = (),
 ) -> list[Job]:
     """One job per (video, label file); ``every``: only the labeled frames whose number is a
-    multiple of it (the same frames for every annotator and format, and on a resumed run)."""
+    multiple of it (the same frames for every annotator and format, and on a resumed run);
+    ``val``: the videos (by name, without the suffix) held out for validation, the others
+    for training (whole videos: neighbouring frames are near copies)."""
+    jobs = _plan(videos, labels, out, width, image_format, annotator, fmt, instances, every)
+    if not val:
+        return jobs
+    if fmt == "cvat":
+        raise TuilabelError(
+            "--val is for the image formats; --format cvat exports one file a video already"
+        )
+    keys = [Path(j.video).stem for j in jobs]
+    unknown = [v for v in val if v not in keys]
+    if unknown:
+        raise TuilabelError(
+            f"--val {unknown[0]}: no such video in the export (its videos: {', '.join(keys)})"
+        )
+    if set(keys) <= set(val):
+        raise TuilabelError(
+            f"--val {','.join(val)}: every video of the export; leave one to train on"
+        )
+    return [
+        replace(j, split="val" if k in val else "train") for j, k in zip(jobs, keys, strict=True)
+    ]
+
+
+def _plan(
+    videos: Path,
+    labels: Path,
+    out: Path,
+    width: float | None,
+    image_format: str,
+    annotator: str | None,
+    fmt: str,
+    instances: bool,
+    every: int,
+) -> list[Job]:
     if fmt not in FORMATS:
         raise TuilabelError(f"--format {show(fmt)}: expected one of {', '.join(FORMATS)}")
     if every != 1 and fmt == "cvat":
@@ -278,13 +316,26 @@ def run_export(
             (pair for part in results for pair in part.coco),
             key=lambda pr: (pr[0]["video"], pr[0]["frame"]),
         )
-        doc = formats.coco_document([i for i, _ in pairs], [a for _, a in pairs])
-        target = out / "annotations.json"
-        atomic_write_text(target, json.dumps(doc, separators=(",", ":")) + "\n")
-        return target
+        split = {Path(j.video).stem: j.split for j in jobs}
+        for name, part in [("annotations", pairs)] + [
+            (f"annotations_{s}", [p for p in pairs if split[p[0]["video"]] == s])
+            for s in ("train", "val")
+            if any(j.split for j in jobs)
+        ]:  # with --val, each part in a document of its own too (ids of its own)
+            doc = formats.coco_document([i for i, _ in part], [a for _, a in part])
+            atomic_write_text(out / f"{name}.json", json.dumps(doc, separators=(",", ":")) + "\n")
+        return out / "annotations.json"
     if fmt == "yolo":
         target = out / "data.yaml"
-        atomic_write_text(target, formats.YOLO_DATA.format(label=formats.LABEL))
+        if any(j.split for j in jobs):
+            folders = {
+                s: sorted(f"images/{Path(j.video).stem}" for j in jobs if j.split == s)
+                for s in ("train", "val")
+            }
+            text = formats.yolo_data_yaml(folders["train"], folders["val"])
+        else:
+            text = formats.yolo_data_yaml(["images"], [])
+        atomic_write_text(target, text)
         return target
     if fmt == "cvat":
         folder = out / "annotations"
@@ -294,9 +345,14 @@ def run_export(
             atomic_write_text(folder / f"{key}.xml", xml)
         return folder
     rows = sorted(r for part in results for r in part.rows)
+    header = MANIFEST_COLUMNS + ((INSTANCES_COLUMN,) if jobs[0].instances else ())
+    if any(j.split for j in jobs):  # --val: which part each frame is in, the last column
+        split = {Path(j.video).stem: j.split for j in jobs}
+        header += (SPLIT_COLUMN,)
+        rows = [(*r, split[r[0]]) for r in rows]
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(MANIFEST_COLUMNS + ((INSTANCES_COLUMN,) if jobs[0].instances else ()))
+    w.writerow(header)
     w.writerows(rows)
     manifest = out / "manifest.csv"
     atomic_write_text(manifest, buf.getvalue())

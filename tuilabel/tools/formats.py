@@ -138,13 +138,25 @@ def yolo_lines(
     return lines
 
 
-YOLO_DATA = """# tuilabel export: Ultralytics segmentation dataset
-path: .
-train: images
-val: images
-names:
-  0: {label}
-"""
+def yolo_data_yaml(train: list[str], val: list[str]) -> str:
+    """Ultralytics' ``data.yaml``: the image folders (relative to the dataset's folder) to
+    train on and to validate on; no ``val`` given: the training images (no held-out set).
+
+    No ``path:`` key, so that Ultralytics takes the folder of this file as the root: with
+    ``path: .`` it took its own ``datasets_dir`` setting (before 8.3.134) or the folder it
+    was started in (since), never this one (``check_det_dataset``)."""
+
+    def block(key: str, folders: list[str]) -> str:
+        return f"{key}:\n" + "".join(f"  - {f}\n" for f in folders)
+
+    return (
+        "# tuilabel export: Ultralytics segmentation dataset (data=this file; its folder is\n"
+        "# the root; before Ultralytics 8.3.134 give data= as an absolute path)\n"
+        + block("train", train)
+        + block("val", val or train)
+        + f"names:\n  0: {LABEL}\n"
+    )
+
 
 # --------------------------------------------------------------------------- CVAT (writing)
 
