@@ -55,8 +55,11 @@ def test_label_over_ssh(link, tmp_path, compress):
     )
     term = Pty(link.command(remote, compress), (160, 45), tmp_path)
     try:
-        screen = _until(term, b"half blocks")  # no graphics answer from this pty: half blocks
-        assert "▀".encode() in screen  # the frame, drawn
+        # No graphics answer from this pty: half blocks, said on the status bar; then the
+        # frame, drawn (the status bar may come first).
+        screen = _until(term, b"half blocks (the terminal did not answer)")
+        if "▀".encode() not in screen:
+            _until(term, "▀".encode())
         for k in b" kkkk kkkk ":
             term.key(bytes([k]), settle=0.05)
         ms, nbytes = term.key(b".", settle=0.05)

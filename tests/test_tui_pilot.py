@@ -359,6 +359,24 @@ async def test_the_last_message_has_a_row_of_its_own_on_the_status_bar(video):
         await pilot.press("q")
 
 
+async def test_how_frames_are_drawn_is_said_on_the_second_row_until_the_first_key(video):
+    """The renderer is the first row's least needed field, gone in a narrow terminal: at
+    start the second row says it, whole, with its reason."""
+    from tuilabel.tui.probe import Choice
+    from tuilabel.tui.widgets import StatusBar
+
+    app = make_app(video, "tester", render=Choice("halfblock", "the terminal did not answer"))
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        status = app.screen.query_one(StatusBar)
+        assert "half blocks" not in status.render_line(0).text
+        second = status.render_line(1).text.strip()
+        assert second == "frames drawn as half blocks (the terminal did not answer)"
+        await pilot.press("l")
+        assert status.render_line(1).text.strip() == ""
+        await pilot.press("q")
+
+
 def test_status_fields_drop_the_least_needed_first_and_keep_their_order():
     """A hand-worked fit: the highest rank goes first, of equal ranks the rightmost; rank 0
     stays even where it alone is too wide; empty fields take no separator."""

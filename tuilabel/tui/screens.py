@@ -89,6 +89,11 @@ class LabelScreen(Screen):
         # The active time starts when the frame is first shown: the look before the first
         # key (where does the path go?) is labeling time too.
         self.session.timer.tick()
+        # How the frames are drawn, and why, on the second row until the first key: the
+        # first row's last field, it is the first to go in a narrow terminal (at 160
+        # columns "half blocks (the terminal did not answer)" did not fit).
+        if not self.session.last_message:
+            self.session.last_message = f"frames drawn as {self.app.render_choice.label}"
         self.refresh_all()
         self.prefetch()
         self.find_hints()
