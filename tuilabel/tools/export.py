@@ -18,6 +18,10 @@ and with ``--instances`` a second mask per frame, and a sixth manifest column::
 ``data.yaml``; ``cvat``: ``annotations/VIDEO.xml`` (CVAT for video 1.1 polyline tracks of
 the labels themselves; no images). See :mod:`tuilabel.tools.formats`.
 
+``--every N`` keeps the frames numbered a multiple of N; ``--val`` holds whole videos out
+for validation (a ``split`` manifest column, ``annotations_train.json`` / ``_val.json``,
+data.yaml's ``train`` / ``val`` folders).
+
 Every file is written to a temporary name and renamed, so an existing file is complete: a
 second run skips them (resumable, idempotent). Videos are exported in parallel by a process
 pool, or by a Dask cluster (``--scheduler``).
