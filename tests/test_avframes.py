@@ -136,3 +136,45 @@ def test_bad_files_are_one_line_errors(tmp_path):
     path = _clip(tmp_path / "clip.mp4", "libx264", n=20)
     with AvVideoFrames(path) as src, pytest.raises(FrameSourceError, match="out of range"):
         src.read(20)
+
+
+def _rotated(src: Path, out: Path, degrees: int) -> Path:
+    """``src`` remuxed (no re-encoding) with a display matrix that turns it ``degrees``
+    counter-clockwise, as a phone held upright writes its video."""
+    with av.open(str(src)) as inp, av.open(str(out), "w") as box:
+        ins = inp.streams.video[0]
+        outs = box.add_stream_from_template(ins)
+        if not hasattr(outs, "set_display_rotation"):
+            pytest.skip("this PyAV cannot write a display matrix (Stream.set_display_rotation)")
+        outs.set_display_rotation(degrees)
+        for packet in inp.demux(ins):
+            if packet.dts is None:
+                continue
+            packet.stream = outs
+            box.mux(packet)
+    return out
+
+
+@pytest.mark.parametrize("degrees", [90, 180, 270])
+def test_a_rotated_video_comes_upright_as_opencv_and_ffmpeg_show_it(tmp_path, degrees):
+    """A phone's portrait video is stored sideways with a rotation to show it: the labeler's
+    reader gave it sideways (848x480 for a 480x848 video), so its labels were in other
+    coordinates than tuilabel track and export, which read it by OpenCV, upright. Now both
+    give the same size and the same frames, each the stored frame turned as asked."""
+    plain = _clip(tmp_path / "plain.mp4", "libx264", n=40)
+    video = _rotated(plain, tmp_path / f"r{degrees}.mp4", degrees)
+    stored = _opencv_frames(plain)
+    upright = _opencv_frames(video)  # OpenCV turns it by the display matrix itself
+    turns = degrees // 90
+    assert upright[0].shape == np.rot90(stored[0], turns).shape
+    assert all((u == np.rot90(f, turns)).all() for u, f in zip(upright, stored, strict=True))
+    src = AvVideoFrames(video)
+    seq = open_frames(video)  # what track and export read
+    try:
+        assert src.info.size_wh == seq.info.size_wh == upright[0].shape[1::-1]
+        for i in (0, 5, 39, 13, 12, 2, 30):  # across keyframes, back and forth
+            frame = src.read(i)
+            assert frame.flags["C_CONTIGUOUS"] and (frame == upright[i]).all(), i
+    finally:
+        src.close()
+        seq.close()

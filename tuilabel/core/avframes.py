@@ -41,6 +41,33 @@ def available() -> bool:
     return True
 
 
+def quarter_turns(frame) -> int:
+    """How many quarter turns counter-clockwise (0-3) show a decoded frame upright: its
+    display matrix's rotation (FFmpeg attaches the video's to every frame)."""
+    angle = getattr(frame, "rotation", None)
+    if angle is None:  # PyAV before VideoFrame.rotation: the display matrix itself
+        angle = display_rotation(frame)
+    return round(angle / 90) % 4
+
+
+def display_rotation(frame) -> float:
+    """The counter-clockwise angle (degrees) of a frame's display matrix (0 without one),
+    as FFmpeg's av_display_rotation_get gives it, sign as PyAV's VideoFrame.rotation."""
+    import math
+
+    data = None
+    for kind, side in getattr(frame, "side_data", {}).items():
+        if "DISPLAYMATRIX" in str(kind):
+            data = bytes(side)
+    if not data or len(data) < 36:
+        return 0.0
+    m = np.frombuffer(data[:36], dtype=np.int32).astype(float)
+    scale0, scale1 = math.hypot(m[0], m[3]), math.hypot(m[1], m[4])
+    if not scale0 or not scale1:
+        return 0.0
+    return -math.degrees(math.atan2(m[1] / scale1, m[0] / scale0))
+
+
 class AvVideoFrames(FrameSource):
     """Frames of a video file decoded by PyAV, with keyframe-exact seeks."""
 
@@ -77,10 +104,19 @@ class AvVideoFrames(FrameSource):
         if count <= 0 or not ctx.width or not ctx.height:
             self._container.close()
             raise FrameSourceError(f"{self.path}: the video has no decodable frames")
-        self.info = VideoInfo(count, fps, (int(ctx.width), int(ctx.height)))
+        # A phone's video is stored as its sensor saw it, with a rotation to show it upright
+        # (the display matrix): frames are given upright, as OpenCV and FFmpeg show them (a
+        # portrait video had come out sideways here, its labels in other coordinates than
+        # those tuilabel track and export read).
         self._skip_below: int | None = None  # pts under which non-reference frames are skipped
         self._frames: Iterator | None = self._decoded()  # frames from the decoder's position
         self._next = 0  # index of the frame self._frames yields next
+        first = self._first_frame()
+        self._turns = quarter_turns(first) if first is not None else 0
+        w, h = int(ctx.width), int(ctx.height)
+        self.info = VideoInfo(count, fps, (h, w) if self._turns % 2 else (w, h))
+        if first is not None:  # decoded once: frame 0, in the cache for the first read
+            self.cache.put(0, self._upright(first))
 
     # ------------------------------------------------------------------ the index
 
@@ -176,7 +212,29 @@ class AvVideoFrames(FrameSource):
         if at > idx:  # the frame itself did not come (a damaged stream)
             return self._fail(idx, f"the decoder went from before it to frame {at}")
         self._next = idx + 1
-        return frame.to_ndarray(format="bgr24")
+        return self._upright(frame)
+
+    def _first_frame(self):
+        """Frame 0 off the decoder (its display matrix tells how to turn the video), or
+        None where it does not decode (reading it again will say why)."""
+        import av
+
+        try:
+            frame = next(self._frames, None)
+        except av.FFmpegError:
+            frame = None
+        if frame is None:
+            self._frames = None  # seek next time
+            return None
+        self._next = 1
+        return frame
+
+    def _upright(self, frame) -> np.ndarray:
+        image = frame.to_ndarray(format="bgr24")
+        if self._turns:
+            image = np.ascontiguousarray(np.rot90(image, self._turns))
+        image.setflags(write=False)
+        return image
 
     def _where(self, frame, target: int | None) -> int:
         """The index of a decoded frame: by its pts in the index, or (index not ready: only
