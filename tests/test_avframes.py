@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 GOP = 12
 
 
-def _clip(path: Path, codec: str, n: int = 90, vfr: bool = False) -> Path:
+def _clip(path: Path, codec: str, n: int = 90, vfr: bool = False, pix_fmt: str = "yuv420p") -> Path:
     """A clip with a keyframe every GOP frames and B-frames: a textured square moving over
     a gradient, so that every frame differs. ``vfr``: irregular frame durations."""
     rng = np.random.default_rng(5)
@@ -32,7 +32,7 @@ def _clip(path: Path, codec: str, n: int = 90, vfr: bool = False) -> Path:
     tex = rng.integers(0, 256, (24, 24, 3), dtype=np.uint8)
     with av.open(str(path), "w") as box:
         stream = box.add_stream(codec, rate=30)
-        stream.width, stream.height, stream.pix_fmt = w, h, "yuv420p"
+        stream.width, stream.height, stream.pix_fmt = w, h, pix_fmt
         stream.time_base = Fraction(1, 900)
         params = {"keyint": GOP, "min-keyint": GOP, "scenecut": 0, "bframes": 3}
         key = "x264-params" if codec == "libx264" else "x265-params"
@@ -178,3 +178,23 @@ def test_a_rotated_video_comes_upright_as_opencv_and_ffmpeg_show_it(tmp_path, de
     finally:
         src.close()
         seq.close()
+
+
+def test_ten_bit_hevc_frames_are_opencvs_too(tmp_path):
+    """10-bit HEVC (a phone's HDR, an action camera's 10-bit mode): PyAV's default
+    conversion to BGR differed from OpenCV's by up to 20 levels (the frames the labeler
+    tracked on were not those tuilabel track and export read); bicubic, as OpenCV's, gives
+    the same pixels."""
+    try:
+        video = _clip(tmp_path / "ten.mp4", "libx265", n=30, pix_fmt="yuv420p10le")
+    except (av.FFmpegError, ValueError) as e:
+        pytest.skip(f"this FFmpeg's libx265 writes no 10-bit: {e}")
+    with av.open(str(video)) as box:
+        assert box.streams.video[0].codec_context.pix_fmt == "yuv420p10le"
+    want = _opencv_frames(video)
+    src = AvVideoFrames(video)
+    try:
+        for i in (0, 7, 29, 3, 15):
+            assert (src.read(i) == want[i]).all(), i
+    finally:
+        src.close()

@@ -12,7 +12,8 @@ Frame ``i`` is the ``i``-th frame in presentation order, as sequential decoding 
 frame's timestamp and of the keyframes is read from the file's packets (no decoding) on a
 thread when the source opens; a seek waits for it (about 1.4 s an hour of 30 fps video here),
 stepping on from frame 0 does not. The frames are those OpenCV gives, bit for bit (both are
-FFmpeg's decoder and its BGR conversion; tests/test_avframes.py checks).
+FFmpeg's decoder and its bicubic BGR conversion, 8-bit and 10-bit; turned upright by the
+display matrix as OpenCV turns them; tests/test_avframes.py checks).
 """
 
 from __future__ import annotations
@@ -230,7 +231,13 @@ class AvVideoFrames(FrameSource):
         return frame
 
     def _upright(self, frame) -> np.ndarray:
-        image = frame.to_ndarray(format="bgr24")
+        # Deeper than 8 bits (a phone's HDR, an action camera's 10-bit HEVC): bicubic, as
+        # OpenCV converts, where the default differed by up to 20 levels. 8-bit frames are
+        # the same pixels either way, and the default is faster (4K: ~3 ms against ~10).
+        if frame.format.components[0].bits > 8:
+            image = frame.reformat(format="bgr24", interpolation="BICUBIC").to_ndarray()
+        else:
+            image = frame.to_ndarray(format="bgr24")
         if self._turns:
             image = np.ascontiguousarray(np.rot90(image, self._turns))
         image.setflags(write=False)
