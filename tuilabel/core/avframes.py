@@ -12,8 +12,8 @@ Frame ``i`` is the ``i``-th frame in presentation order, as sequential decoding 
 frame's timestamp and of the keyframes is read from the file's packets (no decoding) on a
 thread when the source opens; a seek waits for it (about 1.4 s an hour of 30 fps video here),
 stepping on from frame 0 does not. The frames are those OpenCV gives, bit for bit (both are
-FFmpeg's decoder and its bicubic BGR conversion, 8-bit and 10-bit; turned upright by the
-display matrix as OpenCV turns them; tests/test_avframes.py checks).
+FFmpeg's decoder and its BGR conversion, bicubic as OpenCV's for frames deeper than 8 bits;
+turned upright by the display matrix as OpenCV turns them; tests/test_avframes.py checks).
 """
 
 from __future__ import annotations
