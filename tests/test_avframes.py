@@ -198,3 +198,40 @@ def test_ten_bit_hevc_frames_are_opencvs_too(tmp_path):
             assert (src.read(i) == want[i]).all(), i
     finally:
         src.close()
+
+
+def test_a_clip_with_an_edit_list_counts_and_numbers_only_the_frames_shown(tmp_path):
+    """A clip cut without re-encoding (ffmpeg -ss ... -c copy, a phone's trim) keeps frames
+    before its first, flagged to be decoded and not shown (an edit list). The header counts
+    them; both readers took its count, and the labeler's indexed them as frames: its frame i
+    was OpenCV's frame i - 1 (i - 7 on an ffmpeg cut of walk a, frames 1-3 "failed to
+    decode"), and the last frames did not exist. Now both count and number the frames
+    shown, as OpenCV decodes them one after another."""
+    plain = _clip(tmp_path / "plain.mp4", "libx264", n=40)
+    video = tmp_path / "cut.mp4"
+    with av.open(str(plain)) as inp, av.open(str(video), "w") as box:
+        ins = inp.streams.video[0]
+        outs = box.add_stream_from_template(ins)
+        for packet in inp.demux(ins):
+            if packet.dts is None:
+                continue
+            packet.pts -= 7 * 30  # starts before 0: the muxer writes an edit list
+            packet.dts -= 7 * 30
+            packet.stream = outs
+            box.mux(packet)
+    with av.open(str(video)) as box:
+        stream = box.streams.video[0]
+        header = stream.frames
+        flagged = sum(bool(p.is_discard) for p in box.demux(stream) if p.pts is not None)
+    shown = _opencv_frames(video)
+    assert flagged >= 1 and header == len(shown) + flagged  # the case at hand
+    src = AvVideoFrames(video)
+    seq = open_frames(video)
+    try:
+        assert src.info.frame_count == seq.info.frame_count == len(shown)
+        for i in (len(shown) - 1, 0, 1, 20, 12, 2, 33):
+            assert (src.read(i) == shown[i]).all(), i
+        assert all((seq.read(i) == shown[i]).all() for i in range(len(shown)))
+    finally:
+        src.close()
+        seq.close()

@@ -42,6 +42,38 @@ def available() -> bool:
     return True
 
 
+#: Packets read at the start of a video, past its first kept one, for the frames an edit
+#: list leaves out there (see :func:`discarded_at_start`).
+HEAD_PACKETS = 64
+
+
+def discarded_at_start(path: str | os.PathLike[str]) -> int:
+    """How many of the video's first packets an edit list leaves out: a clip cut without
+    re-encoding (``ffmpeg -ss ... -c copy``, a phone's trim) keeps the frames before its
+    first from the keyframe they need, flagged to be decoded and not shown. The header's
+    frame count has them, the frames shown do not (0 where PyAV cannot read the file: the
+    readers say what is wrong). An edit list that leaves frames out at the end or in the
+    middle too (not seen from ffmpeg's cuts) makes the index shorter than the count, which
+    a seek then reports."""
+    import av
+
+    try:
+        with av.open(str(path)) as box:
+            found = kept = 0
+            for packet in box.demux(box.streams.video[0]):
+                if packet.pts is None:
+                    continue
+                if getattr(packet, "is_discard", False):
+                    found += 1
+                else:
+                    kept += 1
+                    if kept >= HEAD_PACKETS:  # B-frames: a discarded one may come late
+                        break
+            return found
+    except (av.FFmpegError, OSError, ValueError, IndexError):
+        return 0
+
+
 def quarter_turns(frame) -> int:
     """How many quarter turns counter-clockwise (0-3) show a decoded frame upright: its
     display matrix's rotation (FFmpeg attaches the video's to every frame)."""
@@ -97,6 +129,8 @@ class AvVideoFrames(FrameSource):
         self._index_error: str | None = None
         self._indexed = threading.Event()
         count = int(stream.frames or 0)
+        if count > 0:  # the header counts the frames an edit list leaves out too
+            count -= discarded_at_start(self.path)
         if count <= 0:  # no frame count in the header (MKV, WebM): the index counts
             self._build_index()
             count = len(self._pts or [])
@@ -131,8 +165,9 @@ class AvVideoFrames(FrameSource):
                 for packet in box.demux(stream):
                     if packet.pts is None:
                         continue
-                    pts.append(packet.pts)
-                    if packet.is_keyframe:
+                    if not getattr(packet, "is_discard", False):  # (an edit list's: unseen)
+                        pts.append(packet.pts)
+                    if packet.is_keyframe:  # a seek may need one the edit list leaves out
                         keys.append(packet.pts)
             pts.sort()
             keys.sort()

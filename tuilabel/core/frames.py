@@ -387,6 +387,11 @@ class VideoFrames(FrameSource):
         w = int(self._cap.get(cv2.CAP_PROP_FRAME_WIDTH))
         h = int(self._cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
         self._next = 0  # index of the frame the next cap.read() returns
+        if count > 0:  # the header counts the frames an edit list leaves out too
+            from . import avframes
+
+            if avframes.available():
+                count -= avframes.discarded_at_start(self.path)
         if count <= 0 or w <= 0 or h <= 0:
             count = self._count_by_decoding()
         if count <= 0 or w <= 0 or h <= 0:
