@@ -862,6 +862,22 @@ async def test_the_command_palette_runs_the_labelers_actions_by_name(video):
         await pilot.press("q")
 
 
+def test_a_folder_of_nothing_readable_says_what_it_has_and_what_is_read(tmp_path):
+    """A folder of iPhone photos (HEIC) was "no videos (...) and no images in this
+    folder": now the line names the image suffixes read, what the folder has, and for HEIC
+    what to do."""
+    from tuilabel.core.errors import TuilabelError
+
+    (tmp_path / "IMG_0001.HEIC").write_bytes(b"")
+    with pytest.raises(TuilabelError) as e:
+        make_app(tmp_path, "tester")
+    line = str(e.value)
+    assert "\n" not in line and "no images (.png, .jpg" in line
+    assert line.endswith(
+        "; it has .HEIC files; HEIC photos: convert them to JPEG first (heif-convert)"
+    )
+
+
 async def test_help_and_quit_are_in_the_footer_at_80_columns(video):
     """A newcomer in an 80x24 terminal sees how to get help and how to leave: '? help' and
     'q quit' are among the footer's first keys (last, they were past its right edge)."""

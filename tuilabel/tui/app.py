@@ -135,10 +135,16 @@ class LabelerApp(App):
                 p for p in self.path.iterdir() if p.is_file() and p.suffix.lower() in VIDEO_SUFFIXES
             )
             if not self.videos:
+                from ..core.frames import IMAGE_SUFFIXES
+
+                other = sorted({p.suffix for p in self.path.iterdir() if p.is_file()})
                 raise TuilabelError(
-                    f"{self.path}: no videos ({', '.join(VIDEO_SUFFIXES)}) "
-                    "and no images in this folder"
-                )
+                    f"{self.path}: no videos ({', '.join(VIDEO_SUFFIXES)}) and no images "
+                    f"({', '.join(IMAGE_SUFFIXES)}) in this folder"
+                    + (f"; it has {', '.join(other[:6])} files" if other else "")
+                    + ("; HEIC photos: convert them to JPEG first (heif-convert)"
+                       if any(x.lower() in (".heic", ".heif") for x in other) else "")
+                )  # fmt: skip
             if labels is not None:
                 raise TuilabelError("--labels names one label file: give a video, not a folder")
         else:
