@@ -166,6 +166,12 @@ def test_export_val_holds_whole_videos_out_in_every_format(tmp_path):
     assert sum(
         len(docs[n]["annotations"]) for n in ("annotations_train", "annotations_val")
     ) == len(docs["annotations"]["annotations"])
+    from pycocotools.coco import COCO
+
+    for part in ("annotations_train", "annotations_val"):  # each one a COCO document
+        coco = COCO(str(tmp_path / "c" / f"{part}.json"))
+        anns = coco.loadAnns(coco.getAnnIds())
+        assert anns and all(coco.annToMask(a).sum() == a["area"] for a in anns)
 
     r = _tuilabel("export", *base[:2], "-o", tmp_path / "y", "--format", "yolo", *base[2:])
     assert r.returncode == 0, r.stderr
