@@ -235,3 +235,32 @@ def test_a_clip_with_an_edit_list_counts_and_numbers_only_the_frames_shown(tmp_p
     finally:
         src.close()
         seq.close()
+
+
+def test_a_start_that_does_not_decode_is_not_taken_for_frame_0(tmp_path):
+    """The reader decodes its first frame as it opens (for the display matrix) and keeps it
+    as frame 0. Where the file's first keyframe is missing (a damaged start), the first frame
+    that decodes is a later one: frame 0 must then fail to decode, as before, not be that
+    frame."""
+    from tuilabel.core.errors import FrameDecodeError
+
+    plain = _clip(tmp_path / "plain.mp4", "libx264", n=40)
+    video = tmp_path / "headless.mp4"
+    with av.open(str(plain)) as inp, av.open(str(video), "w") as box:
+        ins = inp.streams.video[0]
+        outs = box.add_stream_from_template(ins)
+        for n, packet in enumerate(p for p in inp.demux(ins) if p.dts is not None):
+            if n == 0:
+                assert packet.is_keyframe
+                continue  # the first keyframe lost: frames up to the next one cannot decode
+            packet.stream = outs
+            box.mux(packet)
+    src = AvVideoFrames(video)
+    try:
+        with pytest.raises(FrameDecodeError):
+            src.read(0)
+        # The frames from the next keyframe on are what OpenCV decodes of them.
+        later = src.read(GOP + 2)
+        assert later.shape == (96, 160, 3)
+    finally:
+        src.close()

@@ -150,7 +150,7 @@ class AvVideoFrames(FrameSource):
         self._turns = quarter_turns(first) if first is not None else 0
         w, h = int(ctx.width), int(ctx.height)
         self.info = VideoInfo(count, fps, (h, w) if self._turns % 2 else (w, h))
-        if first is not None:  # decoded once: frame 0, in the cache for the first read
+        if first is not None and self._next == 1:  # frame 0, decoded once: in the cache
             self.cache.put(0, self._upright(first))
 
     # ------------------------------------------------------------------ the index
@@ -251,18 +251,20 @@ class AvVideoFrames(FrameSource):
         return self._upright(frame)
 
     def _first_frame(self):
-        """Frame 0 off the decoder (its display matrix tells how to turn the video), or
-        None where it does not decode (reading it again will say why)."""
+        """The decoder's first frame (its display matrix tells how to turn the video), or
+        None where none decodes. ``_next`` is 1 when it is frame 0 (its pts the stream's
+        first); otherwise (a damaged start) the next read seeks, and says what is wrong."""
         import av
 
         try:
             frame = next(self._frames, None)
         except av.FFmpegError:
             frame = None
-        if frame is None:
+        first = self._pts[0] if self._pts else self._stream.start_time
+        if frame is not None and frame.pts is not None and frame.pts == first:
+            self._next = 1
+        else:
             self._frames = None  # seek next time
-            return None
-        self._next = 1
         return frame
 
     def _upright(self, frame) -> np.ndarray:
