@@ -42,8 +42,23 @@ def display():
     yield from xvfb(SCREEN, 90, 140)
 
 
+#: The sixel terminals the drawing test runs in: xterm as a VT340, and mlterm (a sixel
+#: terminal of its own lineage: its sixel scrolling, palette and cursor after an image are
+#: its own code).
+SIXEL_TERMINALS = {
+    "xterm": lambda run: [
+        "xterm", "-ti", "vt340", "-bg", "black", "-fg", "white",
+        "-xrm", "XTerm*numColorRegisters: 256", "-geometry", f"{COLS}x{ROWS}+0+0", "-e", run,
+    ],
+    "mlterm": lambda run: [
+        "mlterm", "--bg=black", "--fg=white", "--sb=false", "--fontsize=12",
+        f"--geometry={COLS}x{ROWS}+0+0", "-e", run,
+    ],
+}  # fmt: skip
+
+
 class XTerm:
-    def __init__(self, display: str, tmp: Path) -> None:
+    def __init__(self, display: str, tmp: Path, program: str = "xterm") -> None:
         self.env = {**os.environ, "DISPLAY": display}
         self.env.pop("TMUX", None)
         self.video = tmp / "trail.mp4"
@@ -51,22 +66,9 @@ class XTerm:
         cfg = tmp / "config.toml"
         cfg.write_text("[settings]\nfine_palette_seconds = 0\n")  # the fixed palette only
         run, self.winsize = labeler_script(tmp, f"{self.video} --annotator xt --config {cfg}")
+        self.program = program
         self.proc = subprocess.Popen(
-            [
-                "xterm",
-                "-ti",
-                "vt340",
-                "-bg",
-                "black",
-                "-fg",
-                "white",
-                "-xrm",
-                "XTerm*numColorRegisters: 256",
-                "-geometry",
-                f"{COLS}x{ROWS}+0+0",
-                "-e",
-                str(run),
-            ],
+            SIXEL_TERMINALS[program](str(run)),
             env=self.env,
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
@@ -102,8 +104,17 @@ def xterm(display, tmp_path):
     term.close()
 
 
+@pytest.fixture(params=list(SIXEL_TERMINALS))
+def sixel_term(request, display, tmp_path):
+    if shutil.which(request.param) is None:
+        pytest.skip(f"needs {request.param} (Debian: {request.param})")
+    term = XTerm(display, tmp_path, request.param)
+    yield term
+    term.close()
+
+
 def _layout(term: XTerm):
-    cols, rows, xpix, ypix = window_size(term.winsize, term.proc, "xterm (no font?)")
+    cols, rows, xpix, ypix = window_size(term.winsize, term.proc, f"{term.program} (no font?)")
     assert (cols, rows) == (COLS, ROWS)
     cw, ch = xpix // cols, ypix // rows
     view = ((COLS - SIDE) * cw, (ROWS - 1 - STATUS_ROWS) * ch)
@@ -155,7 +166,8 @@ def _dots(shot, origin, fit) -> np.ndarray:
     return np.argwhere(mask)
 
 
-def test_labeler_draws_sixel_frames_in_xterm(xterm):
+def test_labeler_draws_sixel_frames_in_xterm(sixel_term):
+    xterm = sixel_term
     (cw, ch), view = _layout(xterm)
     fit = Fit((1280, 720), view)
     box = _sample_box(fit)
