@@ -139,13 +139,13 @@ class AvVideoFrames(FrameSource):
         if count <= 0 or not ctx.width or not ctx.height:
             self._container.close()
             raise FrameSourceError(f"{self.path}: the video has no decodable frames")
+        self._skip_below: int | None = None  # pts under which non-reference frames are skipped
+        self._frames: Iterator | None = self._decoded()  # frames from the decoder's position
+        self._next = 0  # index of the frame self._frames yields next
         # A phone's video is stored as its sensor saw it, with a rotation to show it upright
         # (the display matrix): frames are given upright, as OpenCV and FFmpeg show them (a
         # portrait video had come out sideways here, its labels in other coordinates than
         # those tuilabel track and export read).
-        self._skip_below: int | None = None  # pts under which non-reference frames are skipped
-        self._frames: Iterator | None = self._decoded()  # frames from the decoder's position
-        self._next = 0  # index of the frame self._frames yields next
         first = self._first_frame()
         self._turns = quarter_turns(first) if first is not None else 0
         w, h = int(ctx.width), int(ctx.height)
