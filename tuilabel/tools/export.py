@@ -315,25 +315,26 @@ def run_export(
                     progress(i, len(jobs))
     out.mkdir(parents=True, exist_ok=True)
     fmt = jobs[0].fmt
+    # --val: each video's part ("train" or "val"); empty where the videos are not split.
+    split = {Path(j.video).stem: j.split for j in jobs if j.split}
     if fmt == "coco":
         pairs = sorted(
             (pair for part in results for pair in part.coco),
             key=lambda pr: (pr[0]["video"], pr[0]["frame"]),
         )
-        split = {Path(j.video).stem: j.split for j in jobs}
         for name, part in [("annotations", pairs)] + [
             (f"annotations_{s}", [p for p in pairs if split[p[0]["video"]] == s])
             for s in ("train", "val")
-            if any(j.split for j in jobs)
+            if split
         ]:  # with --val, each part in a document of its own too (ids of its own)
             doc = formats.coco_document([i for i, _ in part], [a for _, a in part])
             atomic_write_text(out / f"{name}.json", json.dumps(doc, separators=(",", ":")) + "\n")
         return out / "annotations.json"
     if fmt == "yolo":
         target = out / "data.yaml"
-        if any(j.split for j in jobs):
+        if split:
             folders = {
-                s: sorted(f"images/{Path(j.video).stem}" for j in jobs if j.split == s)
+                s: sorted(f"images/{key}" for key, part in split.items() if part == s)
                 for s in ("train", "val")
             }
             text = formats.yolo_data_yaml(folders["train"], folders["val"])
@@ -350,8 +351,7 @@ def run_export(
         return folder
     rows = sorted(r for part in results for r in part.rows)
     header = MANIFEST_COLUMNS + ((INSTANCES_COLUMN,) if jobs[0].instances else ())
-    if any(j.split for j in jobs):  # --val: which part each frame is in, the last column
-        split = {Path(j.video).stem: j.split for j in jobs}
+    if split:  # which part each frame is in, the last column
         header += (SPLIT_COLUMN,)
         rows = [(*r, split[r[0]]) for r in rows]
     buf = io.StringIO()
