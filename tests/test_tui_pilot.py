@@ -371,7 +371,7 @@ async def test_how_frames_are_drawn_is_said_on_the_second_row_until_the_first_ke
         status = app.screen.query_one(StatusBar)
         assert "half blocks" not in status.render_line(0).text
         second = status.render_line(1).text.strip()
-        assert second == "frames drawn as half blocks (the terminal did not answer)"
+        assert second == "pictures: half blocks (the terminal did not answer)"
         await pilot.press("l")
         assert status.render_line(1).text.strip() == ""
         await pilot.press("q")

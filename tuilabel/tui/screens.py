@@ -93,7 +93,7 @@ class LabelScreen(Screen):
         # first row's last field, it is the first to go in a narrow terminal (at 160
         # columns "half blocks (the terminal did not answer)" did not fit).
         if not self.session.last_message:
-            self.session.last_message = f"frames drawn as {self.app.render_choice.label}"
+            self.session.last_message = f"pictures: {self.app.render_choice.label}"
         self.refresh_all()
         self.prefetch()
         self.find_hints()
