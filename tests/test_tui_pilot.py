@@ -853,7 +853,14 @@ async def test_the_command_palette_runs_the_labelers_actions_by_name(video):
         await pilot.pause()
         assert isinstance(app.screen, CommandPalette)
         await pilot.press(*"track forward")
-        await pilot.pause(0.5)
+        from textual.command import CommandList
+
+        hits = app.screen.query_one(CommandList)
+        for _ in range(100):  # the palette searches in the background: wait for its hit
+            await pilot.pause(0.05)
+            if hits.option_count and hits.highlighted is not None:
+                break
+        assert "track forward" in str(hits.get_option_at_index(hits.highlighted).prompt)
         await pilot.press("enter")
         await pilot.pause()
         assert app.screen is screen
