@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import collections
+import sys
 import textwrap
 
 import numpy as np
@@ -614,12 +615,10 @@ class StatusBar(Static):
         self._show()
 
     def _show(self) -> None:
-        # One cell of margin at each end, as the rows always had.
-        first = (
-            fit_fields(self._fields, max(1, self.size.width - 2))
-            if self.size.width
-            else (" | ".join(w for _, w in self._fields if w))
-        )
+        # One cell of margin at each end, as the rows always had; before the first layout
+        # (no width yet) every field, refitted on resize.
+        width = max(1, self.size.width - 2) if self.size.width else sys.maxsize
+        first = fit_fields(self._fields, width)
         self.update(f" {first}\n {self._second}")
 
     def on_resize(self) -> None:
