@@ -19,6 +19,7 @@ from tuilabel.core.frames import (
     VideoFrames,
     VideoInfo,
     open_frames,
+    videos_under,
 )
 
 
@@ -168,6 +169,35 @@ def test_image_folder_in_name_order(tmp_path):
     src = open_frames(tmp_path)
     assert src.info.frame_count == 5 and src.info.size_wh == (64, 48)
     assert np.array_equal(src.read(3), frames[3])
+
+
+def test_videos_under_a_folder_are_found_at_any_depth_hidden_ones_left_out(tmp_path):
+    """A project folder as cameras and teams keep it: a card's DCIM/100GOPRO, dated
+    folders, the metadata files macOS leaves on exFAT cards (._NAME.MP4, not videos), a
+    hidden folder, and a symlink back up the tree (not followed, or the walk never ends)."""
+    names = [
+        "walk.mp4",
+        "2026-06-01/GX010001.MP4",
+        "2026-06-01/._GX010001.MP4",
+        "2026-06-02/GX010001.MP4",
+        "2026-06-02/notes.txt",
+        "card/DCIM/100GOPRO/GX010002.MP4",
+        "card/DCIM/100GOPRO/GX010002.THM",
+        ".trash/old.mp4",
+        "zz.mov",
+    ]
+    for n in names:
+        (tmp_path / n).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / n).write_bytes(b"")
+    (tmp_path / "card" / "up").symlink_to(tmp_path, target_is_directory=True)
+    found = [p.relative_to(tmp_path).as_posix() for p in videos_under(tmp_path)]
+    assert found == [
+        "2026-06-01/GX010001.MP4",
+        "2026-06-02/GX010001.MP4",
+        "card/DCIM/100GOPRO/GX010002.MP4",
+        "walk.mp4",
+        "zz.mov",
+    ]
 
 
 def test_image_of_another_size_is_reported_by_index(tmp_path):

@@ -780,6 +780,93 @@ async def test_out_puts_the_label_files_and_the_schema_in_a_folder_of_their_own(
     assert entry.labeled == pytest.approx(1 / 120)
 
 
+def _two_cards(root: Path) -> list[Path]:
+    """Two days' walks, each card's first video named GX010001.mp4 (as GoPro names them)."""
+    import shutil
+
+    from tui_helpers import SAMPLE
+
+    videos = [root / day / "GX010001.mp4" for day in ("2026-06-01", "2026-06-02")]
+    for v in videos:
+        v.parent.mkdir(parents=True)
+        shutil.copy(SAMPLE / "trail.mp4", v)
+    return videos
+
+
+@pytest.mark.parametrize("out", [False, True])
+async def test_a_project_lists_the_videos_of_its_subfolders_each_with_its_own_files(tmp_path, out):
+    """Walks kept in dated folders are one project: the list names each video by its path
+    below the project's folder, and each folder keeps its own label files and schema.csv,
+    as when opened by itself, so two cards' GX010001.mp4 do not share a label file or a
+    schema row (with --out, the same tree below DIR). ctrl+n goes on into the next folder."""
+    root = tmp_path / "walks"
+    first, second = _two_cards(root)
+    dest = tmp_path / "labels" if out else None
+    app = make_app(root, "tester", out=dest)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        table = app.screen.query_one("DataTable")
+        names = [str(table.get_row_at(i)[0]) for i in range(table.row_count)]
+        assert names == ["2026-06-01/GX010001.mp4", "2026-06-02/GX010001.mp4"]
+        await pilot.press("enter")
+        await pilot.pause()
+        assert app.session.source.path == first
+        await pilot.press("space", "ctrl+n")  # the next unfinished: the other folder's
+        await pilot.pause()
+        assert app.session.source.path == second
+        await pilot.press("space", "full_stop", "space", "q")
+        await pilot.pause()
+    for video, labeled in ((first, 1), (second, 2)):
+        folder = dest / video.parent.name if out else video.parent
+        assert len(read_labels(folder / "GX010001.tester.labels.csv")) == labeled
+        (row,) = read_schema(folder / "schema.csv")
+        assert (row.video, row.labeled_frames) == ("GX010001.mp4", labeled)
+    # Nothing at the top, and (with --out) nothing beside the videos.
+    assert not (root / "schema.csv").exists()
+    beside = sorted(p.name for p in first.parent.iterdir())
+    assert beside == (
+        ["GX010001.mp4"] if out else ["GX010001.mp4", "GX010001.tester.labels.csv", "schema.csv"]
+    )
+    entries = make_app(root, "tester", out=dest).video_entries()
+    assert [e.labeled for e in entries] == pytest.approx([1 / 120, 2 / 120])
+
+
+async def test_two_videos_of_one_name_are_refused_not_given_one_label_file(tmp_path):
+    """walk.mov beside walk.mp4: label files are named by the stem, so the two would share
+    walk.NAME.labels.csv and each video's labels would open on the other. The list says so,
+    opening either is one line, and --labels opens one with a file of its own."""
+    from tuilabel.core.errors import TuilabelError
+
+    mp4 = sample_copy(tmp_path)
+    mov = tmp_path / "trail.mov"
+    mov.write_bytes(mp4.read_bytes())
+    app = make_app(tmp_path, "tester")
+    entries = app.video_entries()
+    assert [(e.name, e.error) for e in entries] == [
+        ("trail.mov", "shares its label file with trail.mp4"),
+        ("trail.mp4", "shares its label file with trail.mov"),
+    ]
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        await pilot.press("enter")
+        await pilot.pause()
+        assert app.session is None and not isinstance(app.screen, LabelScreen)
+        await pilot.press("q")
+    with pytest.raises(
+        TuilabelError,
+        match=r"trail\.mov beside it is another video of the same name.*"
+        r"share the label file trail\.tester\.labels\.csv; rename one, or name it with --labels",
+    ):
+        make_app(mp4, "tester")
+    own = tmp_path / "trail-mp4.tester.labels.csv"
+    app = make_app(mp4, "tester", labels=str(own))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("space", "q")
+        await pilot.pause()
+    assert len(read_labels(own)) == 1
+    assert not (tmp_path / "trail.tester.labels.csv").exists()
+
+
 def test_a_folder_the_labeler_cannot_write_is_one_line_before_it_opens(
     video, tmp_path, monkeypatch
 ):

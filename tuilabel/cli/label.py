@@ -16,13 +16,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "label",
         help="the labeler: a keyboard-only terminal app (works over SSH and in tmux)",
         description=(
-            "Label the walking path of a video, an image folder, or a folder of videos "
-            "(project mode). The label file defaults to VIDEO_STEM.ANNOTATOR.labels.csv beside "
-            "the video; the schema file is schema.csv in the video's folder (both in --out DIR "
-            "if given). Press ? for keys."
+            "Label the walking path of a video, an image folder, or a folder of videos and "
+            "its subfolders (project mode). The label file defaults to "
+            "VIDEO_STEM.ANNOTATOR.labels.csv beside the video; the schema file is schema.csv "
+            "in the video's folder (both in --out DIR if given, in the subfolder of DIR that "
+            "the video's is of the project's). Press ? for keys."
         ),
     )
-    p.add_argument("path", metavar="PATH", help="video, image folder, or folder of videos")
+    p.add_argument(
+        "path", metavar="PATH", help="video, image folder, or folder of videos (at any depth)"
+    )
     p.add_argument("--annotator", help="your name (default: your login name)")
     p.add_argument("--labels", metavar="FILE", help="label file (default: beside the video)")
     p.add_argument(

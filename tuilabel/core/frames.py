@@ -505,6 +505,26 @@ class ArrayFrames(FrameSource):
         return self._frames[idx]
 
 
+def videos_under(folder: str | os.PathLike[str]) -> list[Path]:
+    """The videos in ``folder`` and in its subfolders, at any depth (a camera card's
+    ``DCIM/100GOPRO``, a team's dated folders), sorted by their path below ``folder``.
+
+    Hidden files and folders are left out: ``._GX010001.MP4`` is the metadata macOS writes
+    beside every file it copies to an exFAT card, not a video. Symlinked folders are not
+    followed (a link back up would list the tree for ever).
+    """
+    folder = Path(folder)
+    found = []
+    for root, dirs, files in os.walk(folder):
+        dirs[:] = [d for d in dirs if not d.startswith(".")]
+        found += [
+            Path(root) / f
+            for f in files
+            if not f.startswith(".") and Path(f).suffix.lower() in VIDEO_SUFFIXES
+        ]
+    return sorted(found, key=lambda p: p.relative_to(folder).parts)
+
+
 def open_frames(
     path: str | os.PathLike[str],
     cache_bytes: int = DEFAULT_CACHE_BYTES,

@@ -21,7 +21,7 @@ from textual.message import Message
 from textual.screen import Screen
 
 from ..core.errors import TuilabelError
-from ..core.frames import VIDEO_SUFFIXES, open_frames
+from ..core.frames import VIDEO_SUFFIXES, open_frames, videos_under
 from ..core.labels import read_labels
 from ..core.lk import TrackConfig
 from ..core.schema import find_row, read_schema, schema_path
@@ -131,16 +131,14 @@ class LabelerApp(App):
         self.project = self.path.is_dir() and not _is_image_folder(self.path)
         self.videos: list[Path] = []
         if self.project:
-            self.videos = sorted(
-                p for p in self.path.iterdir() if p.is_file() and p.suffix.lower() in VIDEO_SUFFIXES
-            )
+            self.videos = videos_under(self.path)
             if not self.videos:
                 from ..core.frames import IMAGE_SUFFIXES
 
                 other = sorted({p.suffix for p in self.path.iterdir() if p.is_file()})
                 raise TuilabelError(
-                    f"{self.path}: no videos ({', '.join(VIDEO_SUFFIXES)}) and no images "
-                    f"({', '.join(IMAGE_SUFFIXES)}) in this folder"
+                    f"{self.path}: no videos ({', '.join(VIDEO_SUFFIXES)}) in this folder or "
+                    f"its subfolders, and no images ({', '.join(IMAGE_SUFFIXES)}) in it"
                     + (f"; it has {', '.join(other[:6])} files" if other else "")
                     + ("; HEIC photos: convert them to JPEG first (heif-convert)"
                        if any(x.lower() in (".heic", ".heif") for x in other) else "")
@@ -320,20 +318,35 @@ class LabelerApp(App):
 
     def label_path_for(self, video: Path) -> Path:
         """The label file of ``video``: ``--labels``, else its default name beside it or in
-        ``--out``."""
+        ``--out`` (in the subfolder of ``--out`` that the video's is of the project's)."""
         if self.labels_path is not None:
             return self.labels_path
         path = default_label_path(video, self.annotator)
-        return self.out_dir / path.name if self.out_dir is not None else path
+        return self.schema_folder(video) / path.name if self.out_dir is not None else path
 
     def schema_folder(self, video: Path) -> Path:
-        """Where schema.csv is: ``--out``, else the project's folder or the video's."""
-        if self.out_dir is not None:
-            return self.out_dir
-        return self.path if self.project else Path(video).parent
+        """Where schema.csv is: the video's folder, or its like below ``--out``. So each
+        folder of a project keeps its own label files and schema, as when it is opened by
+        itself (two cards' ``GX010001.MP4`` do not meet), and ``--out`` mirrors the tree."""
+        folder = Path(video).parent
+        if self.out_dir is None:
+            return folder
+        return self.out_dir / folder.relative_to(self.path) if self.project else self.out_dir
+
+    def video_name(self, video: Path) -> str:
+        """How the project's list names ``video``: its path below the project's folder."""
+        return video.relative_to(self.path).as_posix() if self.project else video.name
 
     def _open(self, video: Path) -> None:
         label_path, folder = self.label_path_for(video), self.schema_folder(video)
+        if self.labels_path is None and (twin := same_stem(video)):
+            fix = "rename one of them" if self.project else "rename one, or name it with --labels"
+            raise TuilabelError(
+                f"{video}: {twin.name} beside it is another video of the same name, and the "
+                f"two would share the label file {label_path.name}; {fix}"
+            )
+        if self.out_dir is not None:
+            folder.mkdir(parents=True, exist_ok=True)
         hint = OUT_HINT if self.out_dir is None and self.labels_path is None else ""
         check_writable(label_path.parent, f"the label file {label_path.name}", hint)
         check_writable(folder, "schema.csv", OUT_HINT if self.out_dir is None else "")
@@ -417,13 +430,21 @@ class LabelerApp(App):
         self.notify("every video is labeled to the end")
 
     def video_entries(self) -> list[VideoEntry]:
-        rows = read_schema(schema_path(self.schema_folder(self.path)))
+        """The project's videos as the list shows them, found afresh (a card copied in
+        meanwhile shows on reload)."""
+        self.videos = videos_under(self.path)
+        schemas: dict[Path, list] = {}  # each folder's schema rows, read once
         out = []
         for v in self.videos:
-            row = find_row(rows, self.annotator, v.name)
+            folder = self.schema_folder(v)
+            if folder not in schemas:
+                schemas[folder] = read_schema(schema_path(folder))
+            row = find_row(schemas[folder], self.annotator, v.name)
             frames = row.frames if row else 0
             error = ""
             try:
+                if twin := same_stem(v):
+                    raise TuilabelError(f"shares its label file with {twin.name}")
                 if not frames:
                     with open_frames(v, cache_bytes=0) as src:
                         frames = src.info.frame_count
@@ -434,6 +455,7 @@ class LabelerApp(App):
             out.append(
                 VideoEntry(
                     v,
+                    self.video_name(v),
                     frames,
                     n / frames if frames else 0.0,
                     row.active_seconds if row else 0.0,
@@ -509,6 +531,26 @@ class LabelerApp(App):
             self.exit(return_code=2)
             return
         self.exit()
+
+
+def same_stem(video: Path) -> Path | None:
+    """Another video beside ``video`` whose name differs only in its suffix (``walk.mov``
+    beside ``walk.mp4``): the label files are named by the stem, so the two would share
+    one, each video's labels read as the other's."""
+    if not video.is_file():
+        return None
+    return next(
+        (
+            p
+            for p in sorted(video.parent.iterdir())
+            if p.stem == video.stem
+            and p != video
+            and not p.name.startswith(".")
+            and p.suffix.lower() in VIDEO_SUFFIXES
+            and p.is_file()
+        ),
+        None,
+    )
 
 
 def _is_image_folder(path: Path) -> bool:

@@ -767,6 +767,7 @@ class HelpScreen(ModalScreen[None]):
 @dataclass
 class VideoEntry:
     path: Path
+    name: str  # its path below the project's folder
     frames: int
     labeled: float
     active: float
@@ -833,7 +834,7 @@ class VideoListScreen(Screen):
         # Whole names; cut in the middle only when the longest does not fit beside the
         # other columns (their ends tell walks apart: path-walk-a, path-walk-b).
         room = max(12, self.size.width - 60)
-        width = min(room, max([len("video")] + [len(e.path.name) for e in entries]))
+        width = min(room, max([len("video")] + [len(e.name) for e in entries]))
         table.add_column("video", width=width)
         table.add_columns("frames", "labeled", "active", "issues", "suggested")
         from ..core.hints import suggested_issues
@@ -843,7 +844,7 @@ class VideoListScreen(Screen):
             hints = cache.get(str(e.path))
             sug = None if hints is None else suggested_issues(hints)
             table.add_row(  # names and errors as plain text, never markup
-                Text(middle_cut(e.path.name, width)),
+                Text(middle_cut(e.name, width)),
                 str(e.frames) if e.frames else "?",
                 f"{e.labeled:.0%}" if not e.error else Text(e.error[:40]),
                 _fmt_time(e.active),
