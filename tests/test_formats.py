@@ -193,6 +193,95 @@ def test_export_val_holds_whole_videos_out_in_every_format(tmp_path):
         assert not (tmp_path / "x").exists()
 
 
+def _tree(root: Path) -> list[Path]:
+    """Two days' folders each holding a trail.mp4 (a camera's names repeat from card to
+    card) and its label file: alice's on the first day, bob's (as alice's) on the second."""
+    days = [root / "2026-06-01", root / "2026-06-02" / "card"]
+    for day, whose in zip(days, ("alice", "bob"), strict=True):
+        day.mkdir(parents=True)
+        shutil.copy(VIDEO, day / "trail.mp4")
+        shutil.copy(SAMPLE / f"trail.{whose}.labels.csv", day / "trail.alice.labels.csv")
+    return days
+
+
+def test_export_of_a_tree_names_each_video_by_its_path_below_the_folder(tmp_path):
+    """A project kept in dated folders exports whole: each video's frames go under its path
+    below the folder (two cards' trail.mp4 are two videos, not one folder of both), the
+    same images and masks as each folder exported by itself; --val names a video so; COCO's
+    file names and CVAT's files follow. Two videos of one name in a folder: one line."""
+    root = tmp_path / "walks"
+    days = _tree(root)
+    keys = ["2026-06-01/trail", "2026-06-02/card/trail"]
+    r = _tuilabel("export", root, root, "-o", tmp_path / "m", "--every", "20", "--val", keys[1])
+    assert r.returncode == 0, r.stderr
+    rows = [ln.split(",") for ln in (tmp_path / "m" / "manifest.csv").read_text().splitlines()]
+    assert sorted({(row[0], row[-1]) for row in rows[1:]}) == [(keys[0], "train"), (keys[1], "val")]
+    for key, day in zip(keys, days, strict=True):
+        alone = tmp_path / "alone" / key
+        r = _tuilabel("export", day, day, "-o", alone, "--every", "20")
+        assert r.returncode == 0, r.stderr
+        for kind in ("images", "masks"):
+            ours = sorted((tmp_path / "m" / kind / key).iterdir())
+            ref = sorted((alone / kind / "trail").iterdir())
+            assert [p.name for p in ours] == [p.name for p in ref] and len(ours) == 6
+            assert all(a.read_bytes() == b.read_bytes() for a, b in zip(ours, ref, strict=True))
+    first, second = (tmp_path / "m" / "masks" / k / "000100.png" for k in keys)
+    assert first.read_bytes() != second.read_bytes()  # alice's and bob's lines, kept apart
+
+    r = _tuilabel("export", root, root, "-o", tmp_path / "c", "--format", "coco", "--every", "50")
+    assert r.returncode == 0, r.stderr
+    from pycocotools.coco import COCO
+
+    coco = COCO(str(tmp_path / "c" / "annotations.json"))
+    names = sorted(i["file_name"] for i in coco.loadImgs(coco.getImgIds()))
+    assert names == [f"images/{k}/{f:06d}.jpg" for k in keys for f in (0, 50, 100)]
+    assert all((tmp_path / "c" / n).is_file() for n in names)
+    r = _tuilabel("export", root, root, "-o", tmp_path / "x", "--format", "cvat")
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.relative_to(tmp_path / "x").as_posix()
+                  for p in (tmp_path / "x").rglob("*.xml")) == [
+        f"annotations/{k}.xml" for k in keys]  # fmt: skip
+    # Imported back into a folder: the task's last part names the file, in that folder
+    # (a task named ../x, as CVAT allows, lands there too, not above it).
+    xml = tmp_path / "x" / "annotations" / f"{keys[1]}.xml"
+    evil = tmp_path / "evil.xml"
+    evil.write_text(xml.read_text().replace(f"<name>{keys[1]}</name>", "<name>../up</name>"))
+    (tmp_path / "back").mkdir()
+    for f, name in ((xml, "trail"), (evil, "up")):
+        r = _tuilabel("import", f, "-o", tmp_path / "back", "--annotator", "bob")
+        assert r.returncode == 0, r.stderr
+        got = read_labels(tmp_path / "back" / f"{name}.bob.labels.csv")
+        assert got.frames == read_labels(days[1] / "trail.alice.labels.csv").frames
+
+    shutil.copy(VIDEO, days[0] / "trail.mov")
+    r = _tuilabel("export", root, root, "-o", tmp_path / "no")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "trail.mp4: trail.mov beside it is another video of the same name" in r.stderr
+    assert not (tmp_path / "no").exists()
+
+
+def test_agree_over_a_tree_pairs_each_folder_s_files(tmp_path):
+    """``agree ROOT ROOT --annotators`` over a project's dated folders: each video by its
+    path below ROOT, with the IoU of its two files given by name."""
+    root = tmp_path / "walks"
+    days = _tree(root)
+    for day in days:  # bob's file beside alice's in each folder
+        shutil.copy(SAMPLE / "trail.bob.labels.csv", day / "trail.bob.labels.csv")
+    r = _tuilabel("agree", root, root, "--annotators", "alice", "bob")
+    assert r.returncode == 0, r.stderr
+    lines = [ln for ln in r.stdout.splitlines() if ": mean IoU" in ln]
+    assert [ln.split(":")[0] for ln in lines] == [
+        "2026-06-01/trail",
+        "2026-06-02/card/trail",
+        "all",
+    ]
+    one = _tuilabel("agree", days[0] / "trail.alice.labels.csv", days[0] / "trail.bob.labels.csv")
+    assert one.returncode == 0, one.stderr
+    alone = one.stdout.splitlines()[0]
+    assert lines[0].split(":", 1)[1] == alone.split(":", 1)[1]
+    assert "mean IoU 1.0000" in lines[1]  # bob's file against itself
+
+
 def test_cvat_export_is_valid_cvat_xml_and_comes_back_identical(exports, tmp_path):
     import xmlschema
 

@@ -719,6 +719,29 @@ def test_stats_leaves_out_rows_of_videos_opened_and_left(tmp_path, capsys):
     assert len(err.strip().splitlines()) == 1
 
 
+def test_stats_of_a_folder_reads_every_schema_in_its_tree(tmp_path, capsys):
+    """A project kept in dated folders has a schema.csv in each: ``stats FOLDER`` reads them
+    all, the same figures as the files named one by one; a folder with none is one line."""
+    for day, secs in (("2026-06-01", 300.0), ("2026-06-02/card", 420.0)):
+        (tmp_path / day).mkdir(parents=True)
+        write_schema(
+            tmp_path / day / "schema.csv",
+            [SchemaRow("ann", "GX010001.mp4", 900, 900, 20, secs, keys=450)],
+        )
+    assert main(["stats", str(tmp_path)]) == 0
+    whole = capsys.readouterr().out
+    files = [str(tmp_path / d / "schema.csv") for d in ("2026-06-01", "2026-06-02/card")]
+    assert main(["stats", *files]) == 0
+    assert capsys.readouterr().out == whole
+    (line,) = [x for x in whole.splitlines() if x.split()[:1] == ["ann"]][:1]
+    assert line.split()[1] == "2" and float(line.split()[2]) == pytest.approx(6.0)  # mean min
+    (tmp_path / "empty").mkdir()
+    assert main(["stats", str(tmp_path / "empty")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith("empty: no schema.csv in this folder or its subfolders")
+    assert len(err.splitlines()) == 1
+
+
 @pytest.mark.parametrize("times", [[0.03], [2.0, 2.0], [0.5, 1.7, 3.2]])
 def test_label_time_histogram_counts_every_video_and_shows_no_negative_minutes(times):
     """One annotator with one video of 0.03 min (numpy alone bins -0.47 to 0.53), two of the

@@ -35,8 +35,13 @@ def _names(args: argparse.Namespace) -> tuple[str, str] | None:
 
 def _pair_arguments(p: argparse.ArgumentParser) -> None:
     """What agree and sweep share: the two annotators' labels and how frames are compared."""
-    p.add_argument("a", metavar="A")
-    p.add_argument("b", metavar="B")
+    p.add_argument(
+        "a",
+        metavar="A",
+        help="a label file, or a folder: its label files and its subfolders' (each video by "
+        "its path below the folder, paired with B's of the same path)",
+    )
+    p.add_argument("b", metavar="B", help="a label file, or a folder")
     p.add_argument("--horizon", type=HORIZON, help="horizon row (150 at 720 high)")
     p.add_argument(
         "--size",
@@ -119,8 +124,20 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         "(255 inside the path polygon), DATASET/images/VIDEO/FRAME and "
         "DATASET/masks/VIDEO/FRAME.png, plus manifest.csv. Resumable.",
     )
-    p.add_argument("videos", type=Path, metavar="VIDEOS", help="a video or a folder of videos")
-    p.add_argument("labels", type=Path, metavar="LABELS", help="a label file or a folder")
+    p.add_argument(
+        "videos",
+        type=Path,
+        metavar="VIDEOS",
+        help="a video, or a folder of videos and its subfolders (a video in a subfolder is "
+        "named in the dataset by its path below VIDEOS: images/2026-06-01/GX010001/...)",
+    )
+    p.add_argument(
+        "labels",
+        type=Path,
+        metavar="LABELS",
+        help="a label file, or a folder: a video's label file in the subfolder of LABELS "
+        "that the video's is of VIDEOS (VIDEOS itself, where they lie beside the videos)",
+    )
     p.add_argument("-o", "--out", type=Path, required=True, metavar="DATASET")
     p.add_argument(
         "--width",
@@ -170,7 +187,13 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("stats", help="labeling time and issue statistics from schema files")
-    p.add_argument("schemas", type=Path, nargs="+", metavar="SCHEMA")
+    p.add_argument(
+        "schemas",
+        type=Path,
+        nargs="+",
+        metavar="SCHEMA",
+        help="a schema.csv, or a folder: every schema.csv in it and its subfolders",
+    )
     p.add_argument("-o", "--out", type=Path, metavar="REPORT_DIR")
     p.set_defaults(func=cmd_stats)
 

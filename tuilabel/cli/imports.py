@@ -52,7 +52,12 @@ def cmd_import(args: argparse.Namespace) -> int:
     got = read_cvat(args.file, n_frames, size)
     out = Path(args.out)
     if out.is_dir():
-        stem = args.video.stem if args.video is not None else (got.task or args.file.stem)
+        # A task's name may be a path (our export of a project's tree names a task
+        # 2026-06-01/GX010001; CVAT takes any text): its last part, in the folder given.
+        task = Path(got.task.replace("\\", "/")).name
+        stem = args.video.stem if args.video is not None else (
+            task if task not in ("", ".", "..") else args.file.stem
+        )  # fmt: skip
         annotator = check_annotator(args.annotator or default_annotator())
         out = out / f"{stem}.{annotator}.labels.csv"
     if out.exists():

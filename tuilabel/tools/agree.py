@@ -17,7 +17,7 @@ from ..core.geometry import REF_SIZE_WH, PathShape
 from ..core.labels import Labels, csv_rows, read_text_file
 from ..core.store import load_labels
 from ..core.values import BadValue, number, show
-from .pairs import Pair, find_video, video_size
+from .pairs import Pair, find_video, video_key, video_size
 from .plots import new_axes, save_figure
 
 
@@ -57,7 +57,8 @@ def _frames(la: Labels, lb: Labels) -> list[int]:
 
 
 def load_pair(pair: Pair, size: tuple[int, int] | None, horizon: float | None):
-    video = find_video(pair.key, [pair.a.parent, pair.b.parent])
+    # The video beside either file (pair.key may name it by its path below a folder).
+    video = find_video(video_key(pair.a), [pair.a.parent, pair.b.parent])
     size_wh = video_size(video, size or REF_SIZE_WH)  # the video's own size when found
     (la, na), (lb, nb) = load_labels(pair.a, size_wh), load_labels(pair.b, size_wh)
     if horizon is not None and not 0 <= horizon < size_wh[1]:

@@ -44,13 +44,13 @@ import numpy as np
 from PIL import Image
 
 from ..core.errors import TuilabelError
-from ..core.frames import VIDEO_SUFFIXES, open_frames
+from ..core.frames import open_frames, videos_under
 from ..core.geometry import PathShape
 from ..core.labels import atomic_write_text
 from ..core.store import load_labels
 from ..core.values import show
 from . import formats
-from .pairs import annotator_of, label_files, video_key
+from .pairs import annotator_of, keyed_label_files, label_files, video_key
 
 MANIFEST_COLUMNS = ("video", "frame", "image", "mask", "mask_area")
 INSTANCES_COLUMN = "instances"
@@ -69,6 +69,13 @@ class Job:
     instances: bool = False
     every: int = 1  # only frames whose number is a multiple of this
     split: str = ""  # "train" or "val" where --val splits the videos; "" where it does not
+    #: The video's name in the dataset: its stem, or its path below the folder of videos
+    #: without the suffix (``2026-06-01/GX010001``); "" for its stem.
+    key: str = ""
+
+    @property
+    def name(self) -> str:
+        return self.key or Path(self.video).stem
 
 
 def plan(
@@ -94,7 +101,7 @@ def plan(
         raise TuilabelError(
             "--val is for the image formats; --format cvat exports one file a video already"
         )
-    keys = [Path(j.video).stem for j in jobs]
+    keys = [j.name for j in jobs]
     unknown = [v for v in val if v not in keys]
     if unknown:
         raise TuilabelError(
@@ -145,16 +152,27 @@ def _plan(
     if labels.is_file():
         raise TuilabelError(f"{labels} is one label file: give one video, not the folder {videos}")
     by_key: dict[str, list[Path]] = {}
-    for f in label_files(labels):
-        by_key.setdefault(video_key(f), []).append(f)
+    for k, f in keyed_label_files(labels):
+        by_key.setdefault(k, []).append(f)
     jobs = []
-    for v in sorted(p for p in videos.iterdir() if p.suffix.lower() in VIDEO_SUFFIXES):
-        cands = by_key.get(v.stem, [])
+    named: dict[str, Path] = {}
+    for v in videos_under(videos):  # a tree of videos, its label files in the same tree
+        key = (v.relative_to(videos).parent / v.stem).as_posix()
+        cands = by_key.get(key, [])
         if annotator is not None:  # a folder: videos this annotator did not label are skipped
             cands = [c for c in cands if annotator_of(c) == annotator]
-        if cands:
-            f = _pick(v.stem, cands, annotator, labels)
-            jobs.append(Job(str(v), str(f), str(out), width, image_format, fmt, instances, every))
+        if not cands:
+            continue
+        if key in named:  # walk.mov beside walk.mp4: one label file, one images folder
+            raise TuilabelError(
+                f"{v}: {named[key].name} beside it is another video of the same name; both "
+                f"would take the label file {cands[0].name} and the dataset's folder {key}/"
+            )
+        named[key] = v
+        f = _pick(key, cands, annotator, labels)
+        jobs.append(
+            Job(str(v), str(f), str(out), width, image_format, fmt, instances, every, key=key)
+        )
     if not jobs:
         raise TuilabelError(f"{labels}: no label file matches a video in {videos}")
     return jobs
@@ -194,7 +212,7 @@ class VideoExport:
 def export_video(job: Job) -> VideoExport:
     """Export one video's labeled frames. Skips files that are complete (resumable)."""
     out = Path(job.out)
-    key = Path(job.video).stem
+    key = job.name
     img_dir, mask_dir, txt_dir = out / "images" / key, out / "masks" / key, out / "labels" / key
     inst_dir = out / "instances" / key
     result = VideoExport()
@@ -316,7 +334,7 @@ def run_export(
     out.mkdir(parents=True, exist_ok=True)
     fmt = jobs[0].fmt
     # --val: each video's part ("train" or "val"); empty where the videos are not split.
-    split = {Path(j.video).stem: j.split for j in jobs if j.split}
+    split = {j.name: j.split for j in jobs if j.split}
     if fmt == "coco":
         pairs = sorted(
             (pair for part in results for pair in part.coco),
@@ -347,6 +365,7 @@ def run_export(
         folder.mkdir(exist_ok=True)
         for part in results:
             key, xml = part.cvat
+            (folder / key).parent.mkdir(parents=True, exist_ok=True)
             atomic_write_text(folder / f"{key}.xml", xml)
         return folder
     rows = sorted(r for part in results for r in part.rows)

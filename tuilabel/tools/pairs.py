@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,6 +42,26 @@ def label_files(folder: Path) -> list[Path]:
         and not p.name.endswith(".truth.csv")
         and not p.name.endswith(".camera.csv")
     )
+
+
+def keyed_label_files(folder: Path) -> list[tuple[str, Path]]:
+    """The label files in ``folder`` and its subfolders, each with the video it belongs to
+    named by its path below ``folder`` (``2026-06-01/GX010001``): a project's tree, where
+    two cards' GX010001 are two videos. In subfolders only ``*.labels.csv`` files count
+    (as the labeler names them: a report's CSV down there is no label file); hidden
+    folders are left out, as the labeler's list leaves them."""
+    out = [(video_key(f), f) for f in label_files(folder)]
+    for root, dirs, files in os.walk(folder):
+        dirs[:] = sorted(d for d in dirs if not d.startswith("."))
+        if Path(root) == folder:
+            continue
+        rel = Path(root).relative_to(folder).as_posix()
+        out += [
+            (f"{rel}/{video_key(Path(f))}", Path(root) / f)
+            for f in sorted(files)
+            if f.endswith(LABEL_SUFFIX) and not f.startswith(".")
+        ]
+    return out
 
 
 def find_video(key: str, folders: list[Path]) -> Path | None:
@@ -100,10 +121,9 @@ def pair_label_files(
 
 def _by_key(folder: Path, annotator: str | None = None) -> dict[str, Path]:
     out: dict[str, Path] = {}
-    for f in label_files(folder):
+    for k, f in keyed_label_files(folder):
         if annotator is not None and annotator_of(f) != annotator:
             continue
-        k = video_key(f)
         if k in out:
             raise TuilabelError(
                 f"{folder}: two label files for video {k!r} ({out[k].name}, "

@@ -31,11 +31,20 @@ class AnnotatorStats:
 
 
 def load_rows(paths: list[Path]) -> list[SchemaRow]:
+    """The rows of the schema files named, a folder standing for every ``schema.csv`` in
+    it and its subfolders (a project's tree, each folder keeping its own)."""
     rows: list[SchemaRow] = []
-    for p in paths:
-        if not Path(p).exists():
+    for p in map(Path, paths):
+        if not p.exists():
             raise TuilabelError(f"{p}: no such schema file")
-        rows += read_schema(p)
+        if p.is_dir():
+            found = sorted(p.rglob("schema.csv"))
+            if not found:
+                raise TuilabelError(f"{p}: no schema.csv in this folder or its subfolders")
+            for f in found:
+                rows += read_schema(f)
+        else:
+            rows += read_schema(p)
     if not rows:
         raise TuilabelError(f"{', '.join(map(str, paths))}: no rows")
     return rows
