@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import time
 from pathlib import Path
 
@@ -865,6 +866,16 @@ async def test_two_videos_of_one_name_are_refused_not_given_one_label_file(tmp_p
         await pilot.pause()
     assert len(read_labels(own)) == 1
     assert not (tmp_path / "trail.tester.labels.csv").exists()
+    # An image folder trail/ beside trail.mp4 would take trail.NAME.labels.csv too.
+    import cv2
+    import numpy as np
+
+    mov.unlink()
+    (tmp_path / "trail").mkdir()
+    cv2.imwrite(str(tmp_path / "trail" / "0001.png"), np.zeros((48, 64, 3), np.uint8))
+    for opened, other in ((mp4, "trail"), (tmp_path / "trail", "trail.mp4")):
+        with pytest.raises(TuilabelError, match=rf": {re.escape(other)} beside it is another"):
+            make_app(opened, "tester")
 
 
 def test_a_folder_the_labeler_cannot_write_is_one_line_before_it_opens(

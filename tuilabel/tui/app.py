@@ -534,20 +534,32 @@ class LabelerApp(App):
 
 
 def same_stem(video: Path) -> Path | None:
-    """Another video beside ``video`` whose name differs only in its suffix (``walk.mov``
-    beside ``walk.mp4``): the label files are named by the stem, so the two would share
-    one, each video's labels read as the other's."""
-    if not video.is_file():
+    """Another video beside ``video`` whose label file would have the same name: one whose
+    name differs only in its suffix (``walk.mov`` beside ``walk.mp4``), or an image folder
+    ``walk/`` beside ``walk.mp4``. The two would share one label file, each video's labels
+    read as the other's."""
+
+    def stem(p: Path) -> str:
+        return default_label_path(p, "_").name
+
+    def labelable(p: Path) -> bool:
+        if p.is_dir():
+            return _is_image_folder(p)
+        return p.suffix.lower() in VIDEO_SUFFIXES and p.is_file()
+
+    if not video.exists():
         return None
+    own = stem(video)
+    base = own.removesuffix("._.labels.csv")
     return next(
         (
             p
             for p in sorted(video.parent.iterdir())
-            if p.stem == video.stem
+            if base in (p.stem, p.name)  # by name first: no stat for the folder's others
             and p != video
             and not p.name.startswith(".")
-            and p.suffix.lower() in VIDEO_SUFFIXES
-            and p.is_file()
+            and stem(p) == own
+            and labelable(p)
         ),
         None,
     )
