@@ -815,6 +815,8 @@ async def test_a_project_lists_the_videos_of_its_subfolders_each_with_its_own_fi
         await pilot.press("space", "ctrl+n")  # the next unfinished: the other folder's
         await pilot.pause()
         assert app.session.source.path == second
+        info = str(app.screen.query_one("#info").render())
+        assert info.startswith("2026-06-02/GX010001.mp4")  # which card's, on the screen too
         await pilot.press("space", "full_stop", "space", "q")
         await pilot.pause()
     for video, labeled in ((first, 1), (second, 2)):

@@ -365,6 +365,7 @@ class LabelerApp(App):
         except BaseException:
             source.close()
             raise
+        self.session.title = self.video_name(video)
 
     def open_video(self, video: Path) -> None:
         """Project mode: open one of the folder's videos (errors are shown, not fatal)."""

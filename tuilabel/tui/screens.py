@@ -169,7 +169,10 @@ class LabelScreen(Screen):
             notes.append(s.last_message)
         self.query_one(StatusBar).show(fields, " | ".join(notes))
         path = s.current_path()
-        lines = [f"[b]{escape(s.video_name)}[/b]"]
+        info = self.query_one("#info", Static)
+        # A long name (a card's DCIM/100GOPRO/...) cut in its middle: its ends tell apart.
+        title = middle_cut(s.title or s.video_name, info.content_size.width or 32)
+        lines = [f"[b]{escape(title)}[/b]"]
         for (r, g, b), words in s.legend():
             lines.append(f"[rgb({r},{g},{b})]━━[/] {escape(words)}")
         lines += [f"cursor {s.cursor[0]:.1f}, {s.cursor[1]:.1f}", ""]
@@ -194,7 +197,7 @@ class LabelScreen(Screen):
             lines += ["", "issues: " + ", ".join(ISSUES[i] for i in s.schema_row.issues)]
         if s.suggested and not s.suggestions_reviewed:
             lines += ["", "[dim]suggested: " + ", ".join(ISSUES[i] for i in s.suggested) + "[/]"]
-        self.query_one("#info", Static).update("\n".join(lines))
+        info.update("\n".join(lines))
 
     def on_frame_view_pointer(self, message: FrameView.Pointer) -> None:
         """The mouse over the frame (where the terminal reports it): a click grabs the point

@@ -190,6 +190,9 @@ class Session:
     schema_file: Path
     settings: Settings = field(default_factory=Settings)
     config: TrackConfig = field(default_factory=TrackConfig.robust)
+    #: How the screen names the video: its path below the project's folder, which tells two
+    #: cards' GX010001.MP4 apart ("": ``video_name``, the schema's name for it).
+    title: str = ""
 
     def __post_init__(self) -> None:
         w, h = self.source.info.size_wh
