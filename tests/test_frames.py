@@ -198,6 +198,11 @@ def test_videos_under_a_folder_are_found_at_any_depth_hidden_ones_left_out(tmp_p
         "walk.mp4",
         "zz.mov",
     ]
+    # A home folder opened by mistake: one line, not a walk of the whole disk. (This tree
+    # has 5 folders below it that are walked: the two days, card, DCIM, 100GOPRO.)
+    assert len(videos_under(tmp_path, max_folders=5)) == 5
+    with pytest.raises(FrameSourceError, match=r"more than 4 folders below it, which is not"):
+        videos_under(tmp_path, max_folders=4)
 
 
 def test_image_of_another_size_is_reported_by_index(tmp_path):

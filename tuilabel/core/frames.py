@@ -11,6 +11,7 @@ import os
 import sys
 import threading
 from collections import OrderedDict
+from collections.abc import Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -505,23 +506,43 @@ class ArrayFrames(FrameSource):
         return self._frames[idx]
 
 
-def videos_under(folder: str | os.PathLike[str]) -> list[Path]:
-    """The videos in ``folder`` and in its subfolders, at any depth (a camera card's
-    ``DCIM/100GOPRO``, a team's dated folders), sorted by their path below ``folder``.
+#: A project's folder with more subfolders than this is not a project (a home folder or
+#: a disk's root opened by mistake): said so, not walked for minutes.
+MAX_PROJECT_FOLDERS = 5000
 
-    Hidden files and folders are left out: ``._GX010001.MP4`` is the metadata macOS writes
-    beside every file it copies to an exFAT card, not a video. Symlinked folders are not
-    followed (a link back up would list the tree for ever).
-    """
+
+def walk_project(
+    folder: str | os.PathLike[str], max_folders: int = MAX_PROJECT_FOLDERS
+) -> Iterator[tuple[Path, list[str]]]:
+    """``(folder, its files' names)`` for ``folder`` and each of its subfolders at any
+    depth, top first, hidden files and folders left out (``._GX010001.MP4`` is the
+    metadata macOS writes beside every file it copies to an exFAT card, not a video).
+    Symlinked folders are not followed (a link back up would walk the tree for ever).
+    More than ``max_folders`` folders below it: a :class:`FrameSourceError`."""
     folder = Path(folder)
-    found = []
-    for root, dirs, files in os.walk(folder):
-        dirs[:] = [d for d in dirs if not d.startswith(".")]
-        found += [
-            Path(root) / f
-            for f in files
-            if not f.startswith(".") and Path(f).suffix.lower() in VIDEO_SUFFIXES
-        ]
+    for n, (root, dirs, files) in enumerate(os.walk(folder)):
+        if n > max_folders:
+            raise FrameSourceError(
+                f"{folder}: more than {max_folders} folders below it, which is not a folder "
+                "of walks; open the folder that holds the videos"
+            )
+        dirs[:] = sorted(d for d in dirs if not d.startswith("."))
+        yield Path(root), sorted(f for f in files if not f.startswith("."))
+
+
+def videos_under(
+    folder: str | os.PathLike[str], max_folders: int = MAX_PROJECT_FOLDERS
+) -> list[Path]:
+    """The videos in ``folder`` and in its subfolders (a camera card's ``DCIM/100GOPRO``,
+    a team's dated folders), sorted by their path below ``folder``; see
+    :func:`walk_project`."""
+    folder = Path(folder)
+    found = [
+        root / f
+        for root, files in walk_project(folder, max_folders)
+        for f in files
+        if Path(f).suffix.lower() in VIDEO_SUFFIXES
+    ]
     return sorted(found, key=lambda p: p.relative_to(folder).parts)
 
 

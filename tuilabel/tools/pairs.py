@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..core.errors import TuilabelError
-from ..core.frames import IMAGE_SUFFIXES, VIDEO_SUFFIXES, open_frames
+from ..core.frames import IMAGE_SUFFIXES, VIDEO_SUFFIXES, open_frames, walk_project
 
 LABEL_SUFFIX = ".labels.csv"
 
@@ -51,15 +50,12 @@ def keyed_label_files(folder: Path) -> list[tuple[str, Path]]:
     (as the labeler names them: a report's CSV down there is no label file); hidden
     folders are left out, as the labeler's list leaves them."""
     out = [(video_key(f), f) for f in label_files(folder)]
-    for root, dirs, files in os.walk(folder):
-        dirs[:] = sorted(d for d in dirs if not d.startswith("."))
-        if Path(root) == folder:
+    for root, files in walk_project(folder):
+        if root == folder:
             continue
-        rel = Path(root).relative_to(folder).as_posix()
+        rel = root.relative_to(folder).as_posix()
         out += [
-            (f"{rel}/{video_key(Path(f))}", Path(root) / f)
-            for f in sorted(files)
-            if f.endswith(LABEL_SUFFIX) and not f.startswith(".")
+            (f"{rel}/{video_key(Path(f))}", root / f) for f in files if f.endswith(LABEL_SUFFIX)
         ]
     return out
 

@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 
 from ..core.errors import TuilabelError
+from ..core.frames import walk_project
 from ..core.schema import ISSUES, SchemaRow, read_schema
 from .plots import new_axes, save_figure
 
@@ -38,7 +39,7 @@ def load_rows(paths: list[Path]) -> list[SchemaRow]:
         if not p.exists():
             raise TuilabelError(f"{p}: no such schema file")
         if p.is_dir():
-            found = sorted(p.rglob("schema.csv"))
+            found = [d / "schema.csv" for d, files in walk_project(p) if "schema.csv" in files]
             if not found:
                 raise TuilabelError(f"{p}: no schema.csv in this folder or its subfolders")
             for f in found:

@@ -433,7 +433,10 @@ class LabelerApp(App):
     def video_entries(self) -> list[VideoEntry]:
         """The project's videos as the list shows them, found afresh (a card copied in
         meanwhile shows on reload)."""
-        self.videos = videos_under(self.path)
+        try:
+            self.videos = videos_under(self.path)
+        except TuilabelError as e:  # the tree grew past the bound: the list as it was
+            self.notify(str(e), severity="error", timeout=10)
         schemas: dict[Path, list] = {}  # each folder's schema rows, read once
         out = []
         for v in self.videos:
