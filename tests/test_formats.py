@@ -267,8 +267,11 @@ def test_agree_over_a_tree_pairs_each_folder_s_files(tmp_path):
     days = _tree(root)
     for day in days:  # bob's file beside alice's in each folder
         shutil.copy(SAMPLE / "trail.bob.labels.csv", day / "trail.bob.labels.csv")
+    for where in (root, days[0]):  # what macOS leaves on an exFAT disk: no label files
+        (where / "._trail.bob.labels.csv").write_bytes(b"\x00\x05\x16\x07")
     r = _tuilabel("agree", root, root, "--annotators", "alice", "bob")
     assert r.returncode == 0, r.stderr
+    assert "unpaired" not in r.stdout  # (the ._ files were "unpaired: .../._trail...")
     lines = [ln for ln in r.stdout.splitlines() if ": mean IoU" in ln]
     assert [ln.split(":")[0] for ln in lines] == [
         "2026-06-01/trail",

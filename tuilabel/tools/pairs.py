@@ -36,6 +36,7 @@ def label_files(folder: Path) -> list[Path]:
         p
         for p in folder.iterdir()
         if p.is_file()
+        and not p.name.startswith(".")  # macOS's ._NAME files, our own .partial files
         and p.name.lower().endswith(".csv")
         and p.name != "schema.csv"
         and not p.name.endswith(".truth.csv")
