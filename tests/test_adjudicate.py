@@ -492,6 +492,128 @@ async def test_videos_nobody_may_write_are_adjudicated_with_out_elsewhere(
     assert read_labels(out).decided
 
 
+def _walks(root: Path, labeled_by: dict[str, tuple[str, ...]]) -> dict[str, Path]:
+    """The sample's trail.mp4 in dated folders, each with the named annotators' files."""
+    videos = {}
+    for day, names in labeled_by.items():
+        (root / day).mkdir(parents=True)
+        shutil.copy(SAMPLE / "trail.mp4", root / day / "trail.mp4")
+        for n in names:
+            shutil.copy(SAMPLE / f"trail.{n}.labels.csv", root / day / f"trail.{n}.labels.csv")
+        videos[day] = root / day / "trail.mp4"
+    return videos
+
+
+@pytest.mark.parametrize("out", [False, True])
+async def test_adjudicate_a_folder_lists_the_videos_both_labeled_and_opens_each(tmp_path, out):
+    """``adjudicate FOLDER --annotators alice bob``: the videos of the folder's tree that
+    both labeled (not one that only alice did), each opened on its own consensus file
+    beside it (or in -o's tree), its row in the schema.csv beside that; the list's
+    "decided" column reads the consensus files, and ctrl+n goes on to the next video with
+    frames to decide. The same decisions as adjudicating the video by its files."""
+    root = tmp_path / "walks"
+    videos = _walks(
+        root, {"06-01": ("alice", "bob"), "06-02": ("alice",), "06-03": ("alice", "bob")}
+    )
+    dest = tmp_path / "consensus" if out else None
+    app = AdjudicatorApp(root, None, None, dest, "carol", 0.8, names=("alice", "bob"))
+    async with app.run_test(size=(160, 50)) as pilot:
+        await pilot.pause()
+        table = app.screen.query_one("DataTable")
+        assert [str(table.get_row_at(i)[0]) for i in range(table.row_count)] == [
+            "06-01/trail.mp4",
+            "06-03/trail.mp4",
+        ]
+        assert [str(c.label) for c in table.ordered_columns][2] == "decided"
+        await pilot.press("enter")
+        await pilot.pause()
+        assert isinstance(app.screen, AdjudicationScreen)
+        s = app.session
+        assert s.source.path == videos["06-01"] and s.title == "06-01/trail.mp4"
+        worst = s.order[0]
+        await pilot.press("1", "ctrl+n")  # one decision, then the next video to decide
+        await pilot.pause()
+        assert app.session.source.path == videos["06-03"]
+        await pilot.press("2", "ctrl+l")
+        await pilot.pause()
+        entries = app.video_entries()
+        await pilot.press("q")
+        await pilot.pause()
+    for day, how in (("06-01", "a"), ("06-03", "b")):
+        folder = dest / day if out else root / day
+        got = read_labels(folder / "trail.consensus.labels.csv")
+        assert got.decided[worst] == how
+        (row,) = read_schema(folder / "schema.csv")
+        assert (row.annotator, row.video) == ("carol.adjudication", "trail.mp4")
+    assert not (root / "06-02" / "trail.consensus.labels.csv").exists()
+    assert not (out and (root / "06-01" / "trail.consensus.labels.csv").exists())
+    # The list's share decided: the consensus's frames with a decision, read back.
+    for e in entries:
+        got = read_labels((dest or root) / e.path.parent.name / "trail.consensus.labels.csv")
+        assert e.labeled == pytest.approx(len(got.decided) / len(got.frames))
+        assert 0 < e.labeled < 1
+    # The same decision as the file-by-file adjudication makes of the same key.
+    single = tmp_path / "single"
+    single.mkdir()
+    for name in ("trail.mp4", "trail.alice.labels.csv", "trail.bob.labels.csv"):
+        shutil.copy(SAMPLE / name, single / name)
+    app = _app(single, below=0.8)
+    async with app.run_test(size=(160, 50)) as pilot:
+        await pilot.press("1", "q")
+        await pilot.pause()
+    one = read_labels(single / "trail.consensus.labels.csv")
+    first = read_labels((dest or root) / "06-01" / "trail.consensus.labels.csv")
+    assert one.decided == first.decided and one.frames == first.frames
+
+
+def test_adjudicate_a_folder_says_in_one_line_what_it_needs(tmp_path, capsys):
+    """A folder with label files given, or no --annotators; --from without --annotators;
+    a folder where no video has both files: each one line, nothing written."""
+    root = tmp_path / "walks"
+    _walks(root, {"06-01": ("alice",)})
+    a = str(root / "06-01" / "trail.alice.labels.csv")
+    cases = [
+        ([str(root)], "a folder of videos; name the two annotators with --annotators"),
+        ([str(root), a, a], "a folder of videos; name the two annotators with --annotators"),
+        ([str(root), "--from", str(root)], "--from DIR is where --annotators' files are"),
+        (
+            [str(root), "--annotators", "alice", "bob"],
+            "no video in it or its subfolders has both alice's and bob's label files",
+        ),
+        (
+            [str(root / "06-01" / "trail.mp4"), "--annotators", "alice", "bob"],
+            "trail.bob.labels.csv: no such label file",
+        ),
+    ]
+    for args, says in cases:
+        assert main(["adjudicate", *args]) == 2
+        err = capsys.readouterr().err
+        assert says in err and len(err.strip().splitlines()) == 1, (args, err)
+    assert sorted(p.name for p in (root / "06-01").iterdir()) == [
+        "trail.alice.labels.csv",
+        "trail.mp4",
+    ]
+
+
+async def test_adjudicate_by_names_reads_the_files_from_another_folder(tmp_path):
+    """``adjudicate VIDEO --annotators alice bob --from DIR``: the files as the labeler's
+    --out DIR left them, the video on its own (read-only) share."""
+    videos = _walks(tmp_path / "share", {"06-01": ()})
+    labels = tmp_path / "labels" / "06-01"
+    labels.mkdir(parents=True)
+    for n in ("alice", "bob"):
+        shutil.copy(SAMPLE / f"trail.{n}.labels.csv", labels / f"trail.{n}.labels.csv")
+    out = tmp_path / "c.labels.csv"
+    app = AdjudicatorApp(
+        videos["06-01"], None, None, out, "carol", names=("alice", "bob"), labels_dir=labels
+    )
+    async with app.run_test(size=(160, 50)) as pilot:
+        await pilot.press("2", "q")
+        await pilot.pause()
+    assert app.a_path == labels / "trail.alice.labels.csv"
+    assert "b" in read_labels(out).decided.values()
+
+
 def test_agree_worst_lists_the_lowest_iou_frames_in_order(trail, capsys, tmp_path):
     a, b = str(trail / "trail.alice.labels.csv"), str(trail / "trail.bob.labels.csv")
     per = tmp_path / "per.csv"

@@ -24,16 +24,38 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
             "(a, b, mean, edited, auto); an existing OUT is resumed. Press ? for keys."
         ),
     )
-    p.add_argument("video", type=Path, metavar="VIDEO")
-    p.add_argument("a", type=Path, metavar="A", help="annotator A's label file")
-    p.add_argument("b", type=Path, metavar="B", help="annotator B's label file")
+    p.add_argument(
+        "video",
+        type=Path,
+        metavar="VIDEO",
+        help="a video (or image folder), or a folder of videos and its subfolders with "
+        "--annotators: the list of the videos both labeled",
+    )
+    p.add_argument("a", type=Path, metavar="A", nargs="?", help="annotator A's label file")
+    p.add_argument("b", type=Path, metavar="B", nargs="?", help="annotator B's label file")
+    p.add_argument(
+        "--annotators",
+        nargs=2,
+        metavar=("A_NAME", "B_NAME"),
+        help="instead of A and B: their files by name, VIDEO_STEM.A_NAME.labels.csv and "
+        "VIDEO_STEM.B_NAME.labels.csv beside each video (or in --from DIR)",
+    )
+    p.add_argument(
+        "--from",
+        dest="from_dir",
+        type=Path,
+        metavar="DIR",
+        help="with --annotators: A's and B's files are in DIR, in the subfolder of DIR that "
+        "the video's is of VIDEO (as the labeler's --out DIR leaves them)",
+    )
     p.add_argument(
         "-o",
         "--out",
         type=Path,
         metavar="OUT",
         help="the consensus label file (default VIDEO_STEM.consensus.labels.csv beside the "
-        "video; never A or B); the adjudication's row goes to schema.csv in its folder",
+        "video; never A or B); with a folder of videos, a folder: each video's consensus "
+        "file in its subfolder of OUT. The adjudication's row goes to schema.csv beside it",
     )
     p.add_argument("--annotator", help="your name (default: your login name)")
     p.add_argument(
@@ -48,6 +70,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_adjudicate(args: argparse.Namespace) -> int:
+    from ..core.errors import TuilabelError
     from ..core.lk import TrackConfig
     from ..tui.adjudication import AdjudicatorApp
     from ..tui.app import settings_from
@@ -59,6 +82,8 @@ def cmd_adjudicate(args: argparse.Namespace) -> int:
     if args.truecolor or config.settings.get("truecolor"):
         os.environ["COLORTERM"] = "truecolor"
     annotator = check_annotator(args.annotator or default_annotator())
+    if args.from_dir is not None and args.annotators is None:
+        raise TuilabelError("--from DIR is where --annotators' files are: name them too")
     require_terminal(args.render)
     app = AdjudicatorApp(
         args.video,
@@ -70,6 +95,8 @@ def cmd_adjudicate(args: argparse.Namespace) -> int:
         settings_from(config),
         config.keymap,
         TrackConfig.named(args.tracker),
+        names=tuple(args.annotators) if args.annotators else None,
+        labels_dir=args.from_dir,
     )
     app.use_renderer(probe(args.render))
     app.run()

@@ -11,20 +11,20 @@ OUT is an ordinary label file with a trailing ``decided`` column.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..core.consensus import consensus_start, frame_ious, mean_frame, worst_first
 from ..core.errors import TuilabelError
-from ..core.labels import FrameLabel, Labels
+from ..core.labels import FrameLabel, Labels, read_labels
 from ..core.lk import TrackConfig
 from ..core.schema import schema_path
 from ..core.store import LabelStore, load_labels
-from .app import LabelerApp, check_writable
+from .app import LabelerApp, _is_image_folder, check_writable
 from .keymap import bindings
 from .overlay import A_COLOUR, B_COLOUR, CONSENSUS, Layer
-from .screens import LabelScreen
-from .session import Session, Settings, SharedFrames, check_annotator
+from .screens import LabelScreen, VideoEntry
+from .session import Session, Settings, SharedFrames, check_annotator, default_label_path
 
 #: Frames at or above this IoU of A and B are decided without a person (``--below``).
 DEFAULT_BELOW = 0.9
@@ -191,32 +191,133 @@ class AdjudicationScreen(LabelScreen):
 
 
 class AdjudicatorApp(LabelerApp):
-    """``tuilabel adjudicate``: the labeler on a consensus file."""
+    """``tuilabel adjudicate``: the labeler on a consensus file; on a folder (project
+    mode), the list of its videos that both annotators labeled, each opened so."""
+
+    LIST_TITLE = (
+        " Videos both annotators labeled (enter opens; in a video, ctrl+n goes to the next "
+        "with frames to decide, ctrl+l back here)"
+    )
+    PROGRESS = "decided"
+    ALL_DONE = "every video is decided to the end"
 
     def __init__(
         self,
         video: Path,
-        a: Path,
-        b: Path,
+        a: Path | None,
+        b: Path | None,
         out: Path | None,
         annotator: str,
         below: float = DEFAULT_BELOW,
         settings: Settings | None = None,
         keymap: dict[str, str] | None = None,
         config: TrackConfig | None = None,
+        names: tuple[str, str] | None = None,
+        labels_dir: Path | None = None,
     ) -> None:
-        self.a_path, self.b_path = Path(a), Path(b)
-        self.out_path = Path(out) if out else consensus_path(video)
+        video = Path(video)
+        #: ``--annotators``: A's and B's files are theirs, by name, beside each video (or in
+        #: ``labels_dir``, a tree like the project's, as the labeler's ``--out`` leaves them).
+        self.names = names
+        self.labels_dir = Path(labels_dir) if labels_dir is not None else None
         self.out_given = out is not None
         self.below = below
-        check_inputs(Path(video), self.a_path, self.b_path, self.out_path)
+        if video.is_dir() and not _is_image_folder(video):
+            if names is None or a is not None or b is not None:
+                raise TuilabelError(
+                    f"{video}: a folder of videos; name the two annotators with --annotators "
+                    "A_NAME B_NAME (not label files)"
+                )
+            if out is not None and Path(out).is_file():
+                raise TuilabelError(f"-o {out}: with a folder of videos, -o is a folder")
+            #: With a folder: -o names a folder, the consensus files in the same tree below it.
+            self.out_root = Path(out) if out is not None else None
+            self.a_path = self.b_path = self.out_path = None
+            labels = None
+        else:
+            self.out_root = None
+            if names is not None:
+                if a is not None or b is not None:
+                    raise TuilabelError("--annotators names A's and B's files: give no A and B")
+                a, b = self._files_of(video, self.labels_dir or video.parent)
+            if a is None or b is None:
+                raise TuilabelError(f"{video}: give A's and B's label files, or --annotators")
+            self.a_path, self.b_path = Path(a), Path(b)
+            self.out_path = Path(out) if out else consensus_path(video)
+            check_inputs(video, self.a_path, self.b_path, self.out_path)
+            labels = self.out_path
         settings = settings or Settings()
         settings.blend = False  # a blend would rewrite the frames decided between keyframes
-        super().__init__(video, annotator, self.out_path, settings, keymap, config)
+        super().__init__(video, annotator, labels, settings, keymap, config)
+        if self.project and not any(self._both(v) for v in self.videos):
+            a_name, b_name = names
+            raise TuilabelError(
+                f"{video}: no video in it or its subfolders has both {a_name}'s and "
+                f"{b_name}'s label files (VIDEO.{a_name}.labels.csv, VIDEO.{b_name}.labels.csv"
+                + (f" in {self.labels_dir}" if self.labels_dir else " beside the video")
+                + ")"
+            )
+
+    # ------------------------------------------------------------------ project mode
+
+    def _files_of(self, video: Path, folder: Path) -> tuple[Path, Path]:
+        """A's and B's label files of ``video`` (``--annotators``) in ``folder``."""
+        assert self.names is not None
+        a, b = (folder / default_label_path(video, n).name for n in self.names)
+        return a, b
+
+    def files_for(self, video: Path) -> tuple[Path, Path, Path]:
+        """A's and B's label files and the consensus file of one of the project's videos:
+        each in the subfolder (of ``labels_dir``, of ``-o``) that the video's is of the
+        project's, beside the video where those are not given."""
+        rel = video.parent.relative_to(self.path)
+        a, b = self._files_of(video, self.labels_dir / rel if self.labels_dir else video.parent)
+        folder = self.out_root / rel if self.out_root else video.parent
+        return a, b, folder / consensus_path(video).name
+
+    def _both(self, video: Path) -> bool:
+        a, b, _ = self.files_for(video)
+        return a.is_file() and b.is_file()
+
+    def schema_folder(self, video: Path) -> Path:
+        """The adjudication's row goes beside the consensus file."""
+        if self.project:
+            return self.files_for(video)[2].parent
+        assert self.out_path is not None
+        return self.out_path.parent
+
+    def video_entries(self) -> list[VideoEntry]:
+        """The project's videos that both annotators labeled, with the share of the
+        consensus's frames decided (none before its first opening)."""
+        entries = []
+        for e in super().video_entries():
+            if not self._both(e.path):
+                continue
+            decided, error = 0.0, e.error
+            if not error:
+                cons = self.files_for(e.path)[2]
+                try:
+                    if cons.exists():
+                        lab = read_labels(cons)
+                        done = sum(1 for f in lab.frames if f in lab.decided)
+                        decided = done / len(lab.frames) if lab.frames else 0.0
+                except TuilabelError as err:
+                    error = str(err)
+            entries.append(replace(e, labeled=decided, error=error))
+        return entries
+
+    def schema_name(self) -> str:
+        """The adjudication's row is the adjudicator's name and ``.adjudication``."""
+        return check_annotator(self.annotator + SCHEMA_SUFFIX)
 
     def _open(self, video: Path) -> None:
         from ..core.frames import open_frames
 
+        if self.project:
+            self.a_path, self.b_path, self.out_path = self.files_for(video)
+            check_inputs(video, self.a_path, self.b_path, self.out_path)
+            if self.out_root is not None:
+                self.out_path.parent.mkdir(parents=True, exist_ok=True)
         # The adjudication's schema row goes beside OUT (beside the video by default): with
         # the team's files in the labeler's --out DIR and OUT there too, the row joins the
         # team's schema.csv; beside a video on a read-only share it had no way out.
@@ -238,7 +339,7 @@ class AdjudicatorApp(LabelerApp):
             self.session = AdjudicationSession(
                 SharedFrames(source),
                 store,
-                check_annotator(self.annotator + SCHEMA_SUFFIX),
+                self.schema_name(),
                 Path(video).name,
                 schema_path(self.out_path.parent),
                 self.settings,
@@ -252,10 +353,11 @@ class AdjudicatorApp(LabelerApp):
             store.close()
             source.close()
             raise
+        self.session.title = self.video_name(video)
 
     def label_screen(self) -> LabelScreen:
         assert self.session is not None
-        return AdjudicationScreen(self.session, self.style_cache, False)
+        return AdjudicationScreen(self.session, self.style_cache, self.project)
 
 
 def check_inputs(video: Path, a: Path, b: Path, out: Path) -> None:

@@ -74,6 +74,13 @@ class LabelerApp(App):
 
     TITLE = "tuilabel"
     ENABLE_COMMAND_PALETTE = True
+    #: Project mode: the video list's title, its progress column, and what ctrl+n says
+    #: when no video is left.
+    LIST_TITLE = (
+        " Videos (enter opens; in a video, ctrl+n goes to the next unfinished, ctrl+l back here)"
+    )
+    PROGRESS = "labeled"
+    ALL_DONE = "every video is labeled to the end"
 
     def __init__(
         self,
@@ -333,6 +340,10 @@ class LabelerApp(App):
             return folder
         return self.out_dir / folder.relative_to(self.path) if self.project else self.out_dir
 
+    def schema_name(self) -> str:
+        """Whose rows of schema.csv the sessions keep (and the project's list reads)."""
+        return self.annotator
+
     def video_name(self, video: Path) -> str:
         """How the project's list names ``video``: its path below the project's folder."""
         return video.relative_to(self.path).as_posix() if self.project else video.name
@@ -428,7 +439,7 @@ class LabelerApp(App):
                 self.show_list()
                 self.open_video(e.path)
                 return
-        self.notify("every video is labeled to the end")
+        self.notify(self.ALL_DONE)
 
     def video_entries(self) -> list[VideoEntry]:
         """The project's videos as the list shows them, found afresh (a card copied in
@@ -443,7 +454,7 @@ class LabelerApp(App):
             folder = self.schema_folder(v)
             if folder not in schemas:
                 schemas[folder] = read_schema(schema_path(folder))
-            row = find_row(schemas[folder], self.annotator, v.name)
+            row = find_row(schemas[folder], self.schema_name(), v.name)
             frames = row.frames if row else 0
             error = ""
             try:

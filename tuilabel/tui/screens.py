@@ -813,10 +813,7 @@ class VideoListScreen(Screen):
     DEFAULT_CSS = "VideoListScreen > Label { width: 1fr; }"
 
     def compose(self) -> ComposeResult:
-        yield Label(
-            " Videos (enter opens; in a video, ctrl+n goes to the next unfinished, "
-            "ctrl+l back here)"
-        )
+        yield Label(self.app.LIST_TITLE)
         yield DataTable(cursor_type="row", id="videos")
         yield Footer()
 
@@ -839,7 +836,7 @@ class VideoListScreen(Screen):
         room = max(12, self.size.width - 60)
         width = min(room, max([len("video")] + [len(e.name) for e in entries]))
         table.add_column("video", width=width)
-        table.add_columns("frames", "labeled", "active", "issues", "suggested")
+        table.add_columns("frames", self.app.PROGRESS, "active", "issues", "suggested")
         from ..core.hints import suggested_issues
 
         cache = self.app.hint_cache
