@@ -834,6 +834,38 @@ async def test_a_project_lists_the_videos_of_its_subfolders_each_with_its_own_fi
     assert [e.labeled for e in entries] == pytest.approx([1 / 120, 2 / 120])
 
 
+def test_the_video_list_opens_a_video_or_reads_a_label_file_again_only_once_changed(
+    tmp_path, monkeypatch
+):
+    """The list is shown again on every return from a video: a tree of a hundred videos
+    took 1.6 s to open them all each time (for their frame counts), a long video's label
+    file 0.2 s to read. Now each is worked out again only when its file changed, and the
+    figures stay right when it does."""
+    import tuilabel.tui.app as app_mod
+    from tuilabel.core.labels import FrameLabel, Labels, write_labels
+
+    root = tmp_path / "walks"
+    first, second = _two_cards(root)
+    opened, read = [], []
+    real_open, real_read = app_mod.open_frames, app_mod.read_labels
+    monkeypatch.setattr(
+        app_mod, "open_frames", lambda p, **kw: opened.append(p) or real_open(p, **kw)
+    )
+    monkeypatch.setattr(app_mod, "read_labels", lambda p, *a: read.append(p) or real_read(p, *a))
+    labels = first.parent / "GX010001.tester.labels.csv"
+    write_labels(labels, Labels({0: FrameLabel.single([[640.0, 719], [600, 400]])}))
+    app = make_app(root, "tester")
+    before = [e.labeled for e in app.video_entries()]
+    assert sorted(opened) == [first, second] and read == [labels]
+    assert [e.labeled for e in app.video_entries()] == before == [1 / 120, 0.0]
+    assert len(opened) == 2 and len(read) == 1  # nothing opened or read again
+    lab = real_read(labels)
+    lab.set(5, FrameLabel.single([[640.0, 719], [600, 400]]))
+    write_labels(labels, lab)  # another size: read again
+    assert [e.labeled for e in app.video_entries()] == [2 / 120, 0.0]
+    assert len(opened) == 2 and len(read) == 2
+
+
 async def test_two_videos_of_one_name_are_refused_not_given_one_label_file(tmp_path):
     """walk.mov beside walk.mp4: label files are named by the stem, so the two would share
     walk.NAME.labels.csv and each video's labels would open on the other. The list says so,

@@ -298,9 +298,7 @@ class AdjudicatorApp(LabelerApp):
                 cons = self.files_for(e.path)[2]
                 try:
                     if cons.exists():
-                        lab = read_labels(cons)
-                        done = sum(1 for f in lab.frames if f in lab.decided)
-                        decided = done / len(lab.frames) if lab.frames else 0.0
+                        decided = self._unchanged(cons, _decided_share)
                 except TuilabelError as err:
                     error = str(err)
             entries.append(replace(e, labeled=decided, error=error))
@@ -358,6 +356,13 @@ class AdjudicatorApp(LabelerApp):
     def label_screen(self) -> LabelScreen:
         assert self.session is not None
         return AdjudicationScreen(self.session, self.style_cache, self.project)
+
+
+def _decided_share(consensus: Path) -> float:
+    """The share of a consensus file's frames that are decided."""
+    lab = read_labels(consensus)
+    done = sum(1 for f in lab.frames if f in lab.decided)
+    return done / len(lab.frames) if lab.frames else 0.0
 
 
 def check_inputs(video: Path, a: Path, b: Path, out: Path) -> None:

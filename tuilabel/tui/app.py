@@ -9,10 +9,11 @@ import select
 import signal
 import sys
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import replace
 from functools import partial
 from pathlib import Path
+from typing import Any, TypeVar
 
 from textual import constants, events
 from textual._compositor import ChopsUpdate
@@ -59,6 +60,9 @@ def terminal_gone(stream) -> bool:
     except OSError:
         return True
     return any(ev & (select.POLLHUP | select.POLLERR | select.POLLNVAL) for _, ev in events)
+
+
+T = TypeVar("T")
 
 
 class ReleaseHeld(Message):
@@ -135,6 +139,8 @@ class LabelerApp(App):
         #: shows their suggested issues; reopening a video reuses its hints).
         self.hint_cache: dict[str, list] = {}
         self.set_aside = set_aside  # open label files with their bad rows set aside
+        #: The video list's frame counts and labeled frames by file, with the file's stamp.
+        self._counts: dict[tuple[Path, Callable], tuple[tuple[int, int], Any]] = {}
         self.project = self.path.is_dir() and not _is_image_folder(self.path)
         self.videos: list[Path] = []
         if self.project:
@@ -461,10 +467,9 @@ class LabelerApp(App):
                 if twin := same_stem(v):
                     raise TuilabelError(f"shares its label file with {twin.name}")
                 if not frames:
-                    with open_frames(v, cache_bytes=0) as src:
-                        frames = src.info.frame_count
+                    frames = self._unchanged(v, _frame_count)
                 lab_path = self.label_path_for(v)
-                n = len(read_labels(lab_path)) if lab_path.exists() else 0
+                n = self._unchanged(lab_path, _labeled_count) if lab_path.exists() else 0
             except TuilabelError as e:
                 error, n = str(e), 0
             out.append(
@@ -479,6 +484,19 @@ class LabelerApp(App):
                 )
             )
         return out
+
+    def _unchanged(self, path: Path, count: Callable[[Path], T]) -> T:
+        """``count(path)``, worked out again only when the file changed (its size or time):
+        the list is shown on every return from a video, and a tree of a hundred videos took
+        1.6 s to open them all each time, a long video's label file 0.2 s to read."""
+        st = path.stat()
+        stamp = (st.st_mtime_ns, st.st_size)
+        known = self._counts.get((path, count))
+        if known is not None and known[0] == stamp:
+            return known[1]
+        n = count(path)
+        self._counts[path, count] = (stamp, n)
+        return n
 
     def _check_terminal(self) -> None:
         """The terminal went away without a hang-up signal (a labeler started on a pty
@@ -546,6 +564,15 @@ class LabelerApp(App):
             self.exit(return_code=2)
             return
         self.exit()
+
+
+def _frame_count(video: Path) -> int:
+    with open_frames(video, cache_bytes=0) as src:
+        return src.info.frame_count
+
+
+def _labeled_count(label_file: Path) -> int:
+    return len(read_labels(label_file))
 
 
 def same_stem(video: Path) -> Path | None:
