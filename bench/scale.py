@@ -10,7 +10,9 @@ Makes its inputs itself in a temporary folder (removed at the end, unless ``--ke
 * ``long.mp4``: the walk looped to ``--minutes`` by stream copy (no re-encoding);
 * ``long.a.labels.csv``: ten points on every frame of it (~1.08 M rows an hour), written by
   our writer; ``long.b.labels.csv`` the same lines moved a few pixels (a second annotator);
-* ``walk4k.mp4``: 320 frames of the walk scaled to 3840x2160, H.265 (libx265 ultrafast).
+* ``walk4k.mp4``: 320 frames of the walk scaled to 3840x2160, H.265 (libx265 ultrafast);
+* ``project/``: ``--tree`` links to the walk (100) in dated folders of ten, the first of
+  each folder labeled on every frame.
 
 Prints (issue 26's targets in brackets): reading and writing the million rows [< 1.5 s,
 < 1 s]; the labeler on the hour, every frame labeled, to its first frame and to its exit
@@ -18,8 +20,9 @@ after ``q``, in a pseudo-terminal [< 2 s, < 1 s]; ``tuilabel track --frames 30``
 start, the middle and the end [< 3 s]; ``tuilabel agree`` of the two files [< 10 s]; and at
 4K: OpenCV's decode rate, a seek, the robust tracker's cost per frame against 1280x720 on
 the same walk [<= 2x], and the labeler's forward and backward steps. The peak
-memory (RSS) of every command is printed with it [< 2 GB]. Times are wall-clock on a shared
-machine: read the figures as a range, and run it twice.
+memory (RSS) of every command is printed with it [< 2 GB]. First (``--only-tree`` alone),
+the labeler's video list of the project: at start, and on each return from a video. Times
+are wall-clock on a shared machine: read the figures as a range, and run it twice.
 """
 
 from __future__ import annotations
@@ -168,11 +171,23 @@ def main() -> None:
     ap.add_argument("--no-4k", action="store_true", help="skip the 4K HEVC figures")
     ap.add_argument("--only-4k", action="store_true", help="the 4K HEVC figures alone")
     ap.add_argument("--keep", type=Path, help="make the inputs here and keep them")
+    ap.add_argument(
+        "--tree",
+        type=int,
+        default=100,
+        metavar="N",
+        help="a project of N videos in folders of ten (links to the walk); 0: skip it",
+    )
+    ap.add_argument("--only-tree", action="store_true", help="the project's figures alone")
     args = ap.parse_args()
     tmp = args.keep or Path(tempfile.mkdtemp(prefix="tuilabel-scale-"))
     tmp.mkdir(parents=True, exist_ok=True)
     tuilabel = [sys.executable, "-m", "tuilabel"]
     try:
+        if args.tree and not args.only_4k:
+            tree(args, tmp)
+        if args.only_tree:
+            return
         if not args.only_4k:
             hour(args, tmp, tuilabel)
         if not args.no_4k:
@@ -215,6 +230,45 @@ def hour(args, tmp: Path, tuilabel: list[str]) -> None:
                                    f"{size[0]}x{size[1]}"])  # fmt: skip
     mean = done.stdout.strip().splitlines()[-1]
     print(f"agree of the two files: {s:.2f} s [< 10], peak RSS {rss:.0f} MiB ({mean})")
+
+
+def tree(args, tmp: Path) -> None:
+    """A project of ``--tree`` videos in dated folders of ten, a tenth of them labeled: the
+    labeler's video list at start, and on each return from a video."""
+    import cv2
+
+    from tuilabel.tui.app import make_app
+
+    root = tmp / "project"
+    cap = cv2.VideoCapture(str(args.walk))
+    frames = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+    size = (int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT)))
+    cap.release()
+    labels = label_every_frame(frames, size)
+    n = args.tree
+    for i in range(n):
+        day = root / f"2026-06-{i // 10 + 1:02d}"
+        day.mkdir(parents=True, exist_ok=True)
+        video = day / f"GX01{i % 10:04d}.MP4"
+        try:
+            os.link(args.walk, video)
+        except OSError:
+            shutil.copy(args.walk, video)
+        if i % 10 == 0:
+            write_labels(day / f"{video.stem}.scale.labels.csv", labels)
+    t0 = time.perf_counter()
+    app = make_app(root, "scale")
+    app.video_entries(wait=False)  # what the list shows at once, the frames to count
+    t1 = time.perf_counter()
+    first = app.video_entries()  # ... and once its background count is done
+    t2 = time.perf_counter()
+    again = timed(app.video_entries)
+    labeled = sum(1 for e in first if e.labeled)
+    print(
+        f"project of {len(first)} videos in {n // 10 + (n % 10 > 0)} folders ({labeled} labeled "
+        f"every frame): the list shown {t1 - t0:.2f} s, its frames counted {t2 - t0:.2f} s "
+        f"[< 0.5 a hundred videos, then in the background]; on each return {again:.3f} s [< 0.1]"
+    )
 
 
 def transcode(walk: Path, out: Path, size: str, codec: str, gop: int | None) -> Path:

@@ -866,6 +866,72 @@ def test_the_video_list_opens_a_video_or_reads_a_label_file_again_only_once_chan
     assert len(opened) == 2 and len(read) == 2
 
 
+async def test_the_video_list_shows_at_once_and_counts_the_frames_behind(tmp_path, monkeypatch):
+    """A project's first showing opened every video for its frame count before the list
+    appeared (2.6 s for a hundred): now the names show at once, the frames as "…", filled
+    in by a background count, the cursor left where the person moved it."""
+    import threading
+
+    import tuilabel.tui.app as app_mod
+
+    root = tmp_path / "walks"
+    first, second = _two_cards(root)
+    gate = threading.Event()
+    real_open = app_mod.open_frames
+
+    def slow_open(p, **kw):
+        gate.wait(10)  # a slow share: no video opens until the test says so
+        return real_open(p, **kw)
+
+    monkeypatch.setattr(app_mod, "open_frames", slow_open)
+    app = make_app(root, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        table = app.screen.query_one("DataTable")
+        assert [str(table.get_row_at(i)[1]) for i in range(2)] == ["…", "…"]
+        await pilot.press("down")
+        gate.set()
+        for _ in range(100):
+            await pilot.pause(0.05)
+            table = app.screen.query_one("DataTable")
+            if str(table.get_row_at(0)[1]) != "…":
+                break
+        assert [str(table.get_row_at(i)[1]) for i in range(2)] == ["120", "120"]
+        assert [str(table.get_row_at(i)[2]) for i in range(2)] == ["0%", "0%"]
+        assert table.cursor_row == 1
+        await pilot.press("enter")
+        await pilot.pause()
+        assert app.session.source.path == second
+        await pilot.press("q")
+
+
+async def test_a_long_video_list_scrolls_under_its_title(tmp_path):
+    """Forty videos at 80x24: the table scrolls in the room under the title (the whole
+    screen scrolled, the title out of sight, and with it how to open a video)."""
+    import os
+
+    from textual.widgets import Label
+    from tui_helpers import SAMPLE
+
+    for i in range(40):
+        day = tmp_path / f"day{i // 10}"
+        day.mkdir(exist_ok=True)
+        os.link(SAMPLE / "trail.mp4", day / f"GX01{i:04d}.mp4")
+    app = make_app(tmp_path, "tester")
+    # No suggestions pass: its CPU in the process holds up each of the Pilot's presses
+    # (which waits for the process to idle) by a quarter of a second.
+    app.hint_cache.update({str(v): [] for v in app.videos})
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        for _ in range(39):
+            await pilot.press("down")
+        await pilot.pause()
+        table = app.screen.query_one("DataTable")
+        assert table.cursor_row == 39 and table.region.bottom <= 24 - 1  # above the footer
+        assert _shown(app.screen.query_one(Label)).startswith("Videos (enter opens")
+        await pilot.press("q")
+
+
 async def test_two_videos_of_one_name_are_refused_not_given_one_label_file(tmp_path):
     """walk.mov beside walk.mp4: label files are named by the stem, so the two would share
     walk.NAME.labels.csv and each video's labels would open on the other. The list says so,

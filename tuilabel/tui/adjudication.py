@@ -286,11 +286,11 @@ class AdjudicatorApp(LabelerApp):
         assert self.out_path is not None
         return self.out_path.parent
 
-    def video_entries(self) -> list[VideoEntry]:
+    def video_entries(self, wait: bool = True) -> list[VideoEntry]:
         """The project's videos that both annotators labeled, with the share of the
         consensus's frames decided (none before its first opening)."""
         entries = []
-        for e in super().video_entries():
+        for e in super().video_entries(wait):
             if not self._both(e.path):
                 continue
             decided, error = 0.0, e.error

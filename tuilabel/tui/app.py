@@ -447,9 +447,11 @@ class LabelerApp(App):
                 return
         self.notify(self.ALL_DONE)
 
-    def video_entries(self) -> list[VideoEntry]:
+    def video_entries(self, wait: bool = True) -> list[VideoEntry]:
         """The project's videos as the list shows them, found afresh (a card copied in
-        meanwhile shows on reload)."""
+        meanwhile shows on reload). ``wait=False``: a video whose frames are not counted
+        yet (no schema row, not opened since it changed) is not opened but marked
+        ``pending``, for the list to show at once and count in the background."""
         try:
             self.videos = videos_under(self.path)
         except TuilabelError as e:  # the tree grew past the bound: the list as it was
@@ -462,12 +464,13 @@ class LabelerApp(App):
                 schemas[folder] = read_schema(schema_path(folder))
             row = find_row(schemas[folder], self.schema_name(), v.name)
             frames = row.frames if row else 0
-            error = ""
+            error, pending = "", False
             try:
                 if twin := same_stem(v):
                     raise TuilabelError(f"shares its label file with {twin.name}")
-                if not frames:
-                    frames = self._unchanged(v, _frame_count)
+                if not frames and (wait or self._known(v, _frame_count)):
+                    frames = self.frame_count(v)
+                pending = not frames
                 lab_path = self.label_path_for(v)
                 n = self._unchanged(lab_path, _labeled_count) if lab_path.exists() else 0
             except TuilabelError as e:
@@ -481,16 +484,25 @@ class LabelerApp(App):
                     row.active_seconds if row else 0.0,
                     row.issues if row else (),
                     error,
+                    pending,
                 )
             )
         return out
+
+    def frame_count(self, video: Path) -> int:
+        """A video's frame count, opened once until it changes (a worker's call too)."""
+        return self._unchanged(video, _frame_count)
+
+    def _known(self, path: Path, count: Callable) -> bool:
+        """``count`` of ``path`` is known and the file has not changed since."""
+        known = self._counts.get((path, count))
+        return known is not None and known[0] == _stamp(path)
 
     def _unchanged(self, path: Path, count: Callable[[Path], T]) -> T:
         """``count(path)``, worked out again only when the file changed (its size or time):
         the list is shown on every return from a video, and a tree of a hundred videos took
         1.6 s to open them all each time, a long video's label file 0.2 s to read."""
-        st = path.stat()
-        stamp = (st.st_mtime_ns, st.st_size)
+        stamp = _stamp(path)
         known = self._counts.get((path, count))
         if known is not None and known[0] == stamp:
             return known[1]
@@ -564,6 +576,11 @@ class LabelerApp(App):
             self.exit(return_code=2)
             return
         self.exit()
+
+
+def _stamp(path: Path) -> tuple[int, int]:
+    st = path.stat()
+    return st.st_mtime_ns, st.st_size
 
 
 def _frame_count(video: Path) -> int:

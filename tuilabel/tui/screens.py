@@ -776,6 +776,7 @@ class VideoEntry:
     active: float
     issues: tuple[str, ...]
     error: str = ""
+    pending: bool = False  # its frames not counted yet: the list counts them meanwhile
 
     @property
     def finished(self) -> bool:
@@ -810,7 +811,12 @@ class VideoListScreen(Screen):
 
     BINDINGS = [Binding("q", "app.save_and_quit", "quit"), Binding("r", "reload", "reload")]
     # The title wraps (at 80 columns it was cut off at "ctrl+l bac").
-    DEFAULT_CSS = "VideoListScreen > Label { width: 1fr; }"
+    # The table scrolls in the room left (a project of a hundred videos scrolled the whole
+    # screen, the title out of sight).
+    DEFAULT_CSS = """
+    VideoListScreen > Label { width: 1fr; }
+    VideoListScreen > DataTable { height: 1fr; }
+    """
 
     def compose(self) -> ComposeResult:
         yield Label(self.app.LIST_TITLE)
@@ -826,11 +832,15 @@ class VideoListScreen(Screen):
     def on_screen_suspend(self) -> None:
         # A video is open: its labeler gets the CPU; the reload on return goes on.
         self.workers.cancel_group(self, "suggest")
+        self.workers.cancel_group(self, "count")
 
-    def action_reload(self) -> None:
+    def action_reload(self, wait: bool = False) -> None:
+        """The table anew; videos not counted yet (a project's first showing: a hundred
+        videos took 2.6 s to open) show at once and are counted in the background."""
         table = self.query_one(DataTable)
+        row = table.cursor_row
         table.clear(columns=True)
-        entries = self.app.video_entries()
+        entries = self.app.video_entries(wait=wait)
         # Whole names; cut in the middle only when the longest does not fit beside the
         # other columns (their ends tell walks apart: path-walk-a, path-walk-b).
         room = max(12, self.size.width - 60)
@@ -845,14 +855,33 @@ class VideoListScreen(Screen):
             sug = None if hints is None else suggested_issues(hints)
             table.add_row(  # names and errors as plain text, never markup
                 Text(middle_cut(e.name, width)),
-                str(e.frames) if e.frames else "?",
-                f"{e.labeled:.0%}" if not e.error else Text(e.error[:40]),
+                "…" if e.pending else str(e.frames) if e.frames else "?",
+                Text(e.error[:40]) if e.error else "…" if e.pending else f"{e.labeled:.0%}",
                 _fmt_time(e.active),
                 ", ".join(e.issues),
                 "…" if sug is None else ", ".join(sug),
                 key=str(e.path),
             )
+        table.move_cursor(row=min(row, table.row_count - 1))  # where it was (r, a recount)
+        pending = [e.path for e in entries if e.pending]
+        if pending:
+            self.count_frames(pending)
         self.find_suggestions([e.path for e in entries if str(e.path) not in cache])
+
+    @work(thread=True, exclusive=True, group="count")
+    def count_frames(self, videos: list[Path]) -> None:
+        """The frames of the videos the list has not counted, one after another; then the
+        table anew (a video that does not open shows its error then)."""
+        worker = get_current_worker()
+        for v in videos:
+            if worker.is_cancelled:
+                return
+            try:
+                self.app.frame_count(v)
+            except TuilabelError:
+                pass  # said by the reload, which opens it again
+        if not worker.is_cancelled:
+            self.app.call_from_thread(self.action_reload, True)
 
     @work(thread=True, exclusive=True, group="suggest")
     def find_suggestions(self, videos: list[Path]) -> None:
