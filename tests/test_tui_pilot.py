@@ -866,6 +866,26 @@ def test_the_video_list_opens_a_video_or_reads_a_label_file_again_only_once_chan
     assert len(opened) == 2 and len(read) == 2
 
 
+def test_the_list_summary_counts_videos_frames_and_time_by_hand():
+    """Done by hand: one video labeled to the end (300 frames), one a third (600 -> 200),
+    one that does not open, one not counted yet; active 1:00:00 + 30:05 + 0 + 0."""
+    from tuilabel.tui.screens import VideoEntry, list_summary
+
+    entries = [
+        VideoEntry(Path("a.mp4"), "a.mp4", 300, 1.0, 3600.0, ()),
+        VideoEntry(Path("b.mp4"), "b.mp4", 600, 1 / 3, 1805.0, ()),
+        VideoEntry(Path("c.mp4"), "c.mp4", 0, 0.0, 0.0, (), error="cannot open"),
+        VideoEntry(Path("d.mp4"), "d.mp4", 0, 0.0, 0.0, (), pending=True),
+    ]
+    assert list_summary(entries) == (
+        " 1 of 4 videos labeled to the end; 500 of 900 frames labeled (56%); 1:30:05 active; "
+        "counting the frames of 1 video(s)…"
+    )
+    assert list_summary([], "decided") == (
+        " 0 of 0 videos decided to the end; 0 of 0 frames decided; 0:00 active"
+    )
+
+
 async def test_the_video_list_shows_at_once_and_counts_the_frames_behind(tmp_path, monkeypatch):
     """A project's first showing opened every video for its frame count before the list
     appeared (2.6 s for a hundred): now the names show at once, the frames as "…", filled
@@ -889,6 +909,8 @@ async def test_the_video_list_shows_at_once_and_counts_the_frames_behind(tmp_pat
         await pilot.pause()
         table = app.screen.query_one("DataTable")
         assert [str(table.get_row_at(i)[1]) for i in range(2)] == ["…", "…"]
+        summary = app.screen.query_one("#summary")
+        assert str(summary.render()).endswith("counting the frames of 2 video(s)…")
         await pilot.press("down")
         gate.set()
         for _ in range(100):
@@ -899,6 +921,9 @@ async def test_the_video_list_shows_at_once_and_counts_the_frames_behind(tmp_pat
         assert [str(table.get_row_at(i)[1]) for i in range(2)] == ["120", "120"]
         assert [str(table.get_row_at(i)[2]) for i in range(2)] == ["0%", "0%"]
         assert table.cursor_row == 1
+        assert str(summary.render()) == (
+            " 0 of 2 videos labeled to the end; 0 of 240 frames labeled (0%); 0:00 active"
+        )
         await pilot.press("enter")
         await pilot.pause()
         assert app.session.source.path == second

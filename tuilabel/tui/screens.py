@@ -806,6 +806,22 @@ def middle_cut(name: str, width: int) -> str:
     return name[:head] + "…" + name[len(name) - (keep - head) :]
 
 
+def list_summary(entries: list[VideoEntry], progress: str = "labeled") -> str:
+    """The project in a line: videos done, frames done, the active time (``progress``:
+    what the share of frames counts, ``labeled`` or ``decided``)."""
+    known = [e for e in entries if not e.pending and not e.error and e.frames]
+    frames = sum(e.frames for e in known)
+    done = round(sum(e.labeled * e.frames for e in known))
+    share = f" ({done / frames:.0%})" if frames else ""
+    line = (
+        f" {sum(1 for e in known if e.finished)} of {len(entries)} videos {progress} to the "
+        f"end; {done:,} of {frames:,} frames {progress}{share}; "
+        f"{_fmt_time(sum(e.active for e in entries))} active"
+    )
+    counting = sum(1 for e in entries if e.pending)
+    return line + (f"; counting the frames of {counting} video(s)…" if counting else "")
+
+
 class VideoListScreen(Screen):
     """Project mode: the folder's videos for this annotator."""
 
@@ -816,11 +832,13 @@ class VideoListScreen(Screen):
     DEFAULT_CSS = """
     VideoListScreen > Label { width: 1fr; }
     VideoListScreen > DataTable { height: 1fr; }
+    VideoListScreen > #summary { color: $text-muted; }
     """
 
     def compose(self) -> ComposeResult:
         yield Label(self.app.LIST_TITLE)
         yield DataTable(cursor_type="row", id="videos")
+        yield Label(id="summary")
         yield Footer()
 
     def on_mount(self) -> None:
@@ -863,6 +881,7 @@ class VideoListScreen(Screen):
                 key=str(e.path),
             )
         table.move_cursor(row=min(row, table.row_count - 1))  # where it was (r, a recount)
+        self.query_one("#summary", Label).update(list_summary(entries, self.app.PROGRESS))
         pending = [e.path for e in entries if e.pending]
         if pending:
             self.count_frames(pending)
