@@ -957,6 +957,47 @@ async def test_a_long_video_list_scrolls_under_its_title(tmp_path):
         await pilot.press("q")
 
 
+async def test_slash_finds_videos_by_a_part_of_their_name(tmp_path):
+    """'/' and a part of a name (any case): the list holds the videos whose path below
+    the project holds it, enter goes back to the list to open one, esc shows every video.
+    The hidden find box never takes the keys meant for the list (it had the focus first)."""
+    import os
+
+    from tui_helpers import SAMPLE
+
+    for i in range(12):
+        day = tmp_path / f"2026-06-{i // 4 + 1:02d}"
+        day.mkdir(exist_ok=True)
+        os.link(SAMPLE / "trail.mp4", day / f"GX01{i:04d}.mp4")
+    app = make_app(tmp_path, "tester")
+    app.hint_cache.update({str(v): [] for v in app.videos})  # (see the scrolling test)
+
+    def names() -> list[str]:
+        table = app.screen.query_one("DataTable")
+        return [str(table.get_row_at(i)[0]) for i in range(table.row_count)]
+
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        assert len(names()) == 12 and app.focused is app.screen.query_one("DataTable")
+        await pilot.press("slash", "0", "6", "-", "0", "2", "enter", "down", "enter")
+        await pilot.pause()
+        assert app.session.title == "2026-06-02/GX010005.mp4"
+        await pilot.press("ctrl+l")
+        await pilot.pause()
+        assert names() == [f"2026-06-02/GX01{i:04d}.mp4" for i in range(4, 8)]
+        summary = str(app.screen.query_one("#summary").render())
+        assert summary.startswith(" 4 of 12 videos hold '06-02' (esc: all); 0 of 4 videos")
+        await pilot.press("escape")
+        await pilot.pause()
+        assert len(names()) == 12
+        await pilot.press("slash", "g", "x", "0", "1", "0", "0", "1", "1")  # any case
+        await pilot.pause()
+        assert names() == ["2026-06-03/GX010011.mp4"]
+        await pilot.press("escape", "q")
+        await pilot.pause()
+    assert app.return_code == 0
+
+
 async def test_two_videos_of_one_name_are_refused_not_given_one_label_file(tmp_path):
     """walk.mov beside walk.mp4: label files are named by the stem, so the two would share
     walk.NAME.labels.csv and each video's labels would open on the other. The list says so,

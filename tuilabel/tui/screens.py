@@ -825,7 +825,12 @@ def list_summary(entries: list[VideoEntry], progress: str = "labeled") -> str:
 class VideoListScreen(Screen):
     """Project mode: the folder's videos for this annotator."""
 
-    BINDINGS = [Binding("q", "app.save_and_quit", "quit"), Binding("r", "reload", "reload")]
+    BINDINGS = [
+        Binding("q", "app.save_and_quit", "quit"),
+        Binding("r", "reload", "reload"),
+        Binding("slash", "find", "find"),
+        Binding("escape", "unfind", "all", show=False),
+    ]
     # The title wraps (at 80 columns it was cut off at "ctrl+l bac").
     # The table scrolls in the room left (a project of a hundred videos scrolled the whole
     # screen, the title out of sight).
@@ -833,10 +838,17 @@ class VideoListScreen(Screen):
     VideoListScreen > Label { width: 1fr; }
     VideoListScreen > DataTable { height: 1fr; }
     VideoListScreen > #summary { color: $text-muted; }
+    VideoListScreen > #find { display: none; }
+    VideoListScreen > #find.shown { display: block; }
     """
+
+    #: '/': only the videos whose name (path below the project) holds this, any case.
+    needle = ""
+    AUTO_FOCUS = "#videos"  # not the hidden find box, which comes first
 
     def compose(self) -> ComposeResult:
         yield Label(self.app.LIST_TITLE)
+        yield Input(placeholder="part of a name (enter: to the list; esc: every video)", id="find")
         yield DataTable(cursor_type="row", id="videos")
         yield Label(id="summary")
         yield Footer()
@@ -859,6 +871,9 @@ class VideoListScreen(Screen):
         row = table.cursor_row
         table.clear(columns=True)
         entries = self.app.video_entries(wait=wait)
+        every = len(entries)
+        if self.needle:
+            entries = [e for e in entries if self.needle.casefold() in e.name.casefold()]
         # Whole names; cut in the middle only when the longest does not fit beside the
         # other columns (their ends tell walks apart: path-walk-a, path-walk-b).
         room = max(12, self.size.width - 60)
@@ -881,11 +896,40 @@ class VideoListScreen(Screen):
                 key=str(e.path),
             )
         table.move_cursor(row=min(row, table.row_count - 1))  # where it was (r, a recount)
-        self.query_one("#summary", Label).update(list_summary(entries, self.app.PROGRESS))
+        summary = list_summary(entries, self.app.PROGRESS)
+        if self.needle:
+            held = f" {len(entries)} of {every} videos hold {self.needle!r} (esc: all);"
+            summary = held + summary
+        self.query_one("#summary", Label).update(Text(summary))
         pending = [e.path for e in entries if e.pending]
         if pending:
             self.count_frames(pending)
         self.find_suggestions([e.path for e in entries if str(e.path) not in cache])
+
+    def action_find(self) -> None:
+        """'/': a name to find; the list shows the videos that hold it as it is typed."""
+        find = self.query_one("#find", Input)
+        find.add_class("shown")
+        find.focus()
+
+    @on(Input.Changed, "#find")
+    def _found(self, event: Input.Changed) -> None:
+        self.needle = event.value.strip()
+        self.action_reload()
+
+    @on(Input.Submitted, "#find")
+    def _to_list(self) -> None:
+        self.query_one(DataTable).focus()
+
+    def action_unfind(self) -> None:
+        """esc: every video again."""
+        find = self.query_one("#find", Input)
+        find.remove_class("shown")
+        self.query_one(DataTable).focus()
+        if self.needle or find.value:
+            self.needle = ""
+            find.value = ""  # (its Changed reloads)
+            self.action_reload()
 
     @work(thread=True, exclusive=True, group="count")
     def count_frames(self, videos: list[Path]) -> None:
