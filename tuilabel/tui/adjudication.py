@@ -20,7 +20,7 @@ from ..core.labels import FrameLabel, Labels, read_labels
 from ..core.lk import TrackConfig
 from ..core.schema import schema_path
 from ..core.store import LabelStore, load_labels
-from .app import LabelerApp, _is_image_folder, check_writable
+from .app import LabelerApp, check_writable, is_image_folder
 from .keymap import bindings
 from .overlay import A_COLOUR, B_COLOUR, CONSENSUS, Layer
 from .screens import LabelScreen, VideoEntry
@@ -222,7 +222,7 @@ class AdjudicatorApp(LabelerApp):
         self.labels_dir = Path(labels_dir) if labels_dir is not None else None
         self.out_given = out is not None
         self.below = below
-        if video.is_dir() and not _is_image_folder(video):
+        if video.is_dir() and not is_image_folder(video):
             if names is None or a is not None or b is not None:
                 raise TuilabelError(
                     f"{video}: a folder of videos; name the two annotators with --annotators "
@@ -313,6 +313,7 @@ class AdjudicatorApp(LabelerApp):
 
         if self.project:
             self.a_path, self.b_path, self.out_path = self.files_for(video)
+            self.refuse_twins(video, self.a_path)
             check_inputs(video, self.a_path, self.b_path, self.out_path)
             if self.out_root is not None:
                 self.out_path.parent.mkdir(parents=True, exist_ok=True)

@@ -141,7 +141,7 @@ class LabelerApp(App):
         self.set_aside = set_aside  # open label files with their bad rows set aside
         #: The video list's frame counts and labeled frames by file, with the file's stamp.
         self._counts: dict[tuple[Path, Callable], tuple[tuple[int, int], Any]] = {}
-        self.project = self.path.is_dir() and not _is_image_folder(self.path)
+        self.project = self.path.is_dir() and not is_image_folder(self.path)
         self.videos: list[Path] = []
         if self.project:
             self.videos = videos_under(self.path)
@@ -354,14 +354,19 @@ class LabelerApp(App):
         """How the project's list names ``video``: its path below the project's folder."""
         return video.relative_to(self.path).as_posix() if self.project else video.name
 
-    def _open(self, video: Path) -> None:
-        label_path, folder = self.label_path_for(video), self.schema_folder(video)
-        if self.labels_path is None and (twin := same_stem(video)):
+    def refuse_twins(self, video: Path, label_path: Path) -> None:
+        """One line where another video beside ``video`` would share its label file."""
+        if twin := same_stem(video):
             fix = "rename one of them" if self.project else "rename one, or name it with --labels"
             raise TuilabelError(
                 f"{video}: {twin.name} beside it is another video of the same name, and the "
                 f"two would share the label file {label_path.name}; {fix}"
             )
+
+    def _open(self, video: Path) -> None:
+        label_path, folder = self.label_path_for(video), self.schema_folder(video)
+        if self.labels_path is None:
+            self.refuse_twins(video, label_path)
         if self.out_dir is not None:
             folder.mkdir(parents=True, exist_ok=True)
         hint = OUT_HINT if self.out_dir is None and self.labels_path is None else ""
@@ -468,8 +473,8 @@ class LabelerApp(App):
             try:
                 if twin := same_stem(v):
                     raise TuilabelError(f"shares its label file with {twin.name}")
-                if not frames and (wait or self._known(v, _frame_count)):
-                    frames = self.frame_count(v)
+                if not frames:
+                    frames = self._unchanged(v, _frame_count, work=wait) or 0
                 pending = not frames
                 lab_path = self.label_path_for(v)
                 n = self._unchanged(lab_path, _labeled_count) if lab_path.exists() else 0
@@ -493,19 +498,17 @@ class LabelerApp(App):
         """A video's frame count, opened once until it changes (a worker's call too)."""
         return self._unchanged(video, _frame_count)
 
-    def _known(self, path: Path, count: Callable) -> bool:
-        """``count`` of ``path`` is known and the file has not changed since."""
-        known = self._counts.get((path, count))
-        return known is not None and known[0] == _stamp(path)
-
-    def _unchanged(self, path: Path, count: Callable[[Path], T]) -> T:
+    def _unchanged(self, path: Path, count: Callable[[Path], T], work: bool = True) -> T | None:
         """``count(path)``, worked out again only when the file changed (its size or time):
         the list is shown on every return from a video, and a tree of a hundred videos took
-        1.6 s to open them all each time, a long video's label file 0.2 s to read."""
+        1.6 s to open them all each time, a long video's label file 0.2 s to read.
+        ``work=False``: None rather than working it out."""
         stamp = _stamp(path)
         known = self._counts.get((path, count))
         if known is not None and known[0] == stamp:
             return known[1]
+        if not work:
+            return None
         n = count(path)
         self._counts[path, count] = (stamp, n)
         return n
@@ -603,7 +606,7 @@ def same_stem(video: Path) -> Path | None:
 
     def labelable(p: Path) -> bool:
         if p.is_dir():
-            return _is_image_folder(p)
+            return is_image_folder(p)
         return p.suffix.lower() in VIDEO_SUFFIXES and p.is_file()
 
     if not video.exists():
@@ -624,7 +627,7 @@ def same_stem(video: Path) -> Path | None:
     )
 
 
-def _is_image_folder(path: Path) -> bool:
+def is_image_folder(path: Path) -> bool:
     from ..core.frames import IMAGE_SUFFIXES
 
     return any(p.suffix.lower() in IMAGE_SUFFIXES for p in path.iterdir() if p.is_file())
