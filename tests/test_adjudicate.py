@@ -595,6 +595,27 @@ def test_adjudicate_a_folder_says_in_one_line_what_it_needs(tmp_path, capsys):
     ]
 
 
+async def test_adjudicate_a_folder_refuses_two_videos_of_one_name(tmp_path):
+    """trail.mov beside trail.mp4 would take the same A's and B's files: the list says so
+    and opening one is refused, as the labeler refuses it."""
+    root = tmp_path / "walks"
+    videos = _walks(root, {"06-01": ("alice", "bob")})
+    shutil.copy(videos["06-01"], videos["06-01"].with_suffix(".mov"))
+    app = AdjudicatorApp(root, None, None, None, "carol", names=("alice", "bob"))
+    entries = app.video_entries()
+    assert [e.error for e in entries] == [
+        "shares its label file with trail.mp4",
+        "shares its label file with trail.mov",
+    ]
+    async with app.run_test(size=(160, 50)) as pilot:
+        await pilot.pause()
+        await pilot.press("enter")
+        await pilot.pause()
+        assert app.session is None and not isinstance(app.screen, AdjudicationScreen)
+        await pilot.press("q")
+    assert not (root / "06-01" / "trail.consensus.labels.csv").exists()
+
+
 async def test_adjudicate_by_names_reads_the_files_from_another_folder(tmp_path):
     """``adjudicate VIDEO --annotators alice bob --from DIR``: the files as the labeler's
     --out DIR left them, the video on its own (read-only) share."""
