@@ -33,11 +33,12 @@ def workers_running(screen) -> bool:
 
 
 async def wait_hints(pilot, timeout: float = 30.0) -> None:
-    """Wait until the background frame-hints passes (a video's, the video list's) are done."""
+    """Wait until the background passes (a video's frame hints, the video list's
+    suggestions and frame counts) are done."""
     waited = 0.0
     await pilot.pause()
     while any(
-        w.group in ("hints", "suggest") and not w.is_finished
+        w.group in ("hints", "suggest", "count") and not w.is_finished
         for screen in pilot.app.screen_stack
         for w in screen.workers
     ):
