@@ -205,6 +205,33 @@ def test_videos_under_a_folder_are_found_at_any_depth_hidden_ones_left_out(tmp_p
         videos_under(tmp_path, max_folders=4)
 
 
+@pytest.mark.parametrize(
+    ("names", "order"),
+    [
+        # A HERO6+ card: by name every recording's first chapter came first.
+        (
+            ["GX010034.MP4", "GX010035.MP4", "GX020034.MP4", "GX030034.MP4", "GX020035.MP4"],
+            ["GX010034.MP4", "GX020034.MP4", "GX030034.MP4", "GX010035.MP4", "GX020035.MP4"],
+        ),
+        # Before the HERO6: GOPR0034 is the first chapter, GP010034 the second; AVC (GH).
+        (
+            ["GOPR0034.MP4", "GOPR0035.MP4", "GP010034.MP4", "GH010036.MP4", "GH020036.MP4"],
+            ["GH010036.MP4", "GH020036.MP4", "GOPR0034.MP4", "GP010034.MP4", "GOPR0035.MP4"],
+        ),
+        # Other names as they are; lower case too.
+        (
+            ["walk-b.mp4", "gx020001.mp4", "walk-a.mp4", "gx010001.mp4"],
+            ["gx010001.mp4", "gx020001.mp4", "walk-a.mp4", "walk-b.mp4"],
+        ),
+    ],
+)
+def test_a_recordings_chapters_are_listed_together_and_in_order(tmp_path, names, order):
+    for n in names:
+        (tmp_path / "DCIM" / "100GOPRO").mkdir(parents=True, exist_ok=True)
+        (tmp_path / "DCIM" / "100GOPRO" / n).write_bytes(b"")
+    assert [p.name for p in videos_under(tmp_path)] == order
+
+
 def test_image_of_another_size_is_reported_by_index(tmp_path):
     for i in range(3):
         cv2.imwrite(str(tmp_path / f"{i}.png"), np.zeros((48, 64, 3), np.uint8))

@@ -8,6 +8,7 @@ and memory stays bounded however long the video is.
 from __future__ import annotations
 
 import os
+import re
 import sys
 import threading
 from collections import OrderedDict
@@ -530,12 +531,32 @@ def walk_project(
         yield Path(root), sorted(f for f in files if not f.startswith("."))
 
 
+#: A GoPro's file names: ``GX010034.MP4`` is chapter 01 of recording 0034 (GH for AVC,
+#: GX for HEVC, GL a low-resolution proxy); a long recording goes on in chapters
+#: ``GX020034.MP4``, ``GX030034.MP4``. Cameras before the HERO6: ``GOPR0034.MP4``, then
+#: ``GP010034.MP4``, ``GP020034.MP4``.
+_GOPRO = re.compile(r"^(G[HXLP])(\d\d)(\d{4})(\..*)$|^GOPR(\d{4})(\..*)$", re.IGNORECASE)
+
+
+def recording_order(name: str) -> tuple[str, int]:
+    """A sort key that keeps a recording's chapters together and in order: a GoPro's
+    ``GX010034, GX020034, GX010035`` (by name, every recording's first chapter came first,
+    then every second one); any other name as it is."""
+    m = _GOPRO.match(name)
+    if m is None:
+        return name, 0
+    if m.group(5) is not None:  # GOPR0034: the first chapter, GP010034 the next
+        return f"GP{m.group(5)}{m.group(6)}".upper(), 0
+    kind, chapter, number, rest = m.group(1, 2, 3, 4)
+    return f"{kind}{number}{rest}".upper(), int(chapter)
+
+
 def videos_under(
     folder: str | os.PathLike[str], max_folders: int = MAX_PROJECT_FOLDERS
 ) -> list[Path]:
     """The videos in ``folder`` and in its subfolders (a camera card's ``DCIM/100GOPRO``,
-    a team's dated folders), sorted by their path below ``folder``; see
-    :func:`walk_project`."""
+    a team's dated folders), sorted by their path below ``folder``, a recording's chapters
+    together (:func:`recording_order`); see :func:`walk_project`."""
     folder = Path(folder)
     found = [
         root / f
@@ -543,7 +564,12 @@ def videos_under(
         for f in files
         if Path(f).suffix.lower() in VIDEO_SUFFIXES
     ]
-    return sorted(found, key=lambda p: p.relative_to(folder).parts)
+
+    def key(p: Path) -> tuple[tuple[str, int], ...]:
+        *up, name = p.relative_to(folder).parts
+        return (*((part, 0) for part in up), recording_order(name))
+
+    return sorted(found, key=key)
 
 
 def open_frames(
