@@ -93,6 +93,15 @@ def noise_frames(n: int, size_wh=(320, 240), seed: int = 0, drift=(0.8, 1.5)) ->
     return out
 
 
+@pytest.fixture(autouse=True)
+def own_cache(tmp_path_factory, monkeypatch) -> Path:
+    """Each test its own cache folder (the labeler keeps frame hints there): nothing of
+    the user's is read or written, and no test sees another's hints."""
+    folder = tmp_path_factory.mktemp("cache")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(folder))
+    return folder
+
+
 @pytest.fixture
 def noise_video(tmp_path: Path) -> Path:
     """A 40-frame 320x240 mp4 of drifting texture."""

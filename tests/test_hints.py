@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import subprocess
 import sys
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -103,3 +104,75 @@ def test_a_frame_that_fails_to_decode_is_left_out():
     hints = H.video_hints(Broken(noise_frames(5, size_wh=(160, 120))))
     assert [h.frame for h in hints] == [0, 1, 3, 4]
     assert np.isnan(hints[2].motion_px)  # no motion across the gap
+
+
+# --------------------------------------------------------------------------- kept hints
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@st.composite
+def _hint_lists(draw):
+    """Hints as ``tuilabel hints`` writes them: values at the row's precision."""
+    frames = sorted(draw(st.sets(st.integers(0, 10**6), max_size=8)))
+    out = []
+    for f in frames:
+        motion = draw(
+            st.one_of(st.just(float("nan")), st.integers(0, 10**5).map(lambda v: v / 100))
+        )
+        flags = tuple(x for x in H.FLAGS if draw(st.booleans()))
+        out.append(
+            H.FrameHint(
+                f,
+                draw(st.integers(0, 10**8)) / 100,
+                draw(st.integers(0, 10**5)) / 1000,
+                draw(st.integers(0, 10**4)) / 10**4,
+                draw(st.integers(0, 10**4)),
+                draw(st.integers(0, 1000)) / 1000,
+                motion,
+                flags,
+            )
+        )
+    return out
+
+
+@settings(max_examples=60, deadline=None)
+@given(_hint_lists())
+def test_hints_files_read_back_as_written(tmp_path_factory, hints):
+    """What `tuilabel hints -o` and the labeler's cache write, read_hints reads back."""
+    f = tmp_path_factory.mktemp("h") / "h.csv"
+    f.write_text(H.format_hints(hints))
+    back = H.read_hints(f)
+    assert [h.row() for h in back] == [h.row() for h in hints]
+    assert [h.flags for h in back] == [h.flags for h in hints]
+
+
+def test_the_command_s_hints_file_reads_back(tmp_path):
+    """`tuilabel hints -o` of the sample clip reads back as the pass measured it."""
+    clip = Path(__file__).resolve().parents[1] / "sample_data" / "trail.mp4"
+    out = tmp_path / "h.csv"
+    r = subprocess.run([sys.executable, "-m", "tuilabel", "hints", str(clip), "-o", str(out)],
+                       capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    with open_frames(clip) as src:
+        direct = H.video_hints(src)
+    back = H.read_hints(out)
+    assert [h.row() for h in back] == [h.row() for h in direct] and any(h.flags for h in back)
+
+
+@pytest.mark.parametrize(
+    ("line", "says"),
+    [
+        ("3,1.00,1.000,0.0000,0,0.500,,haze", "flags 'haze', expected some of motion_blur"),
+        ("3,1.00,1.000,0.0000,0,0.500", "6 fields, expected 8"),
+        ("3,x,1.000,0.0000,0,0.500,,", "could not convert string to float: 'x'"),
+        ("1,1.00,1.000,0.0000,0,0.500,,", "frame 1 after frame 2"),
+        ("3,nan,1.000,0.0000,0,0.500,,", "a measure that is not a finite number"),
+    ],
+)
+def test_a_hints_file_row_that_is_not_one_is_named_by_line(tmp_path, line, says):
+    f = tmp_path / "h.csv"
+    f.write_text(",".join(H.COLUMNS) + "\n2,1.00,1.000,0.0000,0,0.500,,glare\n" + line + "\n")
+    with pytest.raises(H.HintsFileError, match=rf"h\.csv:3: .*{says[:20]}"):
+        H.read_hints(f)

@@ -747,6 +747,9 @@ async def test_a_video_opened_and_left_leaves_no_label_file_and_no_schema_row(vi
     assert not schema.exists()
     app = make_app(video, "tester")
     async with app.run_test(size=SIZE) as pilot:
+        # The frames' suggestions known (they come pre-ticked; before, whether they were
+        # depended on how far the hints pass had got when 'i' was pressed).
+        await wait_hints(pilot)
         await pilot.press("i")
         await pilot.pause()
         await pilot.press("space", "tab", "enter")  # curves, the first issue; the notes: done
@@ -755,13 +758,14 @@ async def test_a_video_opened_and_left_leaves_no_label_file_and_no_schema_row(vi
         await pilot.pause()
     assert not labels.exists()
     (row,) = read_schema(schema)
-    assert row.labeled_frames == 0 and row.issues == ("curves",)
+    kept = ("curves", "glare", "bright_spots")  # ticked, and the two suggestions kept
+    assert row.labeled_frames == 0 and row.issues == kept
     app = make_app(video, "tester")
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("space", "q")
         await pilot.pause()
     (row,) = read_schema(schema)
-    assert len(read_labels(labels)) == 1 == row.labeled_frames and row.issues == ("curves",)
+    assert len(read_labels(labels)) == 1 == row.labeled_frames and row.issues == kept
 
 
 async def test_out_puts_the_label_files_and_the_schema_in_a_folder_of_their_own(video, tmp_path):

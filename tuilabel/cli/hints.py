@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import sys
 from pathlib import Path
 
@@ -31,7 +29,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def cmd_hints(args: argparse.Namespace) -> int:
     from ..core.frames import open_frames
-    from ..core.hints import COLUMNS, suggested_issues, video_hints
+    from ..core.hints import format_hints, suggested_issues, video_hints
     from .common import EXIT_INTERRUPTED, Interrupt, Progress, check_outputs, write_output
 
     if args.out is not None:
@@ -43,15 +41,11 @@ def cmd_hints(args: argparse.Namespace) -> int:
     if interrupted.cancelled:
         print("tuilabel: interrupted; nothing written", file=sys.stderr)
         return EXIT_INTERRUPTED
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(COLUMNS)
-    for h in hints:
-        w.writerow(h.row())
+    text = format_hints(hints)
     if args.out is None:
-        sys.stdout.write(buf.getvalue())
+        sys.stdout.write(text)
     else:
-        write_output(args.out, buf.getvalue(), [args.video])
+        write_output(args.out, text, [args.video])
         issues = ", ".join(suggested_issues(hints)) or "none"
         print(f"wrote {len(hints)} frame(s) to {args.out}; the frames suggest: {issues}")
     return 0

@@ -59,3 +59,7 @@ class LabelFileChangedError(LabelFileError):
 
 class OutputError(TuilabelError):
     """An output cannot be written (full disk, no permission, it is one of the inputs)."""
+
+
+class HintsFileError(TuilabelError):
+    """A frame hints file (``tuilabel hints -o``'s CSV) has a row that is not one."""

@@ -25,12 +25,15 @@ Flags (the schema's issue keys), thresholds stated in the README:
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from pathlib import Path
 
 import cv2
 import numpy as np
 
+from .errors import HintsFileError
 from .frames import FrameSource
 
 WORK_WIDTH = 320  # px: frames are measured at this width
@@ -182,6 +185,51 @@ def _running_median(values) -> np.ndarray:
 def video_hints(source: FrameSource, progress=None, cancel=None) -> list[FrameHint]:
     """The hints of every frame of ``source``."""
     return judge(list(measure_frames(source, progress, cancel)))
+
+
+#: What the flags depend on: a hints file written with other thresholds is not reused.
+SETTINGS = (WORK_WIDTH, SATURATED, GLARE_REGION, SPOT_MIN_PX, GLARE_SHARE, SPOTS, BLUR_RATIO,
+            SHARP_WINDOW)  # fmt: skip
+
+
+def format_hints(hints: list[FrameHint]) -> str:
+    """The hints as CSV (:data:`COLUMNS`), as ``tuilabel hints`` writes them."""
+    lines = [",".join(COLUMNS)] + [",".join(h.row()) for h in hints]
+    return "\n".join(lines) + "\n"
+
+
+def read_hints(path: str | os.PathLike[str]) -> list[FrameHint]:
+    """The hints a CSV of :func:`format_hints` holds (``tuilabel hints -o``'s file); a row
+    that is not one is a :class:`HintsFileError` naming its line."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise HintsFileError(f"{p}: cannot read ({getattr(e, 'strerror', None) or e})") from None
+    lines = text.splitlines()
+    if not lines or lines[0] != ",".join(COLUMNS):
+        raise HintsFileError(f"{p}:1: expected the header {','.join(COLUMNS)}")
+    out = []
+    for n, line in enumerate(lines[1:], start=2):
+        cells = line.split(",")
+        try:
+            if len(cells) != len(COLUMNS):
+                raise ValueError(f"{len(cells)} fields, expected {len(COLUMNS)}")
+            flags = tuple(f for f in cells[7].split(";") if f)
+            if any(f not in FLAGS for f in flags):
+                raise ValueError(f"flags {cells[7]!r}, expected some of {', '.join(FLAGS)}")
+            frame, spots = int(cells[0]), int(cells[4])
+            if frame < 0 or (out and frame <= out[-1].frame):
+                raise ValueError(f"frame {cells[0]} after frame {out[-1].frame if out else -1}")
+            values = [float(c) for c in (cells[1], cells[2], cells[3], cells[5])]
+            motion = float(cells[6]) if cells[6] else float("nan")
+            if not all(np.isfinite(values)):
+                raise ValueError("a measure that is not a finite number")
+        except ValueError as e:
+            raise HintsFileError(f"{p}:{n}: {e}") from None
+        sharp, ratio, glare, exposure = values
+        out.append(FrameHint(frame, sharp, ratio, glare, spots, exposure, motion, flags))
+    return out
 
 
 def suggested_issues(hints: list[FrameHint], min_frames: int = 3) -> list[str]:

@@ -20,8 +20,8 @@ from textual.worker import get_current_worker
 from ..core.errors import TuilabelError
 from ..core.schema import ISSUES
 from ..core.track import backward_blend, propagate
-from .background import video_hints_low
 from .halfblock import StyleCache
+from .hintcache import video_hints_kept
 from .keymap import GROUPS, KEYS, MOUSE, bindings, key_display
 from .session import Session, issue_names, speed_words
 from .widgets import FrameView, Loupe, StatusBar
@@ -108,7 +108,7 @@ class LabelScreen(Screen):
         cached = self.app.hint_cache.get(str(s.source.path))
         if cached is None:
             try:
-                cached = video_hints_low(s.source.path, cancel=lambda: worker.is_cancelled)
+                cached = video_hints_kept(s.source.path, cancel=lambda: worker.is_cancelled)
             except TuilabelError:
                 return
             if worker.is_cancelled:
@@ -955,7 +955,7 @@ class VideoListScreen(Screen):
             if worker.is_cancelled:
                 return
             try:
-                hints = video_hints_low(v, cancel=lambda: worker.is_cancelled)
+                hints = video_hints_kept(v, cancel=lambda: worker.is_cancelled)
             except TuilabelError:
                 self.app.call_from_thread(self._suggested, v, None)
                 continue
