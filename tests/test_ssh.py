@@ -50,8 +50,8 @@ def test_label_over_ssh(link, tmp_path, compress):
     video = tmp_path / "trail.mp4"
     shutil.copy(SAMPLE / "trail.mp4", video)
     remote = (
-        f"cd {tmp_path} && exec {sys.executable} -m tuilabel label trail.mp4 --annotator ssh "
-        "--render auto"
+        f"cd {tmp_path} && XDG_CACHE_HOME={tmp_path}/cache exec {sys.executable} -m tuilabel "
+        "label trail.mp4 --annotator ssh --render auto"
     )
     term = Pty(link.command(remote, compress), (160, 45), tmp_path)
     try:
@@ -92,7 +92,10 @@ def test_sixel_chosen_over_ssh(link, tmp_path):
 
     video = tmp_path / "trail.mp4"
     shutil.copy(SAMPLE / "trail.mp4", video)
-    remote = f"cd {tmp_path} && exec {sys.executable} -m tuilabel label trail.mp4 --annotator ssh"
+    remote = (
+        f"cd {tmp_path} && XDG_CACHE_HOME={tmp_path}/cache exec {sys.executable} -m tuilabel "
+        "label trail.mp4 --annotator ssh"
+    )
     term = Pty(link.command(remote, True), (120, 30), tmp_path, (8, 16), XTERM_SIXEL)
     try:
         screen = _until(term, b"\x1bP0;1;0q")  # a sixel image

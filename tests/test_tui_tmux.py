@@ -29,6 +29,10 @@ class Tmux:
                 "tmux",
                 "new-session",
                 "-d",
+                # A tmux server started before (by a person, another test) gives its
+                # sessions its own environment: the test's cache folder is set here.
+                "-e",
+                f"XDG_CACHE_HOME={os.environ.get('XDG_CACHE_HOME', '')}",
                 "-s",
                 name,
                 "-x",
