@@ -1002,6 +1002,39 @@ async def test_slash_finds_videos_by_a_part_of_their_name(tmp_path):
     assert app.return_code == 0
 
 
+async def test_typing_a_name_to_find_lets_the_suggestions_pass_go_on(tmp_path, monkeypatch):
+    """Each letter typed after '/' shows the list anew: that began the suggestions pass
+    again, and the video it was on from its first frame (a long 4K video: minutes), so
+    while a person looked for a video the pass got nowhere."""
+    import threading
+
+    import tuilabel.tui.screens as screens_mod
+
+    _two_cards(tmp_path / "walks")
+    started, gate = [], threading.Event()
+
+    def slow_pass(video, cancel):
+        started.append(video)
+        while not gate.is_set() and not cancel():
+            gate.wait(0.02)
+        return []
+
+    monkeypatch.setattr(screens_mod, "video_hints_kept", slow_pass)
+    app = make_app(tmp_path / "walks", "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        await pilot.press("slash", "0", "6", "-", "0")
+        await pilot.pause()
+        assert len(started) == 1  # the first video's pass, not begun again four times
+        await pilot.press("r")
+        await pilot.pause()
+        assert len(started) == 1
+        gate.set()
+        await wait_hints(pilot)
+        assert len(started) == 2  # then the second video's
+        await pilot.press("escape", "q")
+
+
 async def test_two_videos_of_one_name_are_refused_not_given_one_label_file(tmp_path):
     """walk.mov beside walk.mp4: label files are named by the stem, so the two would share
     walk.NAME.labels.csv and each video's labels would open on the other. The list says so,

@@ -844,6 +844,8 @@ class VideoListScreen(Screen):
 
     #: '/': only the videos whose name (path below the project) holds this, any case.
     needle = ""
+    #: The videos the running suggestions pass was given.
+    _suggesting: set[Path] = set()  # (replaced, never changed in place)
     AUTO_FOCUS = "#videos"  # not the hidden find box, which comes first
 
     def compose(self) -> ComposeResult:
@@ -904,7 +906,13 @@ class VideoListScreen(Screen):
         pending = [e.path for e in entries if e.pending]
         if pending:
             self.count_frames(pending)
-        self.find_suggestions([e.path for e in entries if str(e.path) not in cache])
+        todo = [e.path for e in entries if str(e.path) not in cache]
+        running = any(w.group == "suggest" and not w.is_finished for w in self.workers)
+        if not (running and set(todo) <= self._suggesting):
+            # (A reload of the videos it is on, a letter typed after '/', lets it go on: a
+            # new pass would begin the video it was on again, for a long one minutes.)
+            self._suggesting = set(todo)
+            self.find_suggestions(todo)
 
     def action_find(self) -> None:
         """'/': a name to find; the list shows the videos that hold it as it is typed."""
@@ -926,10 +934,7 @@ class VideoListScreen(Screen):
         find = self.query_one("#find", Input)
         find.remove_class("shown")
         self.query_one(DataTable).focus()
-        if self.needle or find.value:
-            self.needle = ""
-            find.value = ""  # (its Changed reloads)
-            self.action_reload()
+        find.value = ""  # (its Changed, where it held something, shows every video)
 
     @work(thread=True, exclusive=True, group="count")
     def count_frames(self, videos: list[Path]) -> None:
