@@ -1035,6 +1035,41 @@ async def test_typing_a_name_to_find_lets_the_suggestions_pass_go_on(tmp_path, m
         await pilot.press("escape", "q")
 
 
+async def test_a_video_whose_pass_failed_stays_marked_through_a_reload(tmp_path, monkeypatch):
+    """A video that does not open says "?" in the suggested column: a reload of the list
+    while the pass went on with the next video showed it as still to come ("…") for good
+    (seen as a flaky test, the list's frame count reloading it)."""
+    import threading
+
+    import tuilabel.tui.screens as screens_mod
+    from tuilabel.core.errors import TuilabelError
+
+    sample_copy(tmp_path)
+    (tmp_path / "broken.mp4").write_text("not a video")
+    gate = threading.Event()
+
+    def pass_(video, cancel):
+        if video.name == "broken.mp4":
+            raise TuilabelError("cannot open")
+        while not gate.is_set() and not cancel():
+            gate.wait(0.02)
+        return []
+
+    monkeypatch.setattr(screens_mod, "video_hints_kept", pass_)
+    app = make_app(tmp_path, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        await pilot.press("r")
+        await pilot.pause()
+        table = app.screen.query_one("DataTable")
+        assert [str(table.get_row_at(i)[-1]) for i in range(2)] == ["?", "…"]
+        gate.set()
+        await wait_hints(pilot)
+        table = app.screen.query_one("DataTable")
+        assert [str(table.get_row_at(i)[-1]) for i in range(2)] == ["?", ""]
+        await pilot.press("q")
+
+
 async def test_two_videos_of_one_name_are_refused_not_given_one_label_file(tmp_path):
     """walk.mov beside walk.mp4: label files are named by the stem, so the two would share
     walk.NAME.labels.csv and each video's labels would open on the other. The list says so,

@@ -846,6 +846,13 @@ class VideoListScreen(Screen):
     needle = ""
     #: The videos the running suggestions pass was given.
     _suggesting: set[Path] = set()  # (replaced, never changed in place)
+
+    def on_mount(self) -> None:
+        #: Videos whose pass failed: their column says "?" (a reload while the pass goes
+        #: on showed them as still to come, "…", for good).
+        self._unmeasured: set[Path] = set()
+        self.action_reload()
+
     AUTO_FOCUS = "#videos"  # not the hidden find box, which comes first
 
     def compose(self) -> ComposeResult:
@@ -854,9 +861,6 @@ class VideoListScreen(Screen):
         yield DataTable(cursor_type="row", id="videos")
         yield Label(id="summary")
         yield Footer()
-
-    def on_mount(self) -> None:
-        self.action_reload()
 
     def on_screen_resume(self) -> None:
         self.action_reload()
@@ -894,7 +898,7 @@ class VideoListScreen(Screen):
                 Text(e.error[:40]) if e.error else "…" if e.pending else f"{e.labeled:.0%}",
                 _fmt_time(e.active),
                 ", ".join(e.issues),
-                "…" if sug is None else ", ".join(sug),
+                "?" if e.path in self._unmeasured else "…" if sug is None else ", ".join(sug),
                 key=str(e.path),
             )
         table.move_cursor(row=min(row, table.row_count - 1))  # where it was (r, a recount)
@@ -971,8 +975,11 @@ class VideoListScreen(Screen):
     def _suggested(self, video: Path, hints) -> None:
         from ..core.hints import suggested_issues
 
-        if hints is not None:  # (None: the video does not open; its error shows already)
+        if hints is not None:
             self.app.hint_cache[str(video)] = hints
+            self._unmeasured.discard(video)
+        else:  # the video does not open (its error shows already): "?", on reloads too
+            self._unmeasured.add(video)
         table = self.query_one(DataTable)
         try:
             col = table.ordered_columns[-1].key
