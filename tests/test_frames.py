@@ -205,6 +205,35 @@ def test_videos_under_a_folder_are_found_at_any_depth_hidden_ones_left_out(tmp_p
         videos_under(tmp_path, max_folders=4)
 
 
+def test_a_folder_that_cannot_be_read_is_said_not_left_out_unsaid(tmp_path, monkeypatch):
+    """A subfolder one may not read (another person's, on a share): the batch tools' walk
+    stops with one line naming it (a dataset would leave its videos out unsaid), the
+    labeler's list gets it to say so and lists the rest. (Run as root, the folder is
+    refused by the walk's scandir, as it is for a person without the right.)"""
+    import os
+
+    from tuilabel.core.frames import walk_project
+
+    for day in ("a", "b"):
+        (tmp_path / day).mkdir()
+        (tmp_path / day / "walk.mp4").write_bytes(b"")
+    real = os.scandir
+
+    def scandir(path="."):
+        if Path(path) == tmp_path / "b":
+            raise PermissionError(13, "Permission denied", str(path))
+        return real(path)
+
+    monkeypatch.setattr(os, "scandir", scandir)
+    with pytest.raises(
+        FrameSourceError, match=r"/b: cannot read this folder \(Permission denied\)"
+    ):
+        list(walk_project(tmp_path))
+    unreadable: list[Path] = []
+    assert videos_under(tmp_path, unreadable=unreadable) == [tmp_path / "a" / "walk.mp4"]
+    assert unreadable == [tmp_path / "b"]
+
+
 @pytest.mark.parametrize(
     ("names", "order"),
     [

@@ -1070,6 +1070,37 @@ async def test_a_video_whose_pass_failed_stays_marked_through_a_reload(tmp_path,
         await pilot.press("q")
 
 
+async def test_the_list_says_which_folder_it_cannot_read(tmp_path, monkeypatch):
+    """A folder of the project one may not read: the list shows the others and says which
+    (once, not on every reload); its videos were left out unsaid. (As root, refused by the
+    walk's scandir.)"""
+    import os
+
+    first, second = _two_cards(tmp_path / "walks")
+    real = os.scandir
+
+    def scandir(path="."):
+        if Path(path) == second.parent:
+            raise PermissionError(13, "Permission denied", str(path))
+        return real(path)
+
+    monkeypatch.setattr(os, "scandir", scandir)
+    app = make_app(tmp_path / "walks", "tester")
+    app.hint_cache.update({str(first): []})
+    async with app.run_test(size=SIZE, notifications=True) as pilot:
+        await pilot.pause()
+        table = app.screen.query_one("DataTable")
+        assert [str(table.get_row_at(i)[0]) for i in range(table.row_count)] == [
+            "2026-06-01/GX010001.mp4"
+        ]
+        said = [n.message for n in app._notifications]
+        assert said == [f"{second.parent}: cannot read this folder; its videos are not listed"]
+        await pilot.press("r")
+        await pilot.pause()
+        assert len(list(app._notifications)) == 1
+        await pilot.press("q")
+
+
 async def test_two_videos_of_one_name_are_refused_not_given_one_label_file(tmp_path):
     """walk.mov beside walk.mp4: label files are named by the stem, so the two would share
     walk.NAME.labels.csv and each video's labels would open on the other. The list says so,

@@ -513,15 +513,28 @@ MAX_PROJECT_FOLDERS = 5000
 
 
 def walk_project(
-    folder: str | os.PathLike[str], max_folders: int = MAX_PROJECT_FOLDERS
+    folder: str | os.PathLike[str],
+    max_folders: int = MAX_PROJECT_FOLDERS,
+    unreadable: list[Path] | None = None,
 ) -> Iterator[tuple[Path, list[str]]]:
     """``(folder, its files' names)`` for ``folder`` and each of its subfolders at any
     depth, top first, hidden files and folders left out (``._GX010001.MP4`` is the
     metadata macOS writes beside every file it copies to an exFAT card, not a video).
     Symlinked folders are not followed (a link back up would walk the tree for ever).
-    More than ``max_folders`` folders below it: a :class:`FrameSourceError`."""
+    More than ``max_folders`` folders below it: a :class:`FrameSourceError`. A folder
+    that cannot be read is a :class:`FrameSourceError` too (a dataset or an agreement
+    would leave its videos out unsaid), or with ``unreadable``, put there and passed."""
     folder = Path(folder)
-    for n, (root, dirs, files) in enumerate(os.walk(folder)):
+
+    def cannot_read(e: OSError) -> None:
+        if unreadable is None:
+            raise FrameSourceError(
+                f"{e.filename}: cannot read this folder ({e.strerror}); its videos and "
+                "label files would be left out"
+            )
+        unreadable.append(Path(e.filename))
+
+    for n, (root, dirs, files) in enumerate(os.walk(folder, onerror=cannot_read)):
         if n > max_folders:
             raise FrameSourceError(
                 f"{folder}: more than {max_folders} folders below it, which is not a folder "
@@ -552,7 +565,9 @@ def recording_order(name: str) -> tuple[str, int]:
 
 
 def videos_under(
-    folder: str | os.PathLike[str], max_folders: int = MAX_PROJECT_FOLDERS
+    folder: str | os.PathLike[str],
+    max_folders: int = MAX_PROJECT_FOLDERS,
+    unreadable: list[Path] | None = None,
 ) -> list[Path]:
     """The videos in ``folder`` and in its subfolders (a camera card's ``DCIM/100GOPRO``,
     a team's dated folders), sorted by their path below ``folder``, a recording's chapters
@@ -560,7 +575,7 @@ def videos_under(
     folder = Path(folder)
     found = [
         root / f
-        for root, files in walk_project(folder, max_folders)
+        for root, files in walk_project(folder, max_folders, unreadable)
         for f in files
         if Path(f).suffix.lower() in VIDEO_SUFFIXES
     ]

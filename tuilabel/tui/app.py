@@ -143,8 +143,13 @@ class LabelerApp(App):
         self._counts: dict[tuple[Path, Callable], tuple[tuple[int, int], Any]] = {}
         self.project = self.path.is_dir() and not is_image_folder(self.path)
         self.videos: list[Path] = []
+        #: Folders of the project that cannot be read (their videos are not listed).
+        self.unreadable: list[Path] = []
         if self.project:
-            self.videos = videos_under(self.path)
+            unreadable: list[Path] = []  # (said by the list when it shows)
+            self.videos = videos_under(self.path, unreadable=unreadable)
+            if self.path in unreadable:
+                raise TuilabelError(f"{self.path}: cannot read this folder")
             if not self.videos:
                 from ..core.frames import IMAGE_SUFFIXES
 
@@ -457,10 +462,19 @@ class LabelerApp(App):
         meanwhile shows on reload). ``wait=False``: a video whose frames are not counted
         yet (no schema row, not opened since it changed) is not opened but marked
         ``pending``, for the list to show at once and count in the background."""
+        unreadable: list[Path] = []
         try:
-            self.videos = videos_under(self.path)
+            self.videos = videos_under(self.path, unreadable=unreadable)
         except TuilabelError as e:  # the tree grew past the bound: the list as it was
             self.notify(str(e), severity="error", timeout=10)
+        if unreadable and unreadable != self.unreadable:  # said once, and when it changes
+            self.notify(
+                f"{unreadable[0]}: cannot read this folder; its videos are not listed"
+                + (f" (nor those of {len(unreadable) - 1} more)" if len(unreadable) > 1 else ""),
+                severity="warning",
+                timeout=15,
+            )
+        self.unreadable = unreadable
         schemas: dict[Path, list] = {}  # each folder's schema rows, read once
         out = []
         for v in self.videos:
