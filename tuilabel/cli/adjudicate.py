@@ -45,8 +45,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         dest="from_dir",
         type=Path,
         metavar="DIR",
-        help="with --annotators: A's and B's files are in DIR, in the subfolder of DIR that "
-        "the video's is of VIDEO (as the labeler's --out DIR leaves them)",
+        help="with --annotators: A's and B's files are in DIR (with a folder of videos, in "
+        "the subfolder of DIR that the video's is of it), as the labeler's --out DIR leaves "
+        "them",
     )
     p.add_argument(
         "-o",
