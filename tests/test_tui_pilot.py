@@ -870,6 +870,53 @@ def test_the_video_list_opens_a_video_or_reads_a_label_file_again_only_once_chan
     assert len(opened) == 2 and len(read) == 2
 
 
+@pytest.mark.parametrize("out", [False, True])
+async def test_the_video_list_shows_who_else_labels_each_video_and_how_far(tmp_path, out):
+    """A team splits a project's videos (and labels some twice, for their agreement): the
+    list says whose label files each video has besides the person's own, and the share of
+    frames each labels, beside the video or in the --out folder (a team shares either)."""
+    from tuilabel.core.labels import FrameLabel, Labels, write_labels
+
+    root = tmp_path / "walks"
+    first, second = _two_cards(root)
+    dest = tmp_path / "labels" if out else None
+
+    def labeled(n: int) -> Labels:
+        return Labels({f: FrameLabel.single([[640.0, 719], [600, 400]]) for f in range(n)})
+
+    where = (dest / first.parent.name) if out else first.parent
+    where.mkdir(parents=True, exist_ok=True)
+    write_labels(where / "GX010001.alice.labels.csv", labeled(120))
+    write_labels(second.parent / "GX010001.bob.labels.csv", labeled(30))  # beside, always
+    (second.parent / "GX010001.carol.labels.csv").write_text("not a label file\n")
+    write_labels(second.parent / "GX010001.tester.labels.csv", labeled(12))  # one's own
+    app = make_app(root, "tester", out=dest)
+    entries = app.video_entries()
+    assert [e.others for e in entries][0] == (("alice", 1.0),)
+    (bob, carol) = entries[1].others
+    assert bob == ("bob", 0.25) and carol[0] == "carol" and carol[1] != carol[1]  # NaN
+    assert entries[1].labeled == (0.0 if out else 0.1)  # with --out, one's own is there
+    async with app.run_test(size=SIZE) as pilot:
+        for _ in range(100):  # the counts are worked out behind the list's first showing
+            await pilot.pause(0.05)
+            table = app.screen.query_one("DataTable")
+            rows = [[str(c) for c in table.get_row_at(i)] for i in range(2)]
+            if "…" not in rows[0][1:4] + rows[1][1:4]:
+                break
+        labels = [str(c.label) for c in table.ordered_columns]
+        assert labels[:4] == ["video", "frames", "labeled", "others"]
+        assert rows[0][1:4] == ["120", "0%", "alice 100%"]
+        assert rows[1][1:4] == ["120", "0%" if out else "10%", "bob 25%, carol ?"]
+        await pilot.press("q")
+    alice = make_app(first.parent, "alice", out=where if out else None)
+    assert alice.video_entries()[0].others == ()  # her own file is not another's
+    async with alice.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        table = alice.screen.query_one("DataTable")
+        assert "others" not in [str(c.label) for c in table.ordered_columns]
+        await pilot.press("q")
+
+
 def test_the_list_summary_counts_videos_frames_and_time_by_hand():
     """Done by hand: one video labeled to the end (300 frames), one a third (600 -> 200),
     one that does not open, one not counted yet; active 1:00:00 + 30:05 + 0 + 0."""
@@ -892,27 +939,40 @@ def test_the_list_summary_counts_videos_frames_and_time_by_hand():
 
 async def test_the_video_list_shows_at_once_and_counts_the_frames_behind(tmp_path, monkeypatch):
     """A project's first showing opened every video for its frame count before the list
-    appeared (2.6 s for a hundred): now the names show at once, the frames as "…", filled
-    in by a background count, the cursor left where the person moved it."""
+    appeared (2.6 s for a hundred), and read its label files: now the names show at once,
+    the frames and the labeled share as "…", filled in by a background count, the cursor
+    left where the person moved it."""
     import threading
 
     import tuilabel.tui.app as app_mod
+    from tuilabel.core.labels import FrameLabel, Labels, write_labels
 
     root = tmp_path / "walks"
     first, second = _two_cards(root)
+    line = FrameLabel.single([[640.0, 719], [600, 400]])
+    write_labels(first.parent / "GX010001.tester.labels.csv", Labels({f: line for f in range(12)}))
     gate = threading.Event()
-    real_open = app_mod.open_frames
+    real_open, real_read = app_mod.open_frames, app_mod.read_labels
 
     def slow_open(p, **kw):
         gate.wait(10)  # a slow share: no video opens until the test says so
         return real_open(p, **kw)
 
+    readers = []
+
+    def slow_read(p, *a):
+        readers.append(threading.current_thread())
+        gate.wait(10)  # nor does a label file read (a long walk's: a second)
+        return real_read(p, *a)
+
     monkeypatch.setattr(app_mod, "open_frames", slow_open)
+    monkeypatch.setattr(app_mod, "read_labels", slow_read)
     app = make_app(root, "tester")
     async with app.run_test(size=SIZE) as pilot:
         await pilot.pause()
         table = app.screen.query_one("DataTable")
         assert [str(table.get_row_at(i)[1]) for i in range(2)] == ["…", "…"]
+        assert [str(table.get_row_at(i)[2]) for i in range(2)] == ["…", "…"]
         summary = app.screen.query_one("#summary")
         assert str(summary.render()).endswith("counting the frames of 2 video(s)…")
         await pilot.press("down")
@@ -923,11 +983,12 @@ async def test_the_video_list_shows_at_once_and_counts_the_frames_behind(tmp_pat
             if str(table.get_row_at(0)[1]) != "…":
                 break
         assert [str(table.get_row_at(i)[1]) for i in range(2)] == ["120", "120"]
-        assert [str(table.get_row_at(i)[2]) for i in range(2)] == ["0%", "0%"]
+        assert [str(table.get_row_at(i)[2]) for i in range(2)] == ["10%", "0%"]
         assert table.cursor_row == 1
         assert str(summary.render()) == (
-            " 0 of 2 videos labeled to the end; 0 of 240 frames labeled (0%); 0:00 active"
+            " 0 of 2 videos labeled to the end; 12 of 240 frames labeled (5%); 0:00 active"
         )
+        assert readers and threading.main_thread() not in readers  # read behind the list
         await pilot.press("enter")
         await pilot.pause()
         assert app.session.source.path == second

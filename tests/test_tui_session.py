@@ -18,6 +18,7 @@ from tuilabel.tui.session import (
     Settings,
     check_annotator,
     default_label_path,
+    files_by_annotator,
 )
 
 
@@ -213,6 +214,55 @@ def test_label_path_and_annotator_names(tmp_path):
     assert check_annotator("j.doe-2") == "j.doe-2"
     with pytest.raises(Exception, match="part of a file name"):
         check_annotator("a,b")
+
+
+@pytest.mark.parametrize(
+    ("names", "stem", "longer", "expected"),
+    [
+        # as the labeler names them; a dotted annotator name is whole
+        (
+            ["walk.bob.labels.csv", "walk.alice.labels.csv", "walk.j.doe.labels.csv"],
+            "walk",
+            [],
+            {
+                "alice": "walk.alice.labels.csv",
+                "bob": "walk.bob.labels.csv",
+                "j.doe": "walk.j.doe.labels.csv",
+            },
+        ),
+        # another video's, a plain CSV, the truth, schema.csv, no annotator, a bad name
+        (
+            [
+                "walker.bob.labels.csv",
+                "walk.csv",
+                "walk.truth.csv",
+                "schema.csv",
+                "walk.labels.csv",
+                "walk..labels.csv",
+                "walk.a,b.labels.csv",
+            ],
+            "walk",
+            [],
+            {},
+        ),
+        # walk.v2.mp4 beside walk.mp4: its files are its own, not walk's annotator "v2.bob"
+        (
+            ["walk.v2.bob.labels.csv", "walk.bob.labels.csv"],
+            "walk",
+            ["walk", "walk.v2"],
+            {"bob": "walk.bob.labels.csv"},
+        ),
+        # ... and walk.v2's are found by its own stem
+        (
+            ["walk.v2.bob.labels.csv", "walk.bob.labels.csv"],
+            "walk.v2",
+            ["walk", "walk.v2"],
+            {"bob": "walk.v2.bob.labels.csv"},
+        ),
+    ],
+)
+def test_the_label_files_of_a_video_by_annotator(names, stem, longer, expected):
+    assert files_by_annotator(names, stem, longer) == expected
 
 
 def test_frame_label_single_roundtrip_identity():

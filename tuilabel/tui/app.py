@@ -32,7 +32,14 @@ from .keymap import KEYS, Config, key_display
 from .probe import Choice
 from .replies import ReplyFilter
 from .screens import LabelScreen, VideoEntry, VideoListScreen
-from .session import Session, Settings, default_label_path, open_session
+from .session import (
+    Session,
+    Settings,
+    default_label_path,
+    files_by_annotator,
+    label_stem,
+    open_session,
+)
 
 #: How long a key that may begin a terminal reply is held for the rest of it (a reply's
 #: characters come in one burst; a person's next key comes far later).
@@ -84,6 +91,9 @@ class LabelerApp(App):
         " Videos (enter opens; in a video, ctrl+n goes to the next unfinished, ctrl+l back here)"
     )
     PROGRESS = "labeled"
+    #: The list shows the other annotators' label files of each video (a team splits a
+    #: project's videos, and labels some twice for their agreement).
+    SHOWS_OTHERS = True
     ALL_DONE = "every video is labeled to the end"
 
     def __init__(
@@ -475,42 +485,80 @@ class LabelerApp(App):
                 timeout=15,
             )
         self.unreadable = unreadable
+        return self.entries_of(self.videos, wait)
+
+    def entries_of(self, videos: list[Path], wait: bool = True) -> list[VideoEntry]:
+        """The list's rows of ``videos`` (``wait=False``: see :meth:`video_entries`)."""
         schemas: dict[Path, list] = {}  # each folder's schema rows, read once
+        names: dict[Path, list[str]] = {}  # each folder's files, listed once
+        stems: dict[Path, list[str]] = {}
+        if self.SHOWS_OTHERS:
+            for v in self.videos:
+                stems.setdefault(v.parent, []).append(label_stem(v))
         out = []
-        for v in self.videos:
+        for v in videos:
             folder = self.schema_folder(v)
             if folder not in schemas:
                 schemas[folder] = read_schema(schema_path(folder))
             row = find_row(schemas[folder], self.schema_name(), v.name)
             frames = row.frames if row else 0
-            error, pending = "", False
+            error, pending, others = "", False, ()
             try:
                 if twin := same_stem(v):
                     raise TuilabelError(f"shares its label file with {twin.name}")
                 if not frames:
                     frames = self._unchanged(v, _frame_count, work=wait) or 0
-                pending = not frames
                 lab_path = self.label_path_for(v)
-                n = self._unchanged(lab_path, _labeled_count) if lab_path.exists() else 0
+                n = self._unchanged(lab_path, _labeled_count, work=wait) if lab_path.exists() else 0
+                if self.SHOWS_OTHERS:
+                    others = self._others(v, names, stems, frames, wait)
+                pending = not frames or n is None or any(x is None for _, x in others)
             except TuilabelError as e:
-                error, n = str(e), 0
+                error, n, pending = str(e), 0, False
             out.append(
                 VideoEntry(
                     v,
                     self.video_name(v),
                     frames,
-                    n / frames if frames else 0.0,
+                    None if n is None or not frames else n / frames,
                     row.active_seconds if row else 0.0,
                     row.issues if row else (),
                     error,
                     pending,
+                    others,
                 )
             )
         return out
 
-    def frame_count(self, video: Path) -> int:
-        """A video's frame count, opened once until it changes (a worker's call too)."""
-        return self._unchanged(video, _frame_count)
+    def _others(
+        self,
+        video: Path,
+        names: dict[Path, list[str]],
+        stems: dict[Path, list[str]],
+        frames: int,
+        wait: bool,
+    ) -> tuple[tuple[str, float | None], ...]:
+        """The other annotators' label files of ``video`` (beside it, and in ``--out``'s
+        folder for it: a team shares either), each with the share of frames it labels
+        (None: not read yet; NaN: it does not read). ``names``: each folder's file names,
+        listed once a showing; ``stems``: the label stems of each folder's videos."""
+        longer = stems.get(video.parent, [])
+        stem = label_stem(video)
+        files: dict[str, Path] = {}
+        for folder in dict.fromkeys((self.schema_folder(video), video.parent)):
+            if folder not in names:
+                names[folder] = _file_names(folder)
+            for who, name in files_by_annotator(names[folder], stem, longer).items():
+                files.setdefault(who, folder / name)
+        files.pop(self.annotator, None)
+        shares = []
+        for who, f in sorted(files.items()):
+            try:
+                n = self._unchanged(f, _labeled_count, work=wait)
+            except (TuilabelError, OSError):
+                n = float("nan")  # another's broken file is theirs to mend: "?" here
+            shares.append((who, None if n is None or not frames else n / frames))
+        return tuple(shares)
 
     def _unchanged(self, path: Path, count: Callable[[Path], T], work: bool = True) -> T | None:
         """``count(path)``, worked out again only when the file changed (its size or time):
@@ -605,6 +653,13 @@ def _frame_count(video: Path) -> int:
         return src.info.frame_count
 
 
+def _file_names(folder: Path) -> list[str]:
+    try:
+        return [e.name for e in os.scandir(folder) if not e.name.startswith(".")]
+    except OSError:  # (no --out folder yet; one that cannot be read is said elsewhere)
+        return []
+
+
 def _labeled_count(label_file: Path) -> int:
     return len(read_labels(label_file))
 
@@ -615,9 +670,6 @@ def same_stem(video: Path) -> Path | None:
     ``walk/`` beside ``walk.mp4``. The two would share one label file, each video's labels
     read as the other's."""
 
-    def stem(p: Path) -> str:
-        return default_label_path(p, "_").name
-
     def labelable(p: Path) -> bool:
         if p.is_dir():
             return is_image_folder(p)
@@ -625,16 +677,15 @@ def same_stem(video: Path) -> Path | None:
 
     if not video.exists():
         return None
-    own = stem(video)
-    base = own.removesuffix("._.labels.csv")
+    own = label_stem(video)
     return next(
         (
             p
             for p in sorted(video.parent.iterdir())
-            if base in (p.stem, p.name)  # by name first: no stat for the folder's others
+            if own in (p.stem, p.name)  # by name first: no stat for the folder's others
             and p != video
             and not p.name.startswith(".")
-            and stem(p) == own
+            and label_stem(p) == own
             and labelable(p)
         ),
         None,

@@ -771,16 +771,19 @@ class HelpScreen(ModalScreen[None]):
 class VideoEntry:
     path: Path
     name: str  # its path below the project's folder
-    frames: int
-    labeled: float
+    frames: int  # 0: not counted yet, or it does not open
+    labeled: float | None  # the share of frames labeled (None: not worked out yet)
     active: float
     issues: tuple[str, ...]
     error: str = ""
-    pending: bool = False  # its frames not counted yet: the list counts them meanwhile
+    pending: bool = False  # figures still to work out: the list does so meanwhile
+    #: The other annotators' label files of the video: (name, share of frames labeled;
+    #: None not worked out yet, NaN a file that does not read).
+    others: tuple[tuple[str, float | None], ...] = ()
 
     @property
     def finished(self) -> bool:
-        return self.frames > 0 and self.labeled >= 1.0
+        return self.frames > 0 and self.labeled is not None and self.labeled >= 1.0
 
 
 def _path_words(s) -> str:
@@ -809,7 +812,7 @@ def middle_cut(name: str, width: int) -> str:
 def list_summary(entries: list[VideoEntry], progress: str = "labeled") -> str:
     """The project in a line: videos done, frames done, the active time (``progress``:
     what the share of frames counts, ``labeled`` or ``decided``)."""
-    known = [e for e in entries if not e.pending and not e.error and e.frames]
+    known = [e for e in entries if e.labeled is not None and not e.error and e.frames]
     frames = sum(e.frames for e in known)
     done = round(sum(e.labeled * e.frames for e in known))
     share = f" ({done / frames:.0%})" if frames else ""
@@ -820,6 +823,16 @@ def list_summary(entries: list[VideoEntry], progress: str = "labeled") -> str:
     )
     counting = sum(1 for e in entries if e.pending)
     return line + (f"; counting the frames of {counting} video(s)…" if counting else "")
+
+
+def others_cell(others: tuple[tuple[str, float | None], ...]) -> str:
+    """``alice 100%, bob 40%``: who else labels the video, and how far ("…" not read yet,
+    "?" a file that does not read)."""
+
+    def share(x: float | None) -> str:
+        return "…" if x is None else "?" if x != x else f"{x:.0%}"
+
+    return ", ".join(f"{who} {share(x)}" for who, x in others)
 
 
 class VideoListScreen(Screen):
@@ -880,27 +893,37 @@ class VideoListScreen(Screen):
         every = len(entries)
         if self.needle:
             entries = [e for e in entries if self.needle.casefold() in e.name.casefold()]
+        others = {e.path: others_cell(e.others) for e in entries}
+        wide = max(map(len, others.values()), default=0)
         # Whole names; cut in the middle only when the longest does not fit beside the
         # other columns (their ends tell walks apart: path-walk-a, path-walk-b).
-        room = max(12, self.size.width - 60)
+        room = max(12, self.size.width - 60 - (min(wide, 30) + 2 if wide else 0))
         width = min(room, max([len("video")] + [len(e.name) for e in entries]))
         table.add_column("video", width=width)
-        table.add_columns("frames", self.app.PROGRESS, "active", "issues", "suggested")
+        table.add_columns("frames", self.app.PROGRESS)
+        if wide:  # (a project only one annotator labels has no column for others)
+            table.add_column("others", width=min(wide, 30))
+        table.add_columns("active", "issues", "suggested")
         from ..core.hints import suggested_issues
 
         cache = self.app.hint_cache
         for e in entries:
             hints = cache.get(str(e.path))
             sug = None if hints is None else suggested_issues(hints)
-            table.add_row(  # names and errors as plain text, never markup
+            done = "…" if e.labeled is None else f"{e.labeled:.0%}"
+            cells = [  # names and errors as plain text, never markup
                 Text(middle_cut(e.name, width)),
-                "…" if e.pending else str(e.frames) if e.frames else "?",
-                Text(e.error[:40]) if e.error else "…" if e.pending else f"{e.labeled:.0%}",
+                str(e.frames) if e.frames else "…" if e.pending else "?",
+                Text(e.error[:40]) if e.error else done,
+            ]
+            if wide:
+                cells.append(Text(middle_cut(others[e.path], 30)))
+            cells += [
                 _fmt_time(e.active),
                 ", ".join(e.issues),
                 "?" if e.path in self._unmeasured else "…" if sug is None else ", ".join(sug),
-                key=str(e.path),
-            )
+            ]
+            table.add_row(*cells, key=str(e.path))
         table.move_cursor(row=min(row, table.row_count - 1))  # where it was (r, a recount)
         summary = list_summary(entries, self.app.PROGRESS)
         if self.needle:
@@ -942,16 +965,17 @@ class VideoListScreen(Screen):
 
     @work(thread=True, exclusive=True, group="count")
     def count_frames(self, videos: list[Path]) -> None:
-        """The frames of the videos the list has not counted, one after another; then the
-        table anew (a video that does not open shows its error then)."""
+        """What the list shows of each video that takes time, one after another (its frame
+        count, its label files' labeled frames, the other annotators' too); then the table
+        anew (a video that does not open shows its error then)."""
         worker = get_current_worker()
         for v in videos:
             if worker.is_cancelled:
                 return
             try:
-                self.app.frame_count(v)
+                self.app.entries_of([v])
             except TuilabelError:
-                pass  # said by the reload, which opens it again
+                pass  # said by the reload, which reads it again
         if not worker.is_cancelled:
             self.app.call_from_thread(self.action_reload, True)
 

@@ -13,7 +13,7 @@ import getpass
 import re
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -64,6 +64,32 @@ def default_label_path(video: Path, annotator: str) -> Path:
     video = Path(video)
     stem = video.name if video.is_dir() else video.stem
     return video.parent / f"{stem}.{annotator}.labels.csv"
+
+
+def label_stem(video: Path) -> str:
+    """What a video's label files begin with: its name less the suffix (an image folder's
+    whole name)."""
+    return default_label_path(video, "_").name.removesuffix("._.labels.csv")
+
+
+def files_by_annotator(names: Iterable[str], stem: str, longer: Iterable[str] = ()) -> dict:
+    """The label files among ``names`` (a folder's file names) that the labeler names for
+    the video of label stem ``stem``, by annotator: ``walk.alice.labels.csv`` is alice's.
+    One that begins with the longer stem of another video beside it (``longer``:
+    ``walk.v2.alice.labels.csv`` where ``walk.v2.mp4`` is) is that video's; a name whose
+    middle is no annotator's name (``walk.labels.csv``) is nobody's."""
+    head, tail = stem + ".", ".labels.csv"
+    theirs = [t + "." for t in longer if t.startswith(head)]
+    out = {}
+    for name in names:
+        if not (name.startswith(head) and name.endswith(tail)) or len(name) <= len(head + tail):
+            continue
+        if any(name.startswith(t) for t in theirs):
+            continue
+        who = name[len(head) : -len(tail)]
+        if ANNOTATOR_RE.match(who):
+            out[who] = name
+    return dict(sorted(out.items()))
 
 
 @dataclass
