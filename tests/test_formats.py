@@ -260,6 +260,47 @@ def test_export_of_a_tree_names_each_video_by_its_path_below_the_folder(tmp_path
     assert not (tmp_path / "no").exists()
 
 
+def test_export_of_a_tree_takes_its_label_files_from_one_flat_folder(tmp_path):
+    """Each folder labeled by itself with one --out DIR leaves the tree's label files in
+    one folder: a video of a name no other video of the tree has takes the file of its
+    name there, into the dataset under its path as from the mirrored tree; a name two
+    videos share (two cards' trail.mp4) is one line, not one video's labels on the other."""
+    root, flat, mirror = tmp_path / "walks", tmp_path / "flat", tmp_path / "mirror"
+    keys = ["2026-06-01/walk1", "2026-06-02/card/walk2"]
+    flat.mkdir()
+    for key, whose in zip(keys, ("alice", "bob"), strict=True):
+        video = root / f"{key}.mp4"
+        video.parent.mkdir(parents=True)
+        shutil.copy(VIDEO, video)
+        (mirror / key).parent.mkdir(parents=True, exist_ok=True)
+        name = f"{video.stem}.alice.labels.csv"
+        for folder in (flat, (mirror / key).parent):
+            shutil.copy(SAMPLE / f"trail.{whose}.labels.csv", folder / name)
+    for labels, out in ((flat, "f"), (mirror, "m")):
+        r = _tuilabel("export", root, labels, "-o", tmp_path / out, "--every", "40")
+        assert r.returncode == 0, r.stderr
+    for key in keys:
+        ours = sorted((tmp_path / "f" / "masks" / key).iterdir())
+        ref = sorted((tmp_path / "m" / "masks" / key).iterdir())
+        assert [p.name for p in ours] == [p.name for p in ref] and len(ours) == 3
+        assert all(a.read_bytes() == b.read_bytes() for a, b in zip(ours, ref, strict=True))
+    assert (tmp_path / "f" / "manifest.csv").read_bytes() == (
+        tmp_path / "m" / "manifest.csv"
+    ).read_bytes()
+
+    twins = tmp_path / "twins"
+    _tree(twins)
+    (tmp_path / "one").mkdir()
+    shutil.copy(SAMPLE / "trail.alice.labels.csv", tmp_path / "one" / "trail.alice.labels.csv")
+    r = _tuilabel("export", twins, tmp_path / "one", "-o", tmp_path / "no")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert (
+        "trail.alice.labels.csv: 2 videos are named trail (2026-06-01/trail.mp4, "
+        "2026-06-02/card/trail.mp4)" in r.stderr
+    )
+    assert not (tmp_path / "no").exists()
+
+
 def test_agree_over_a_tree_pairs_each_folder_s_files(tmp_path):
     """``agree ROOT ROOT --annotators`` over a project's dated folders: each video by its
     path below ROOT, with the IoU of its two files given by name."""

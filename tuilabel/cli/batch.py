@@ -136,7 +136,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         type=Path,
         metavar="LABELS",
         help="a label file, or a folder: a video's label file in the subfolder of LABELS "
-        "that the video's is of VIDEOS (VIDEOS itself, where they lie beside the videos)",
+        "that the video's is of VIDEOS (VIDEOS itself, where they lie beside the videos), "
+        "or at the top of LABELS for a video whose name no other video of VIDEOS has",
     )
     p.add_argument("-o", "--out", type=Path, required=True, metavar="DATASET")
     p.add_argument(

@@ -33,6 +33,7 @@ import csv
 import io
 import json
 import os
+from collections import Counter
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -156,13 +157,24 @@ def _plan(
         by_key.setdefault(k, []).append(f)
     jobs = []
     named: dict[str, Path] = {}
-    for v in videos_under(videos):  # a tree of videos, its label files in the same tree
+    tree = videos_under(videos)
+    stems = Counter(v.stem for v in tree)
+    flat = {k for k in by_key if "/" not in k}  # label files at LABELS' top, by stem
+    used: set[str] = set()
+    for v in tree:  # a tree of videos, its label files in the same tree
         key = (v.relative_to(videos).parent / v.stem).as_posix()
-        cands = by_key.get(key, [])
+        found = key
+        if key not in by_key and v.stem in flat and stems[v.stem] == 1:
+            # The tree's label files all in one folder (each of its folders labeled by
+            # itself with one --out DIR): the file of the one video of that name. A name
+            # that two of the tree's videos share is said below.
+            found = v.stem
+        cands = by_key.get(found, [])
         if annotator is not None:  # a folder: videos this annotator did not label are skipped
             cands = [c for c in cands if annotator_of(c) == annotator]
         if not cands:
             continue
+        used.add(found)
         if key in named:  # walk.mov beside walk.mp4: one label file, one images folder
             raise TuilabelError(
                 f"{v}: {named[key].name} beside it is another video of the same name; both "
@@ -173,6 +185,14 @@ def _plan(
         jobs.append(
             Job(str(v), str(f), str(out), width, image_format, fmt, instances, every, key=key)
         )
+    for k in sorted(flat - used):
+        mine = [c for c in by_key[k] if annotator is None or annotator_of(c) == annotator]
+        if stems[k] > 1 and mine:
+            twins = [v.relative_to(videos).as_posix() for v in tree if v.stem == k]
+            raise TuilabelError(
+                f"{mine[0]}: {len(twins)} videos are named {k} ({', '.join(twins)}); put "
+                "the label file in the subfolder of LABELS that its video is in below VIDEOS"
+            )
     if not jobs:
         raise TuilabelError(f"{labels}: no label file matches a video in {videos}")
     return jobs
