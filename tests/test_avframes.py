@@ -244,6 +244,90 @@ def test_a_clip_with_an_edit_list_counts_and_numbers_only_the_frames_shown(tmp_p
         seq.close()
 
 
+def _with_edits(src: Path, dst: Path, segments: list[tuple[int, int]]) -> None:
+    """``src`` with its video's edit list made ``segments``: (first frame, frames shown)
+    each; the box sizes that hold the list mended. Only the moov box changes, and it
+    comes after the media (PyAV's muxer), so no sample moves."""
+    import struct
+
+    with av.open(str(src)) as box:
+        pts = sorted(p.pts for p in box.demux(box.streams.video[0]) if p.pts is not None)
+    tick = pts[1] - pts[0]  # a frame's duration in the media's time scale (mdhd's)
+    data = src.read_bytes()
+
+    def boxes(buf: bytes) -> list[tuple[bytes, bytes]]:
+        out, i = [], 0
+        while i < len(buf):
+            size, kind = struct.unpack(">I4s", buf[i : i + 8])
+            out.append((kind, buf[i + 8 : i + size]))
+            i += size
+        return out
+
+    def pack(kind: bytes, body: bytes) -> bytes:
+        return struct.pack(">I4s", 8 + len(body), kind) + body
+
+    top = boxes(data)
+    kinds = [k for k, _ in top]
+    assert kinds.index(b"moov") > kinds.index(b"mdat")
+    moov = dict(boxes(dict(top)[b"moov"]))
+    movie_scale = struct.unpack(">I", moov[b"mvhd"][12:16])[0]
+
+    def mended_trak(trak: bytes) -> bytes:
+        parts = boxes(trak)
+        mdia = dict(boxes(dict(parts)[b"mdia"]))
+        if mdia[b"hdlr"][8:12] != b"vide":
+            return trak
+        media_scale = struct.unpack(">I", mdia[b"mdhd"][12:16])[0]
+        elst = dict(boxes(dict(parts)[b"edts"]))[b"elst"]
+        delay = struct.unpack(">i", elst[12:16])[0]  # (version 0) the B-frames' delay
+        entries = b"".join(
+            struct.pack(">IiHH", n * tick * movie_scale // media_scale, delay + first * tick, 1, 0)
+            for first, n in segments
+        )
+        new_elst = pack(b"elst", struct.pack(">II", 0, len(segments)) + entries)
+        return b"".join(pack(k, new_elst if k == b"edts" else b) for k, b in parts)
+
+    body = b"".join(
+        pack(k, mended_trak(b) if k == b"trak" else b) for k, b in boxes(dict(top)[b"moov"])
+    )
+    dst.write_bytes(b"".join(pack(k, body if k == b"moov" else b) for k, b in top))
+
+
+@pytest.mark.parametrize(
+    "segments",
+    [
+        [(0, 80)],  # trimmed at the end: the header counts the 20 frames after too
+        [(0, 40), (50, 30)],  # a cut in the middle: 10 frames left out between
+        [(5, 40), (70, 20)],  # both, and the start too
+    ],
+)
+def test_an_edit_list_that_leaves_frames_out_at_the_end_or_in_the_middle(tmp_path, segments):
+    """A trim at the end, or a cut in the middle (two edits), leaves samples in the file
+    that the header counts and nothing shows. The frame count took the header's less those
+    left out at the start: a cut in the middle counted 29 frames of 60 (the rest out of
+    reach), a trim at the end more frames than there are; and a seek to the frame before a
+    cut landed after it (it "failed to decode"). Now both readers count and
+    number the frames shown, as OpenCV decodes them one after another: the plain clip's
+    frames of each segment."""
+    plain = _clip(tmp_path / "plain.mp4", "libx264", n=100)  # more than HEAD_PACKETS
+    video = tmp_path / "edited.mp4"
+    _with_edits(plain, video, segments)
+    every = _opencv_frames(plain)
+    shown = _opencv_frames(video)
+    want = [every[f] for first, n in segments for f in range(first, first + n)]
+    assert len(shown) == len(want) and all((a == b).all() for a, b in zip(shown, want, strict=True))
+    src = AvVideoFrames(video)
+    seq = open_frames(video)
+    try:
+        assert src.info.frame_count == seq.info.frame_count == len(want)
+        for i in (len(want) - 1, 0, 39, 41, 3, len(want) // 2, 40, len(want) - 2):
+            assert (src.read(i) == want[i]).all(), i
+        assert all((seq.read(i) == want[i]).all() for i in range(len(want)))
+    finally:
+        src.close()
+        seq.close()
+
+
 def test_a_start_that_does_not_decode_is_not_taken_for_frame_0(tmp_path):
     """The reader decodes its first frame as it opens (for the display matrix) and keeps it
     as frame 0. Where the file's first keyframe is missing (a damaged start), the first frame

@@ -43,24 +43,30 @@ def available() -> bool:
 
 
 #: Packets read at the start of a video, past its first kept one, for the frames an edit
-#: list leaves out there (see :func:`discarded_at_start`).
+#: list leaves out there (see :func:`left_out`), where the demuxer's index is not to be had.
 HEAD_PACKETS = 64
 
 
-def discarded_at_start(path: str | os.PathLike[str]) -> int:
-    """How many of the video's first packets an edit list leaves out: a clip cut without
-    re-encoding (``ffmpeg -ss ... -c copy``, a phone's trim) keeps the frames before its
-    first from the keyframe they need, flagged to be decoded and not shown. The header's
-    frame count has them, the frames shown do not (0 where PyAV cannot read the file: the
-    readers say what is wrong). An edit list that leaves frames out at the end or in the
-    middle too (not seen from ffmpeg's cuts) makes the index shorter than the count, which
-    a seek then reports."""
+def left_out(path: str | os.PathLike[str], count: int) -> int:
+    """How many of the ``count`` frames a video's header counts it does not show: an edit
+    list's. A clip cut without re-encoding (``ffmpeg -ss ... -c copy``, a phone's trim)
+    keeps the frames before its first from the keyframe they need, flagged to be decoded
+    and not shown; a trim at the end leaves samples out, and a cut in the middle (two
+    edits) those between, that the header counts still. An MP4/MOV demuxer's index holds
+    every sample it decodes, those not shown flagged: its other entries are the frames
+    shown, as decoding gives them (an hour's index: 23 ms). Without that index (an older PyAV),
+    the first packets are read for those left out at the start only. 0 where PyAV cannot
+    read the file (the readers say what is wrong)."""
     import av
 
     try:
         with av.open(str(path)) as box:
+            stream = box.streams.video[0]
+            entries = getattr(stream, "index_entries", None)
+            if entries is not None and "mov" in box.format.name.split(","):
+                return count - sum(1 for e in entries if not e.is_discard)
             found = kept = 0
-            for packet in box.demux(box.streams.video[0]):
+            for packet in box.demux(stream):
                 if packet.pts is None:
                     continue
                 if getattr(packet, "is_discard", False):
@@ -130,7 +136,7 @@ class AvVideoFrames(FrameSource):
         self._indexed = threading.Event()
         count = int(stream.frames or 0)
         if count > 0:  # the header counts the frames an edit list leaves out too
-            count -= discarded_at_start(self.path)
+            count -= left_out(self.path, count)
         if count <= 0:  # no frame count in the header (MKV, WebM): the index counts
             self._build_index()
             count = len(self._pts or [])
@@ -161,16 +167,25 @@ class AvVideoFrames(FrameSource):
         try:
             with av.open(str(self.path)) as box:
                 stream = box.streams.video[0]
-                pts, keys = [], []
+                pts, keys, unseen = [], [], []
                 for packet in box.demux(stream):
                     if packet.pts is None:
                         continue
-                    if not getattr(packet, "is_discard", False):  # (an edit list's: unseen)
+                    if getattr(packet, "is_discard", False):  # (an edit list's: unseen)
+                        unseen.append(packet.pts)
+                    else:
                         pts.append(packet.pts)
                     if packet.is_keyframe:  # a seek may need one the edit list leaves out
                         keys.append(packet.pts)
             pts.sort()
             keys.sort()
+            if pts and any(pts[0] <= t <= pts[-1] for t in unseen):
+                # A cut in the middle (two edits): the frames that the part after it needs
+                # decoded and does not show get timestamps among those of the frames
+                # before it, which so come twice, and a seek to one landed after the cut
+                # (frame 14 "failed to decode"). Every seek goes to the start then; steps
+                # and jumps forward decode on, as from any keyframe.
+                keys = keys[:1]
             self._pts, self._keys = pts, keys
         except (av.FFmpegError, OSError) as exc:
             self._index_error = f"{exc.__class__.__name__}: {exc}"

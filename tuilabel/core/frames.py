@@ -393,7 +393,7 @@ class VideoFrames(FrameSource):
             from . import avframes
 
             if avframes.available():
-                count -= avframes.discarded_at_start(self.path)
+                count -= avframes.left_out(self.path, count)
         if count <= 0 or w <= 0 or h <= 0:
             count = self._count_by_decoding()
         if count <= 0 or w <= 0 or h <= 0:
