@@ -566,6 +566,42 @@ async def test_adjudicate_a_folder_lists_the_videos_both_labeled_and_opens_each(
     assert one.decided == first.decided and one.frames == first.frames
 
 
+async def test_adjudicate_a_folder_reads_the_consensus_files_behind_the_list(tmp_path, monkeypatch):
+    """The list shows at once: the consensus files, read for the share decided, are read
+    in the background ("…" meanwhile), as the labeler's list reads its label files."""
+    import threading
+
+    import tuilabel.tui.adjudication as adj
+
+    root = tmp_path / "walks"
+    videos = _walks(root, {"06-01": ("alice", "bob"), "06-02": ("alice", "bob")})
+    for v in videos.values():  # a consensus begun: its frames, none of them decided
+        shutil.copy(v.parent / "trail.alice.labels.csv", v.parent / "trail.consensus.labels.csv")
+    gate, readers = threading.Event(), []
+    real = adj.read_labels
+
+    def slow(p, *a):
+        readers.append(threading.current_thread())
+        gate.wait(10)
+        return real(p, *a)
+
+    monkeypatch.setattr(adj, "read_labels", slow)
+    app = AdjudicatorApp(root, None, None, None, "carol", 0.8, names=("alice", "bob"))
+    async with app.run_test(size=(160, 50)) as pilot:
+        await pilot.pause()
+        table = app.screen.query_one("DataTable")
+        assert [str(table.get_row_at(i)[2]) for i in range(2)] == ["…", "…"]
+        gate.set()
+        for _ in range(100):
+            await pilot.pause(0.05)
+            table = app.screen.query_one("DataTable")
+            if str(table.get_row_at(1)[2]) != "…":
+                break
+        assert [str(table.get_row_at(i)[2]) for i in range(2)] == ["0%", "0%"]
+        await pilot.press("q")
+    assert readers and threading.main_thread() not in readers
+
+
 def test_adjudicate_a_folder_says_in_one_line_what_it_needs(tmp_path, capsys):
     """A folder with label files given, or no --annotators; --from without --annotators;
     a folder where no video has both files: each one line, nothing written."""

@@ -194,6 +194,7 @@ class AdjudicatorApp(LabelerApp):
     """``tuilabel adjudicate``: the labeler on a consensus file; on a folder (project
     mode), the list of its videos that both annotators labeled, each opened so."""
 
+    SHOWS_OTHERS = False  # (A's and B's files are the video's; others' are not asked for)
     LIST_TITLE = (
         " Videos both annotators labeled (enter opens; in a video, ctrl+n goes to the next "
         "with frames to decide, ctrl+l back here)"
@@ -286,22 +287,22 @@ class AdjudicatorApp(LabelerApp):
         assert self.out_path is not None
         return self.out_path.parent
 
-    def video_entries(self, wait: bool = True) -> list[VideoEntry]:
-        """The project's videos that both annotators labeled, with the share of the
-        consensus's frames decided (none before its first opening)."""
+    def entries_of(self, videos: list[Path], wait: bool = True) -> list[VideoEntry]:
+        """Those of ``videos`` that both annotators labeled, with the share of the
+        consensus's frames decided (none before its first opening; ``wait=False``: None
+        where its file is not read yet, read behind the list)."""
         entries = []
-        for e in super().video_entries(wait):
-            if not self._both(e.path):
-                continue
-            decided, error = 0.0, e.error
+        for e in super().entries_of([v for v in videos if self._both(v)], wait):
+            decided, error, pending = 0.0, e.error, e.pending
             if not error:
                 cons = self.files_for(e.path)[2]
                 try:
                     if cons.exists():
-                        decided = self._unchanged(cons, _decided_share)
+                        decided = self._unchanged(cons, _decided_share, work=wait)
+                        pending = pending or decided is None
                 except TuilabelError as err:
-                    error = str(err)
-            entries.append(replace(e, labeled=decided, error=error))
+                    error, pending = str(err), False
+            entries.append(replace(e, labeled=decided, error=error, pending=pending))
         return entries
 
     def schema_name(self) -> str:
