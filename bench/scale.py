@@ -233,8 +233,9 @@ def hour(args, tmp: Path, tuilabel: list[str]) -> None:
 
 
 def tree(args, tmp: Path) -> None:
-    """A project of ``--tree`` videos in dated folders of ten, a tenth of them labeled: the
-    labeler's video list at start, and on each return from a video."""
+    """A project of ``--tree`` videos in dated folders of ten, a tenth of them labeled by
+    three annotators: the labeler's video list of one of them (the others' files in its
+    "others" column) at start, and on each return from a video."""
     import cv2
 
     from tuilabel.tui.app import make_app
@@ -254,8 +255,9 @@ def tree(args, tmp: Path) -> None:
             os.link(args.walk, video)
         except OSError:
             shutil.copy(args.walk, video)
-        if i % 10 == 0:
-            write_labels(day / f"{video.stem}.scale.labels.csv", labels)
+        if i % 10 == 0:  # one's own file, and two others' (the list's "others")
+            for who in ("scale", "alice", "bob"):
+                write_labels(day / f"{video.stem}.{who}.labels.csv", labels)
     t0 = time.perf_counter()
     app = make_app(root, "scale")
     app.video_entries(wait=False)  # what the list shows at once, the frames to count
@@ -263,10 +265,10 @@ def tree(args, tmp: Path) -> None:
     first = app.video_entries()  # ... and once its background count is done
     t2 = time.perf_counter()
     again = timed(app.video_entries)
-    labeled = sum(1 for e in first if e.labeled)
+    labeled = sum(1 for e in first if e.labeled and len(e.others) == 2)
     print(
         f"project of {len(first)} videos in {n // 10 + (n % 10 > 0)} folders ({labeled} labeled "
-        f"every frame): the list shown {t1 - t0:.2f} s, its frames counted {t2 - t0:.2f} s "
+        f"every frame by three annotators, one the list's own): the list shown {t1 - t0:.2f} s, its frames counted {t2 - t0:.2f} s "
         f"[< 0.5 a hundred videos, then in the background]; on each return {again:.3f} s [< 0.1]"
     )
 
