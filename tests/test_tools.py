@@ -8,6 +8,7 @@ import math
 
 import cv2
 import numpy as np
+import pandas as pd
 import pytest
 import scipy.stats
 from PIL import Image
@@ -694,6 +695,31 @@ def test_seconds_and_keys_per_frame_count_the_frames_labeled(tmp_path):
     assert t.loc["ann", "keys_per_frame"] == pytest.approx(90 / 750)
 
 
+def test_stats_progress_counts_the_videos_done_and_the_frames_labeled_by_hand(tmp_path, capsys):
+    """A team's progress: ann has a.mp4 labeled to the end (900 of 900), c.mp4 a third (200
+    of 600): 1 of 2 videos to the end, 1100 of 1500 frames, 73.33 %; bob one video half
+    way (150 of 300): 0 to the end, 50 %. In the report's first table, and -o's
+    progress.csv."""
+    f = tmp_path / "schema.csv"
+    write_schema(
+        f,
+        [
+            SchemaRow("ann", "a.mp4", 900, 900, 20, 300.0),
+            SchemaRow("ann", "c.mp4", 600, 200, 5, 60.0),
+            SchemaRow("bob", "a.mp4", 300, 150, 5, 60.0),
+        ],
+    )
+    t = st.progress_table(st.by_annotator(st.load_rows([f]))).set_index("annotator")
+    assert t.loc["ann"].tolist() == pytest.approx([2, 1, 1100, 1500, 1100 / 15])
+    assert t.loc["bob"].tolist() == pytest.approx([1, 0, 150, 300, 50.0])
+    assert main(["stats", str(f), "-o", str(tmp_path / "rep")]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("Progress: videos labeled to the end, frames labeled of their frames")
+    assert "ann       2           1            1100    1500        73.33" in out
+    back = pd.read_csv(tmp_path / "rep" / "progress.csv").set_index("annotator")
+    assert back.loc["bob", "labeled_pct"] == pytest.approx(50.0)
+
+
 def test_stats_leaves_out_rows_of_videos_opened_and_left(tmp_path, capsys):
     """A row with no labeled frame, issue or note (older labelers wrote one for a video
     opened and left) is not a video labeled in 0.1 min: left out, and said so; a row with
@@ -710,7 +736,8 @@ def test_stats_leaves_out_rows_of_videos_opened_and_left(tmp_path, capsys):
     assert main(["stats", str(f)]) == 0
     out = capsys.readouterr().out
     assert "left out 1 row(s) of videos opened and left" in out
-    (line,) = [x for x in out.splitlines() if x.split()[:1] == ["ann"]][:1]
+    time_table = out.split("(Table 3.2)")[1]
+    (line,) = [x for x in time_table.splitlines() if x.split()[:1] == ["ann"]][:1]
     assert line.split()[1] == "2" and float(line.split()[2]) == pytest.approx(3.0)  # mean min
     write_schema(f, [SchemaRow("ann", "b.mp4", 300, 0, 0, 6.0, keys=1)])
     assert main(["stats", str(f)]) == 2
@@ -733,7 +760,8 @@ def test_stats_of_a_folder_reads_every_schema_in_its_tree(tmp_path, capsys):
     files = [str(tmp_path / d / "schema.csv") for d in ("2026-06-01", "2026-06-02/card")]
     assert main(["stats", *files]) == 0
     assert capsys.readouterr().out == whole
-    (line,) = [x for x in whole.splitlines() if x.split()[:1] == ["ann"]][:1]
+    time_table = whole.split("(Table 3.2)")[1]
+    (line,) = [x for x in time_table.splitlines() if x.split()[:1] == ["ann"]][:1]
     assert line.split()[1] == "2" and float(line.split()[2]) == pytest.approx(6.0)  # mean min
     (tmp_path / "empty").mkdir()
     assert main(["stats", str(tmp_path / "empty")]) == 2

@@ -370,12 +370,14 @@ def cmd_stats(args: argparse.Namespace) -> int:
         )
     data = st.by_annotator(kept)
     tables = {
+        "progress": st.progress_table(data),
         "time": st.time_table(data),
         "skewness": st.skew_table(data),
         "issues": st.issue_table(data),
         "issue_time": st.issue_time_table(data),
     }
     titles = {
+        "progress": "Progress: videos labeled to the end, frames labeled of their frames",
         "time": "Label time per video (min) and seconds per frame (Table 3.2)",
         "skewness": "Skewness of label times (Table 3.3)",
         "issues": "Issue frequency, % of videos (Tables 3.5-3.6)",

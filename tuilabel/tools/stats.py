@@ -25,6 +25,8 @@ class AnnotatorStats:
     issues: list[tuple[str, ...]]
     #: Keys pressed per video (NaN where the schema row did not count them).
     keys: np.ndarray | None = None
+    #: Each video's frames (0 where the row did not say).
+    frames: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -62,6 +64,7 @@ def by_annotator(rows: list[SchemaRow]) -> list[AnnotatorStats]:
             np.array([r.labeled_frames for r in rs]),
             [r.issues for r in rs],
             np.array([np.nan if r.keys is None else r.keys for r in rs], float),
+            np.array([r.frames for r in rs], int),
         )
         for a, rs in sorted(groups.items())
     ]
@@ -77,6 +80,26 @@ def fisher_pearson(x: np.ndarray) -> float:
     """(1/n) Σ (x - mean)³ / s³ with s the *sample* sd, as the thesis defines it (eq. 3.2)."""
     s = float(np.std(x, ddof=1)) if len(x) > 1 else math.nan
     return float(np.mean((x - np.mean(x)) ** 3)) / s**3 if s else math.nan
+
+
+def progress_table(stats: list[AnnotatorStats]) -> pd.DataFrame:
+    """How far each annotator is with the videos they opened: the videos labeled to the
+    end, the frames labeled of those videos' frames (a team's progress over a project)."""
+    rows = []
+    for s in stats:
+        frames = s.frames if s.frames is not None else np.zeros(s.n, int)
+        total = int(np.sum(frames))
+        rows.append(
+            {
+                "annotator": s.annotator,
+                "videos": s.n,
+                "to_the_end": int(np.sum((frames > 0) & (s.labeled >= frames))),
+                "frames_labeled": int(np.sum(s.labeled)),
+                "frames": total,
+                "labeled_pct": 100.0 * float(np.sum(s.labeled)) / total if total else math.nan,
+            }
+        )
+    return pd.DataFrame(rows)
 
 
 def time_table(stats: list[AnnotatorStats]) -> pd.DataFrame:
