@@ -258,6 +258,7 @@ def tree(args, tmp: Path) -> None:
         if i % 10 == 0:  # one's own file, and two others' (the list's "others")
             for who in ("scale", "alice", "bob"):
                 write_labels(day / f"{video.stem}.{who}.labels.csv", labels)
+    os.environ["XDG_CACHE_HOME"] = str(tmp / "cache")  # (the figures kept between starts)
     t0 = time.perf_counter()
     app = make_app(root, "scale")
     app.video_entries(wait=False)  # what the list shows at once, the frames to count
@@ -265,11 +266,17 @@ def tree(args, tmp: Path) -> None:
     first = app.video_entries()  # ... and once its background count is done
     t2 = time.perf_counter()
     again = timed(app.video_entries)
+    t3 = time.perf_counter()
+    shown = make_app(root, "scale").video_entries(wait=False)  # the next start
+    t4 = time.perf_counter()
+    assert not any(e.pending for e in shown)
     labeled = sum(1 for e in first if e.labeled and len(e.others) == 2)
     print(
         f"project of {len(first)} videos in {n // 10 + (n % 10 > 0)} folders ({labeled} labeled "
-        f"every frame by three annotators, one the list's own): the list shown {t1 - t0:.2f} s, its frames counted {t2 - t0:.2f} s "
-        f"[< 0.5 a hundred videos, then in the background]; on each return {again:.3f} s [< 0.1]"
+        f"every frame by three annotators, one the list's own): the list shown {t1 - t0:.2f} "
+        f"s, its frames counted {t2 - t0:.2f} s "
+        f"[< 0.5 a hundred videos, then in the background]; on each return {again:.3f} s [< 0.1]; "
+        f"the next start shows every figure in {t4 - t3:.2f} s"
     )
 
 

@@ -917,6 +917,50 @@ async def test_the_video_list_shows_who_else_labels_each_video_and_how_far(tmp_p
         await pilot.press("q")
 
 
+def test_the_video_list_keeps_its_figures_for_the_next_start(tmp_path, monkeypatch, own_cache):
+    """Each start worked out every figure afresh (every video opened, every label file
+    read: seconds for a season, the columns "…" meanwhile). Now a start finds those of the
+    files that did not change in the cache folder: nothing opened or read again, the same
+    figures; a file that changed, a kept figure that does not read back, or a cache folder
+    that cannot be written, are worked out afresh."""
+    import tuilabel.tui.app as app_mod
+    from tuilabel.core.labels import FrameLabel, Labels, write_labels
+
+    root = tmp_path / "walks"
+    first, second = _two_cards(root)
+    line = FrameLabel.single([[640.0, 719], [600, 400]])
+    mine = first.parent / "GX010001.tester.labels.csv"
+    write_labels(mine, Labels({f: line for f in range(12)}))
+    write_labels(second.parent / "GX010001.alice.labels.csv", Labels({0: line}))
+    opened, read = [], []
+    real_open, real_read = app_mod.open_frames, app_mod.read_labels
+    monkeypatch.setattr(
+        app_mod, "open_frames", lambda p, **kw: opened.append(p) or real_open(p, **kw)
+    )
+    monkeypatch.setattr(app_mod, "read_labels", lambda p, *a: read.append(p) or real_read(p, *a))
+
+    def figures():
+        return [(e.frames, e.labeled, e.others) for e in make_app(root, "tester").video_entries()]
+
+    want = [(120, 0.1, ()), (120, 0.0, (("alice", 1 / 120),))]
+    assert figures() == want and len(opened) == 2 and len(read) == 2
+    opened.clear(), read.clear()
+    assert figures() == want and opened == [] and read == []  # the next start: kept
+    write_labels(mine, Labels({f: line for f in range(24)}))  # changed: read afresh
+    assert figures()[0][1] == pytest.approx(0.2) and read == [mine] and opened == []
+    for f in (own_cache / "tuilabel" / "counts").iterdir():
+        f.write_text("{not json")  # kept figures that do not read back: worked out again
+    read.clear()
+    assert figures()[1:] == want[1:] and len(opened) == 2 and len(read) == 2
+    import shutil
+
+    shutil.rmtree(own_cache / "tuilabel" / "counts")
+    (own_cache / "tuilabel" / "counts").write_text("")  # (root writes any folder)
+    write_labels(mine, Labels({0: line}))  # a cache that cannot be written: no error
+    assert figures()[0][1] == pytest.approx(1 / 120)
+    assert figures()[0][1] == pytest.approx(1 / 120)
+
+
 def test_the_list_summary_counts_videos_frames_and_time_by_hand():
     """Done by hand: one video labeled to the end (300 frames), one a third (600 -> 200),
     one that does not open, one not counted yet; active 1:00:00 + 30:05 + 0 + 0."""

@@ -26,6 +26,7 @@ from ..core.frames import VIDEO_SUFFIXES, open_frames, videos_under
 from ..core.labels import read_labels
 from ..core.lk import TrackConfig
 from ..core.schema import find_row, read_schema, schema_path
+from . import countcache
 from .graphics import Graphics
 from .halfblock import StyleCache
 from .keymap import KEYS, Config, key_display
@@ -569,9 +570,13 @@ class LabelerApp(App):
         known = self._counts.get((path, count))
         if known is not None and known[0] == stamp:
             return known[1]
-        if not work:
-            return None
-        n = count(path)
+        kind = count.__name__.lstrip("_")  # (kept between sessions: frame_count, ...)
+        n = countcache.kept(path, kind, stamp)
+        if n is None:
+            if not work:
+                return None
+            n = count(path)
+            countcache.keep(path, kind, stamp, n)
         self._counts[path, count] = (stamp, n)
         return n
 
