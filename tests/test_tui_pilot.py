@@ -961,6 +961,35 @@ def test_the_video_list_keeps_its_figures_for_the_next_start(tmp_path, monkeypat
     assert figures()[0][1] == pytest.approx(1 / 120)
 
 
+async def test_a_camera_folder_of_videos_and_photos_lists_its_videos(tmp_path):
+    """A GoPro's 100GOPRO keeps the photos taken on a walk beside its videos: the folder
+    opened as a sequence of its photos, the videos out of reach. It is a folder of videos
+    (the photos are not frames of a walk); a folder of images alone is still one video."""
+    import shutil
+
+    import cv2
+    import numpy as np
+    from tui_helpers import SAMPLE
+
+    card = tmp_path / "100GOPRO"
+    card.mkdir()
+    shutil.copy(SAMPLE / "trail.mp4", card / "GX010001.MP4")
+    for name in ("GOPR0002.JPG", "GOPR0003.JPG"):
+        cv2.imwrite(str(card / name), np.full((48, 64, 3), 90, np.uint8))
+    app = make_app(card, "tester")
+    assert app.project and [e.name for e in app.video_entries()] == ["GX010001.MP4"]
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        await pilot.press("enter")
+        await pilot.pause()
+        assert app.session.source.path == card / "GX010001.MP4"
+        assert app.session.info.frame_count == 120
+        await pilot.press("q")
+    (card / "GX010001.MP4").unlink()
+    photos = make_app(card, "tester")
+    assert not photos.project  # images alone: a sequence of frames, as before
+
+
 def test_the_list_summary_counts_videos_frames_and_time_by_hand():
     """Done by hand: one video labeled to the end (300 frames), one a third (600 -> 200),
     one that does not open, one not counted yet; active 1:00:00 + 30:05 + 0 + 0."""

@@ -698,9 +698,13 @@ def same_stem(video: Path) -> Path | None:
 
 
 def is_image_folder(path: Path) -> bool:
+    """A folder of frames: images in it, and no video. A camera's folder keeps the photos
+    taken on a walk beside its videos (a GoPro's ``100GOPRO``): that is a folder of videos,
+    which had opened as a sequence of its photos, its videos out of reach."""
     from ..core.frames import IMAGE_SUFFIXES
 
-    return any(p.suffix.lower() in IMAGE_SUFFIXES for p in path.iterdir() if p.is_file())
+    suffixes = {p.suffix.lower() for p in path.iterdir() if not p.name.startswith(".")}
+    return bool(suffixes & set(IMAGE_SUFFIXES)) and not suffixes & set(VIDEO_SUFFIXES)
 
 
 def settings_from(config: Config | None) -> Settings:
