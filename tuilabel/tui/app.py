@@ -492,10 +492,12 @@ class LabelerApp(App):
         """The list's rows of ``videos`` (``wait=False``: see :meth:`video_entries`)."""
         schemas: dict[Path, list] = {}  # each folder's schema rows, read once
         names: dict[Path, list[str]] = {}  # each folder's files, listed once
-        stems: dict[Path, list[str]] = {}
+        stems: dict[Path, list[str]] = {}  # the label stems of the folders' videos
         if self.SHOWS_OTHERS:
+            folders = {v.parent for v in videos}  # (a worker's call: one video's folder)
             for v in self.videos:
-                stems.setdefault(v.parent, []).append(label_stem(v))
+                if v.parent in folders:
+                    stems.setdefault(v.parent, []).append(label_stem(v))
         out = []
         for v in videos:
             folder = self.schema_folder(v)

@@ -72,7 +72,9 @@ def label_stem(video: Path) -> str:
     return default_label_path(video, "_").name.removesuffix("._.labels.csv")
 
 
-def files_by_annotator(names: Iterable[str], stem: str, longer: Iterable[str] = ()) -> dict:
+def files_by_annotator(
+    names: Iterable[str], stem: str, longer: Iterable[str] = ()
+) -> dict[str, str]:
     """The label files among ``names`` (a folder's file names) that the labeler names for
     the video of label stem ``stem``, by annotator: ``walk.alice.labels.csv`` is alice's.
     One that begins with the longer stem of another video beside it (``longer``:
@@ -80,7 +82,7 @@ def files_by_annotator(names: Iterable[str], stem: str, longer: Iterable[str] = 
     middle is no annotator's name (``walk.labels.csv``) is nobody's."""
     head, tail = stem + ".", ".labels.csv"
     theirs = [t + "." for t in longer if t.startswith(head)]
-    out = {}
+    out: dict[str, str] = {}
     for name in names:
         if not (name.startswith(head) and name.endswith(tail)) or len(name) <= len(head + tail):
             continue
