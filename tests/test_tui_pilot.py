@@ -889,6 +889,8 @@ async def test_the_video_list_shows_who_else_labels_each_video_and_how_far(tmp_p
     write_labels(where / "GX010001.alice.labels.csv", labeled(120))
     write_labels(second.parent / "GX010001.bob.labels.csv", labeled(30))  # beside, always
     (second.parent / "GX010001.carol.labels.csv").write_text("not a label file\n")
+    # An adjudication's consensus file is no annotator's (its list shows how far it is).
+    write_labels(second.parent / "GX010001.consensus.labels.csv", labeled(60))
     write_labels(second.parent / "GX010001.tester.labels.csv", labeled(12))  # one's own
     app = make_app(root, "tester", out=dest)
     entries = app.video_entries()

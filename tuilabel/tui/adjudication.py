@@ -24,7 +24,14 @@ from .app import LabelerApp, check_writable, is_image_folder
 from .keymap import bindings
 from .overlay import A_COLOUR, B_COLOUR, CONSENSUS, Layer
 from .screens import LabelScreen, VideoEntry
-from .session import Session, Settings, SharedFrames, check_annotator, default_label_path
+from .session import (
+    CONSENSUS_NAME,
+    Session,
+    Settings,
+    SharedFrames,
+    check_annotator,
+    default_label_path,
+)
 
 #: Frames at or above this IoU of A and B are decided without a person (``--below``).
 DEFAULT_BELOW = 0.9
@@ -39,9 +46,7 @@ CHOICES = {"a": "A's paths", "b": "B's paths", "mean": "the mean line"}
 
 def consensus_path(video: Path) -> Path:
     """``<folder>/<video stem>.consensus.labels.csv``, beside the video."""
-    video = Path(video)
-    stem = video.name if video.is_dir() else video.stem
-    return video.parent / f"{stem}.consensus.labels.csv"
+    return default_label_path(Path(video), CONSENSUS_NAME)
 
 
 @dataclass

@@ -34,6 +34,7 @@ from .probe import Choice
 from .replies import ReplyFilter
 from .screens import LabelScreen, VideoEntry, VideoListScreen
 from .session import (
+    CONSENSUS_NAME,
     Session,
     Settings,
     default_label_path,
@@ -554,6 +555,7 @@ class LabelerApp(App):
             for who, name in files_by_annotator(names[folder], stem, longer).items():
                 files.setdefault(who, folder / name)
         files.pop(self.annotator, None)
+        files.pop(CONSENSUS_NAME, None)  # (no annotator's: the list of adjudicate shows it)
         shares = []
         for who, f in sorted(files.items()):
             try:

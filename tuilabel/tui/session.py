@@ -59,6 +59,10 @@ def check_annotator(name: str) -> str:
     return name
 
 
+#: The name in a consensus file's (``tuilabel adjudicate``): no annotator's.
+CONSENSUS_NAME = "consensus"
+
+
 def default_label_path(video: Path, annotator: str) -> Path:
     """``<folder>/<video stem>.<annotator>.labels.csv``, beside the video (or image folder)."""
     video = Path(video)
