@@ -994,18 +994,21 @@ async def test_a_camera_folder_of_videos_and_photos_lists_its_videos(tmp_path):
 
 def test_the_list_summary_counts_videos_frames_and_time_by_hand():
     """Done by hand: one video labeled to the end (300 frames), one a third (600 -> 200),
-    one that does not open, one not counted yet; active 1:00:00 + 30:05 + 0 + 0."""
+    one that does not open, one not counted yet, one whose label file is not read yet;
+    active 1:00:00 + 30:05 + 0 + 0 + 0."""
     from tuilabel.tui.screens import VideoEntry, list_summary
 
     entries = [
         VideoEntry(Path("a.mp4"), "a.mp4", 300, 1.0, 3600.0, ()),
         VideoEntry(Path("b.mp4"), "b.mp4", 600, 1 / 3, 1805.0, ()),
         VideoEntry(Path("c.mp4"), "c.mp4", 0, 0.0, 0.0, (), error="cannot open"),
-        VideoEntry(Path("d.mp4"), "d.mp4", 0, 0.0, 0.0, (), pending=True),
+        VideoEntry(Path("d.mp4"), "d.mp4", 0, None, 0.0, (), pending=True),
+        # counted, its label file not read yet: not among the frames until it is
+        VideoEntry(Path("e.mp4"), "e.mp4", 450, None, 0.0, (), pending=True),
     ]
     assert list_summary(entries) == (
-        " 1 of 4 videos labeled to the end; 500 of 900 frames labeled (56%); 1:30:05 active; "
-        "counting the frames of 1 video(s)…"
+        " 1 of 5 videos labeled to the end; 500 of 900 frames labeled (56%); 1:30:05 active; "
+        "working out the figures of 2 video(s)…"
     )
     assert list_summary([], "decided") == (
         " 0 of 0 videos decided to the end; 0 of 0 frames decided; 0:00 active"
@@ -1049,7 +1052,7 @@ async def test_the_video_list_shows_at_once_and_counts_the_frames_behind(tmp_pat
         assert [str(table.get_row_at(i)[1]) for i in range(2)] == ["…", "…"]
         assert [str(table.get_row_at(i)[2]) for i in range(2)] == ["…", "…"]
         summary = app.screen.query_one("#summary")
-        assert str(summary.render()).endswith("counting the frames of 2 video(s)…")
+        assert str(summary.render()).endswith("working out the figures of 2 video(s)…")
         await pilot.press("down")
         gate.set()
         for _ in range(100):

@@ -822,7 +822,7 @@ def list_summary(entries: list[VideoEntry], progress: str = "labeled") -> str:
         f"{_fmt_time(sum(e.active for e in entries))} active"
     )
     counting = sum(1 for e in entries if e.pending)
-    return line + (f"; counting the frames of {counting} video(s)…" if counting else "")
+    return line + (f"; working out the figures of {counting} video(s)…" if counting else "")
 
 
 def others_cell(others: tuple[tuple[str, float | None], ...]) -> str:
