@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import shutil
 import time
 from pathlib import Path
 
@@ -653,7 +654,7 @@ async def test_stepping_back_draws_from_the_views_own_cache_and_the_loupe_stays_
         await pilot.pause()
 
 
-async def test_tracking_goes_on_after_a_review_that_plays_to_its_end(video):
+async def test_tracking_goes_on_after_a_review_that_plays_to_its_end(video, tmp_path):
     """By default (keep_tracking), a review after 't' that plays to the run's end with no
     key pressed is followed by the next N frames, tracked and reviewed in turn, with no key
     counted; 'p' stops it (a review stopped by a key does not go on). With keep_tracking
@@ -677,7 +678,9 @@ async def test_tracking_goes_on_after_a_review_that_plays_to_its_end(video):
         await pilot.pause(0.5)
         assert s.last_run == stopped  # stopped by a key: it does not go on
         await pilot.press("q")
-    app = make_app(video, "tester", config=Config({}, {**settings, "keep_tracking": False}))
+    (tmp_path / "fresh").mkdir()  # (the video above opens again where its labeling stopped)
+    fresh = sample_copy(tmp_path / "fresh")
+    app = make_app(fresh, "tester", config=Config({}, {**settings, "keep_tracking": False}))
     async with app.run_test(size=SIZE) as pilot:
         s, screen = app.session, app.screen
         await pilot.press("e", "e", "e", "t")
@@ -686,6 +689,37 @@ async def test_tracking_goes_on_after_a_review_that_plays_to_its_end(video):
             await pilot.pause(0.05)
         await pilot.pause(0.3)
         assert s.last_run == (0, 5) and s.frame == 5 and not screen.busy
+        await pilot.press("q")
+
+
+async def test_a_video_labeled_in_part_opens_again_where_its_labeling_stopped(video, tmp_path):
+    """A long walk is labeled in sittings: it opened again on its first frame, the person
+    to find by hand where they were (a 20-minute walk half done: frame 18000). It opens on
+    the last labeled frame before the first unlabeled one, and says so; a video labeled to
+    the end opens on its start."""
+    settings = {"track_frames": 9, "keep_tracking": False, "review_after_track": False}
+    app = make_app(video, "tester", config=Config({}, settings))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("e", "e", "e", "t")
+        await wait_idle(pilot, app.screen)
+        last = max(app.session.labels.frames)
+        await pilot.press("q")
+    assert last == 9
+    app = make_app(video, "tester", config=Config({}, settings))
+    async with app.run_test(size=SIZE) as pilot:
+        assert app.session.frame == 9
+        status = str(app.screen.query_one("#status").render())
+        assert "on frame 9, the last labeled before the first unlabeled" in status
+        await pilot.press("q")
+    done = tmp_path / "done"
+    done.mkdir()
+    from tui_helpers import SAMPLE
+
+    for name in ("trail.mp4", "trail.alice.labels.csv"):
+        shutil.copy(SAMPLE / name, done / name)
+    app = make_app(done / "trail.mp4", "alice")
+    async with app.run_test(size=SIZE) as pilot:
+        assert app.session.frame == 0
         await pilot.press("q")
 
 

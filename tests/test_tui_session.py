@@ -19,6 +19,7 @@ from tuilabel.tui.session import (
     check_annotator,
     default_label_path,
     files_by_annotator,
+    resume_frame,
 )
 
 
@@ -263,6 +264,21 @@ def test_label_path_and_annotator_names(tmp_path):
 )
 def test_the_label_files_of_a_video_by_annotator(names, stem, longer, expected):
     assert files_by_annotator(names, stem, longer) == expected
+
+
+@pytest.mark.parametrize(
+    ("labeled", "count", "expected"),
+    [
+        (range(100), 100, 0),  # done: from the start
+        (range(40), 100, 39),  # labeled to 39 in a first sitting: on at 39
+        ([*range(10), *range(50, 60)], 100, 9),  # two runs: the first one's end
+        ([5], 100, 5),  # one keyframe
+        (range(20, 100), 100, 20),  # labeled from 20 to the end: done, from its start
+        ([0, 2], 3, 0),  # frame 1 unlabeled right after frame 0
+    ],
+)
+def test_a_video_opens_again_where_its_labeling_stopped(labeled, count, expected):
+    assert resume_frame(labeled, count) == expected
 
 
 def test_frame_label_single_roundtrip_identity():

@@ -59,6 +59,16 @@ def check_annotator(name: str) -> str:
     return name
 
 
+def resume_frame(labeled: Iterable[int], count: int) -> int:
+    """Where a video opens again: the last labeled frame before its first unlabeled one,
+    where the labeling stopped (a person labeling a long walk in sittings opened it on its
+    first frame, to find where they were by hand); the first labeled frame where every
+    frame from it to the end is labeled (a video done: from its start)."""
+    done = set(labeled)
+    first = min(done)
+    return next((f for f in sorted(done) if f + 1 < count and f + 1 not in done), first)
+
+
 #: The name in a consensus file's (``tuilabel adjudicate``): no annotator's.
 CONSENSUS_NAME = "consensus"
 
@@ -266,7 +276,12 @@ class Session:
         self.suggested: tuple[str, ...] = ()  # issues the frames suggest for this video
         self.suggestions_reviewed = False  # the issues panel was closed since they came
         if self.labels.frames:
-            self.frame = min(self.labels.frames)
+            self.frame = resume_frame(self.labels.frames, self.info.frame_count)
+            if self.frame > min(self.labels.frames):
+                self.last_message = (
+                    f"on frame {self.frame}, the last labeled before the first unlabeled: "
+                    "t tracks on (g 0: the start)"
+                )
 
     # ------------------------------------------------------------------ state
 
