@@ -387,6 +387,27 @@ def _app(folder: Path, below: float = 0.9) -> AdjudicatorApp:
     )
 
 
+async def test_adjudication_opens_on_the_worst_frame_not_where_a_labeling_stopped(trail):
+    """The labeler opens a video labeled in part where its labeling stopped; a consensus of
+    two files that label the first half only is a video labeled in part too, but the
+    adjudicator opens on the worst frame still to decide, and says nothing of a stop."""
+    from tuilabel.core.labels import Labels, write_labels
+
+    for who in ("alice", "bob"):
+        f = trail / f"trail.{who}.labels.csv"
+        lab = read_labels(f)
+        write_labels(f, Labels({i: lab[i] for i in lab.frames if i < 60}))
+    for _ in range(2):  # begun, and opened again on the consensus file it wrote
+        app = _app(trail, below=0.8)
+        async with app.run_test(size=(160, 50)) as pilot:
+            s = app.session
+            assert max(s.labels.frames) == 59 and s.frame == s.pending()[0]
+            assert "last labeled before the first unlabeled" not in s.last_message
+            await pilot.press("q")
+            await pilot.pause()
+    assert (trail / "trail.consensus.labels.csv").exists()
+
+
 async def test_adjudicator_keys_worst_first_choose_edit_undo_quit_and_resume(trail):
     alice = read_labels(trail / "trail.alice.labels.csv")
     bob = read_labels(trail / "trail.bob.labels.csv")

@@ -75,6 +75,10 @@ class AdjudicationSession(Session):
         self.frame = pending[0] if pending else (self.order[0] if self.order else 0)
         self.path_idx = min(self.path_numbers(), default=0)
 
+    def opening_frame(self) -> int:
+        """(Set once the frames to decide are known: the first of them.)"""
+        return 0
+
     # ------------------------------------------------------------------ state
 
     def pending(self) -> list[int]:

@@ -275,13 +275,20 @@ class Session:
         self.hints: dict[int, tuple[str, ...]] = {}
         self.suggested: tuple[str, ...] = ()  # issues the frames suggest for this video
         self.suggestions_reviewed = False  # the issues panel was closed since they came
-        if self.labels.frames:
-            self.frame = resume_frame(self.labels.frames, self.info.frame_count)
-            if self.frame > min(self.labels.frames):
-                self.last_message = (
-                    f"on frame {self.frame}, the last labeled before the first unlabeled: "
-                    "t tracks on (g 0: the start)"
-                )
+        self.frame = self.opening_frame()
+
+    def opening_frame(self) -> int:
+        """The frame the session opens on: where the labeling stopped (said), or the
+        first labeled frame of a video labeled to the end (0 of one not labeled yet)."""
+        if not self.labels.frames:
+            return 0
+        frame = resume_frame(self.labels.frames, self.info.frame_count)
+        if frame > min(self.labels.frames):
+            self.last_message = (
+                f"on frame {frame}, the last labeled before the first unlabeled: t tracks on "
+                "(g 0: the start)"
+            )
+        return frame
 
     # ------------------------------------------------------------------ state
 
