@@ -11,7 +11,7 @@ import pytest
 from conftest import noise_frames
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from tui_helpers import SAMPLE, wait_idle
+from tui_helpers import SAMPLE, listed, wait_idle
 
 from tuilabel.cli import main
 from tuilabel.core.agreement import shapely_areas
@@ -613,12 +613,8 @@ async def test_adjudicate_a_folder_reads_the_consensus_files_behind_the_list(tmp
         table = app.screen.query_one("DataTable")
         assert [str(table.get_row_at(i)[2]) for i in range(2)] == ["…", "…"]
         gate.set()
-        for _ in range(100):
-            await pilot.pause(0.05)
-            table = app.screen.query_one("DataTable")
-            if str(table.get_row_at(1)[2]) != "…":
-                break
-        assert [str(table.get_row_at(i)[2]) for i in range(2)] == ["0%", "0%"]
+        rows = await listed(pilot, app, slice(2, 3))
+        assert [row[2] for row in rows] == ["0%", "0%"]
         await pilot.press("q")
     assert readers and threading.main_thread() not in readers
 

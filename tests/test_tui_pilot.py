@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 import pytest
-from tui_helpers import sample_copy, wait_hints, wait_idle
+from tui_helpers import listed, sample_copy, wait_hints, wait_idle
 
 from tuilabel.core.errors import LabelFileError, LabelLockedError
 from tuilabel.core.labels import read_labels
@@ -933,12 +933,8 @@ async def test_the_video_list_shows_who_else_labels_each_video_and_how_far(tmp_p
     assert bob == ("bob", 0.25) and carol[0] == "carol" and carol[1] != carol[1]  # NaN
     assert entries[1].labeled == (0.0 if out else 0.1)  # with --out, one's own is there
     async with app.run_test(size=SIZE) as pilot:
-        for _ in range(100):  # the counts are worked out behind the list's first showing
-            await pilot.pause(0.05)
-            table = app.screen.query_one("DataTable")
-            rows = [[str(c) for c in table.get_row_at(i)] for i in range(2)]
-            if "…" not in rows[0][1:4] + rows[1][1:4]:
-                break
+        rows = await listed(pilot, app, slice(1, 4))  # (worked out behind the list)
+        table = app.screen.query_one("DataTable")
         labels = [str(c.label) for c in table.ordered_columns]
         assert labels[:4] == ["video", "frames", "labeled", "others"]
         assert rows[0][1:4] == ["120", "0%", "alice 100%"]
@@ -1089,13 +1085,10 @@ async def test_the_video_list_shows_at_once_and_counts_the_frames_behind(tmp_pat
         assert str(summary.render()).endswith("working out the figures of 2 video(s)…")
         await pilot.press("down")
         gate.set()
-        for _ in range(100):
-            await pilot.pause(0.05)
-            table = app.screen.query_one("DataTable")
-            if str(table.get_row_at(0)[1]) != "…":
-                break
-        assert [str(table.get_row_at(i)[1]) for i in range(2)] == ["120", "120"]
-        assert [str(table.get_row_at(i)[2]) for i in range(2)] == ["10%", "0%"]
+        rows = await listed(pilot, app, slice(1, 3))
+        table = app.screen.query_one("DataTable")
+        assert [row[1] for row in rows] == ["120", "120"]
+        assert [row[2] for row in rows] == ["10%", "0%"]
         assert table.cursor_row == 1
         assert str(summary.render()) == (
             " 0 of 2 videos labeled to the end; 12 of 240 frames labeled (5%); 0:00 active"

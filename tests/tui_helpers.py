@@ -28,6 +28,19 @@ async def wait_idle(pilot, screen, timeout: float = 20.0) -> None:
             pytest.fail(f"worker still running after {timeout} s")
 
 
+async def listed(pilot, app, columns: slice, timeout: float = 5.0) -> list[list[str]]:
+    """The video list's rows as text, once none of their ``columns`` is "…" any more (the
+    figures worked out behind the list), or the timeout."""
+    waited = 0.0
+    while True:
+        table = app.screen.query_one("DataTable")
+        rows = [[str(c) for c in table.get_row_at(i)] for i in range(table.row_count)]
+        if waited >= timeout or not any("…" in row[columns] for row in rows):
+            return rows
+        await pilot.pause(0.05)
+        waited += 0.05
+
+
 def workers_running(screen) -> bool:
     return any(w.group == "track" and not w.is_finished for w in screen.workers)
 
