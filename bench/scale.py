@@ -220,6 +220,11 @@ def hour(args, tmp: Path, tuilabel: list[str]) -> None:
 
     first, quit_s = labeler_open_and_quit(long, a_path)
     print(f"labeler, every frame labeled: first frame {first:.2f} s [< 2], q {quit_s:.2f} s [< 1]")
+    half = tmp / "long.half.labels.csv"  # labeled in a first sitting: opens where it stopped
+    write_labels(half, Labels({f: labels.frames[f] for f in range(frames // 2)}))
+    first, _ = labeler_open_and_quit(long, half)
+    print(f"labeler, the first half labeled: first frame (frame {frames // 2 - 1}, a seek) "
+          f"{first:.2f} s [< 2]")  # fmt: skip
     first, quit_s = labeler_open_and_quit(long, a_path, edit=b"g54000\rx")
     print(f"labeler, a point deleted at frame 54000: q {quit_s:.2f} s [< 1] (the file saved)")
     for start in (1000, frames // 2, frames - 40):
