@@ -571,7 +571,10 @@ def test_sixel_loupe_gets_the_finer_palette_when_still(tmp_path):
     from tuilabel.tui.widgets import Loupe
 
     app, sent = _app("sixel", tmp_path)
-    app.session.settings.fine_palette_seconds = 0.5
+    # Still for an hour first: the pictures of a move are the moving ones however long the
+    # start, the key and the pause take (in CI at 31a299b a loupe in the fine palette came
+    # among them: the start-up's half second ran out before the move was drawn).
+    app.session.settings.fine_palette_seconds = 3600
     grid = {int(v) for v in sixel.shown_fixed(np.arange(256, dtype=np.uint8)[None, :, None]
                                               .repeat(3, axis=2))[0, :, 0]}  # fmt: skip
 
@@ -587,6 +590,8 @@ def test_sixel_loupe_gets_the_finer_palette_when_still(tmp_path):
             r = app.screen.query_one(Loupe).region
             moving = [p for p in _pictures(sent()) if (p[0], p[1]) == (r.x, r.y)]
             assert moving and not any(off_grid(p[2]) for p in moving)
+            app.session.settings.fine_palette_seconds = 0.5
+            await pilot.press("h")  # a move that waits half a second for the still ones
             still = []
             for _ in range(40):  # still for 0.5 s, then the frame's and the loupe's encodes
                 await pilot.pause(0.25)
