@@ -27,9 +27,15 @@ from pathlib import Path
 VERSION = 2
 
 
-def cache_folder() -> Path:
+def user_cache(name: str) -> Path:
+    """``$XDG_CACHE_HOME/tuilabel/NAME`` (``~/.cache/tuilabel/NAME``): where the labeler
+    keeps what it can work out again (these counts, the frame hints)."""
     base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "tuilabel" / "counts"
+    return Path(base) / "tuilabel" / name
+
+
+def cache_folder() -> Path:
+    return user_cache("counts")
 
 
 def _file(path: Path, kind: str) -> Path:

@@ -16,7 +16,6 @@ is a cache: a file it cannot read or write is measured afresh, never an error.
 from __future__ import annotations
 
 import hashlib
-import os
 from collections.abc import Callable
 from pathlib import Path
 
@@ -24,11 +23,11 @@ from ..core.errors import TuilabelError
 from ..core.hints import SETTINGS, FrameHint, format_hints, read_hints
 from ..core.labels import atomic_write_text
 from .background import video_hints_low
+from .countcache import user_cache
 
 
 def cache_folder() -> Path:
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "tuilabel" / "hints"
+    return user_cache("hints")
 
 
 def cache_file(video: Path) -> Path | None:
