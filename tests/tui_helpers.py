@@ -29,13 +29,14 @@ async def wait_idle(pilot, screen, timeout: float = 20.0) -> None:
 
 
 async def listed(pilot, app, columns: slice, timeout: float = 5.0) -> list[list[str]]:
-    """The video list's rows as text, once none of their ``columns`` is "…" any more (the
-    figures worked out behind the list), or the timeout."""
+    """The video list's rows as text, once none of their ``columns`` holds "…" any more
+    (the figures worked out behind the list; the others column holds one per file, as in
+    ``bob 25%, carol …``), or the timeout."""
     waited = 0.0
     while True:
         table = app.screen.query_one("DataTable")
         rows = [[str(c) for c in table.get_row_at(i)] for i in range(table.row_count)]
-        if waited >= timeout or not any("…" in row[columns] for row in rows):
+        if waited >= timeout or not any("…" in cell for row in rows for cell in row[columns]):
             return rows
         await pilot.pause(0.05)
         waited += 0.05
