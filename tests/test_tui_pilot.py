@@ -949,6 +949,42 @@ async def test_the_video_list_shows_who_else_labels_each_video_and_how_far(tmp_p
         await pilot.press("q")
 
 
+async def test_a_video_opened_says_who_else_labels_it_and_how_far(tmp_path):
+    """ctrl+n opens the next video this annotator has not finished, which a teammate may
+    have labeled to the end meanwhile: the status bar says who else labels the video
+    opened, and how far (the list's others column, in a sentence), before where the
+    labeling stopped; a video nobody else labels says nothing of it."""
+    from tuilabel.core.labels import FrameLabel, Labels, write_labels
+
+    first, second = _two_cards(tmp_path / "walks")
+
+    def labeled(n: int) -> Labels:
+        return Labels({f: FrameLabel.single([[640.0, 719], [600, 400]]) for f in range(n)})
+
+    write_labels(first.parent / "GX010001.bob.labels.csv", labeled(120))  # all 120 frames
+    write_labels(first.parent / "GX010001.carol.labels.csv", labeled(30))
+    (first.parent / "GX010001.dan.labels.csv").write_text("not a label file\n")
+    write_labels(first.parent / "GX010001.tester.labels.csv", labeled(12))  # one's own
+    app = make_app(tmp_path / "walks", "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        await listed(pilot, app, slice(1, 4))
+        await pilot.press("down", "enter")  # the second card's: nobody else labels it
+        await pilot.pause()
+        assert app.session.source.path == second
+        assert "also labeled" not in app.session.last_message
+        await pilot.press("ctrl+n")  # on to the first card's, unfinished by tester
+        await pilot.pause()
+        assert app.session.source.path == first
+        assert app.session.last_message == (
+            "also labeled by bob (to the end), carol 25%, dan (a file that does not read); "
+            "on frame 11, the last labeled before the first unlabeled: t tracks on "
+            "(g 0: the start)"
+        )
+        status = app.screen.query_one("#status")
+        assert "also labeled by bob (to the end)" in str(status.render())
+        await pilot.press("q")
+
+
 def test_the_video_list_keeps_its_figures_for_the_next_start(tmp_path, monkeypatch, own_cache):
     """Each start worked out every figure afresh (every video opened, every label file
     read: seconds for a season, the columns "…" meanwhile). Now a start finds those of the

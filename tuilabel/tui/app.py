@@ -32,7 +32,7 @@ from .halfblock import StyleCache
 from .keymap import KEYS, Config, key_display
 from .probe import Choice
 from .replies import ReplyFilter
-from .screens import LabelScreen, VideoEntry, VideoListScreen
+from .screens import LabelScreen, VideoEntry, VideoListScreen, others_said
 from .session import (
     CONSENSUS_NAME,
     Session,
@@ -414,7 +414,27 @@ class LabelerApp(App):
         except TuilabelError as e:
             self.notify(str(e), severity="error", timeout=10)
             return
+        self._say_others(video)
         self._show_session()
+
+    def _say_others(self, video: Path) -> None:
+        """The status bar says who else labels the video just opened, and how far: the
+        list says it in its others column, but ctrl+n opens the next video unfinished by
+        this annotator, which a teammate may have labeled to the end meanwhile. From the
+        figures the list worked out (a file it has not read yet: its annotator alone)."""
+        if not self.SHOWS_OTHERS or self.session is None:
+            return
+        stems = {video.parent: [label_stem(v) for v in self.videos if v.parent == video.parent]}
+        frames = self.session.info.frame_count
+        try:
+            others = self._others(video, {}, stems, frames, wait=False)
+        except (TuilabelError, OSError):
+            return
+        if others:
+            # First: at 80 columns the row is cut at its end, and whether a teammate has
+            # labeled it already matters more than where one's own labeling stopped.
+            said = self.session.last_message
+            self.session.last_message = others_said(others) + ("; " + said if said else "")
 
     def _show_session(self) -> None:
         assert self.session is not None
@@ -562,6 +582,10 @@ class LabelerApp(App):
                 n = self._unchanged(f, _labeled_count, work=wait)
             except (TuilabelError, OSError):
                 n = float("nan")  # another's broken file is theirs to mend: "?" here
+                try:  # (and until it changes: not read again on each showing)
+                    self._counts[f, _labeled_count] = (_stamp(f), n)
+                except OSError:
+                    pass
             shares.append((who, None if n is None or not frames else n / frames))
         return tuple(shares)
 

@@ -835,6 +835,20 @@ def others_cell(others: tuple[tuple[str, float | None], ...]) -> str:
     return ", ".join(f"{who} {share(x)}" for who, x in others)
 
 
+def others_said(others: tuple[tuple[str, float | None], ...]) -> str:
+    """The status bar's ``also labeled by bob (to the end), carol 40%``: the others
+    column as a sentence, a file not read yet by its annotator's name alone."""
+
+    def share(x: float | None) -> str:
+        if x is None:
+            return ""
+        if x != x:
+            return " (a file that does not read)"
+        return " (to the end)" if x >= 1 else f" {x:.0%}"
+
+    return "also labeled by " + ", ".join(f"{who}{share(x)}" for who, x in others)
+
+
 class VideoListScreen(Screen):
     """Project mode: the folder's videos for this annotator."""
 
