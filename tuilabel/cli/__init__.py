@@ -10,7 +10,7 @@ import sys
 from collections.abc import Sequence
 
 from ..core.errors import TuilabelError
-from . import adjudicate, batch, hints, imports, label, synth, track
+from . import adjudicate, batch, hints, imports, label, synth, track, turn
 from .common import EXIT_BAD_INPUT, EXIT_INTERRUPTED, OneLineParser, Progress
 
 __all__ = ["main", "build_parser", "Progress"]
@@ -32,6 +32,7 @@ def build_parser() -> OneLineParser:
     batch.add_parsers(sub)
     imports.add_parser(sub)
     hints.add_parser(sub)
+    turn.add_parser(sub)
     return parser
 
 

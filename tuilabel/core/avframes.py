@@ -155,11 +155,18 @@ class AvVideoFrames(FrameSource):
         first = self._first_frame()
         self._turns = quarter_turns(first) if first is not None else 0
         w, h = int(ctx.width), int(ctx.height)
+        #: The frames as stored (width, height), before the turn that shows them upright.
+        self.stored_wh = (w, h)
         self.info = VideoInfo(count, fps, (h, w) if self._turns % 2 else (w, h))
         if first is not None and self._next == 1:  # frame 0, decoded once: in the cache
             self.cache.put(0, self._upright(first))
 
     # ------------------------------------------------------------------ the index
+
+    @property
+    def turns(self) -> int:
+        """The quarter turns counter-clockwise (0-3) that show the stored frames upright."""
+        return self._turns
 
     def _build_index(self) -> None:
         import av

@@ -21,11 +21,12 @@ from textual.app import App, SystemCommand
 from textual.message import Message
 from textual.screen import Screen
 
-from ..core.errors import TuilabelError
+from ..core.errors import BadRowsError, TuilabelError
 from ..core.frames import VIDEO_SUFFIXES, open_frames, videos_under
 from ..core.labels import read_labels
 from ..core.lk import TrackConfig
 from ..core.schema import find_row, read_schema, schema_path
+from ..core.turn import lines_as_stored, stored_coordinates
 from . import countcache
 from .graphics import Graphics
 from .halfblock import StyleCache
@@ -401,10 +402,22 @@ class LabelerApp(App):
                 self.track_config,
                 set_aside=self.set_aside,
             )
+        except BadRowsError as e:
+            source.close()
+            if turns := getattr(source, "turns", 0):
+                shown = source.info.size_wh
+                if why := stored_coordinates(label_path, video, turns, source.stored_wh, shown):
+                    # Not its rows to set aside: the whole file is in other coordinates.
+                    raise TuilabelError(f"{e} — {why}") from None
+            raise
         except BaseException:
             source.close()
             raise
         self.session.title = self.video_name(video)
+        if turns := getattr(source, "turns", 0):
+            labels = self.session.labels
+            if why := lines_as_stored(labels, label_path, video, turns, source.stored_wh):
+                self.session.store.notices.append(why)
 
     def open_video(self, video: Path) -> None:
         """Project mode: open one of the folder's videos (errors are shown, not fatal)."""
