@@ -138,3 +138,29 @@ def test_turn_refuses_in_one_line(portrait, tmp_path, capsys):
     assert "would not fit it" in refused(
         old, "--video", portrait, "-o", tmp_path / "n.csv", "--turns", "2"
     )
+
+
+def test_export_says_which_label_files_look_written_on_the_stored_frames(tmp_path, capsys):
+    """Nothing refuses a half-turned video's file of its stored frames (every point fits):
+    its masks would lie upside down on the frames. export says so, naming the file and the
+    command, and exports (a look at the lines, not a certainty); a file of the frames shown
+    is exported with nothing said."""
+    plain = _clip(tmp_path / "plain.mp4", "libx264", n=20)
+    videos = tmp_path / "videos"
+    videos.mkdir()
+    for name in ("a", "b"):
+        _rotated(plain, videos / f"{name}.mp4", 180)
+    size = (160, 96)
+    labels = tmp_path / "labels"
+    labels.mkdir()
+    write_labels(labels / "a.alice.labels.csv", turn_labels(_upright_lines(size), 2, size))
+    write_labels(labels / "b.alice.labels.csv", _upright_lines(size))
+    argv = ["export", str(videos), str(labels), "-o", str(tmp_path / "ds"), "--workers", "1"]
+    assert main(argv) == 0
+    warned = [ln for ln in capsys.readouterr().err.splitlines() if "warning" in ln]
+    assert len(warned) == 1 and warned[0].startswith(
+        "tuilabel: warning: a.alice.labels.csv: its lines start where this video's stored"
+    )
+    assert f"tuilabel turn {labels / 'a.alice.labels.csv'} --video" in warned[0]
+    assert warned[0].endswith("; exported as it is")
+    assert (tmp_path / "ds" / "manifest.csv").read_text().count("\n") == 1 + 2 * 20

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from ..core.errors import TuilabelError
@@ -337,13 +338,15 @@ def cmd_overlay(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from ..tools.export import plan, run_export
+    from ..tools.export import plan, run_export, stored_warnings
 
     check_outputs([args.out], [args.videos, args.labels])
     jobs = plan(
         args.videos, args.labels, args.out, args.width, args.image_format, args.annotator,
         args.format, args.instances, args.every, args.val,
     )  # fmt: skip
+    for warning in stored_warnings(jobs):
+        print(f"tuilabel: warning: {warning}", file=sys.stderr)
     made = run_export(jobs, args.workers, args.scheduler, progress=Progress("videos", 2))
     if args.format == "masks":
         n = sum(1 for _ in open(made)) - 1

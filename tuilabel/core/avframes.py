@@ -80,6 +80,21 @@ def left_out(path: str | os.PathLike[str], count: int) -> int:
         return 0
 
 
+def display_turns(path: str | os.PathLike[str]) -> tuple[int, tuple[int, int]]:
+    """A video's quarter turns to show it upright (:func:`quarter_turns` of its first
+    frame) and its frames' stored size; (0, (0, 0)) where it does not open or decode."""
+    import av
+
+    try:
+        with av.open(str(path)) as box:
+            stream = box.streams.video[0]
+            frame = next(box.decode(stream), None)
+            size = (int(stream.codec_context.width), int(stream.codec_context.height))
+    except (av.FFmpegError, OSError, ValueError, IndexError):
+        return 0, (0, 0)
+    return (quarter_turns(frame) if frame is not None else 0), size
+
+
 def quarter_turns(frame) -> int:
     """How many quarter turns counter-clockwise (0-3) show a decoded frame upright: its
     display matrix's rotation (FFmpeg attaches the video's to every frame)."""

@@ -312,6 +312,26 @@ def _imwrite(path: Path, frame: np.ndarray, params) -> None:
     path.write_bytes(buf.tobytes())
 
 
+def stored_warnings(jobs: list[Job]) -> list[str]:
+    """Of the jobs' rotated videos, label files that look written on the stored frames
+    (:func:`~tuilabel.core.turn.lines_as_stored`): their masks would lie on the frames
+    turned; said, the export goes on (a look at the lines, not a certainty)."""
+    from ..core.avframes import display_turns
+    from ..core.turn import lines_as_stored
+
+    out = []
+    for job in jobs:
+        if Path(job.video).is_dir():
+            continue
+        turns, stored = display_turns(job.video)
+        if not turns:
+            continue
+        labels, _ = load_labels(job.labels)
+        if why := lines_as_stored(labels, Path(job.labels), Path(job.video), turns, stored):
+            out.append(f"{why}; exported as it is")
+    return out
+
+
 def run_export(
     jobs: list[Job],
     workers: int | None = None,
