@@ -928,9 +928,9 @@ async def test_the_video_list_shows_who_else_labels_each_video_and_how_far(tmp_p
     write_labels(second.parent / "GX010001.tester.labels.csv", labeled(12))  # one's own
     app = make_app(root, "tester", out=dest)
     entries = app.video_entries()
-    assert [e.others for e in entries][0] == (("alice", 1.0),)
+    assert [e.others for e in entries][0] == (("alice", 1.0, False),)
     (bob, carol) = entries[1].others
-    assert bob == ("bob", 0.25) and carol[0] == "carol" and carol[1] != carol[1]  # NaN
+    assert bob == ("bob", 0.25, False) and carol.who == "carol" and carol.share != carol.share
     assert entries[1].labeled == (0.0 if out else 0.1)  # with --out, one's own is there
     async with app.run_test(size=SIZE) as pilot:
         rows = await listed(pilot, app, slice(1, 4))  # (worked out behind the list)
@@ -985,6 +985,49 @@ async def test_a_video_opened_says_who_else_labels_it_and_how_far(tmp_path):
         await pilot.press("q")
 
 
+async def test_ctrl_u_goes_to_the_next_video_no_one_else_labels_or_has_open(tmp_path):
+    """A team splitting a project: ctrl+n took each of them to the first video they had
+    not finished, all to the same one. ctrl+u passes over the videos another annotator
+    has labeled frames of, or has open in a labeler now (only a journal yet: nothing
+    saved), which the list shows ("carol 0% open")."""
+    from tuilabel.core.labels import FrameLabel, Labels, write_labels
+    from tuilabel.core.locking import lock_file, unlock
+    from tuilabel.core.store import journal_path
+
+    root = tmp_path / "walks"
+    first, second = _two_cards(root)
+    third = root / "2026-06-03" / "GX010001.mp4"
+    third.parent.mkdir()
+    shutil.copy(first, third)
+    line = FrameLabel.single([[640.0, 719], [600, 400]])
+    write_labels(first.parent / "GX010001.bob.labels.csv", Labels({f: line for f in range(30)}))
+    held = lock_file(journal_path(second.parent / "GX010001.carol.labels.csv"))  # open now
+    try:
+        app = make_app(root, "tester")
+        async with app.run_test(size=SIZE, notifications=True) as pilot:
+            rows = await listed(pilot, app, slice(1, 4))
+            assert [row[3] for row in rows] == ["bob 25%", "carol 0% open", ""]
+            await pilot.press("ctrl+u")  # from the list: the first that no one else has
+            await pilot.pause()
+            assert app.session.source.path == third
+            await pilot.press("ctrl+u")  # none left: said, and the video stays open
+            await pilot.pause()
+            assert app.session.source.path == third
+            assert [n.message for n in app._notifications][-1].startswith(
+                "every video you have not labeled to the end, others label or have open"
+            )
+            await pilot.press("ctrl+n")  # one's own next unfinished, whoever else has it
+            await pilot.pause()
+            assert app.session.source.path == first
+            await pilot.press("ctrl+n")
+            await pilot.pause()
+            assert app.session.source.path == second
+            assert app.session.last_message.startswith("also labeled by carol 0% (open now)")
+            await pilot.press("q")
+    finally:
+        unlock(held)
+
+
 def test_the_video_list_keeps_its_figures_for_the_next_start(tmp_path, monkeypatch, own_cache):
     """Each start worked out every figure afresh (every video opened, every label file
     read: seconds for a season, the columns "…" meanwhile). Now a start finds those of the
@@ -1010,7 +1053,7 @@ def test_the_video_list_keeps_its_figures_for_the_next_start(tmp_path, monkeypat
     def figures():
         return [(e.frames, e.labeled, e.others) for e in make_app(root, "tester").video_entries()]
 
-    want = [(120, 0.1, ()), (120, 0.0, (("alice", 1 / 120),))]
+    want = [(120, 0.1, ()), (120, 0.0, (("alice", 1 / 120, False),))]
     assert figures() == want and len(opened) == 2 and len(read) == 2
     opened.clear(), read.clear()
     assert figures() == want and opened == [] and read == []  # the next start: kept

@@ -74,9 +74,12 @@ def bad_rows_path(label_path: str | os.PathLike[str]) -> Path:
     return side
 
 
+JOURNAL_SUFFIX = ".journal"  # a label file's journal: its name and this
+
+
 def journal_path(label_path: str | os.PathLike[str]) -> Path:
     p = Path(label_path)
-    return p.with_name(p.name + ".journal")
+    return p.with_name(p.name + JOURNAL_SUFFIX)
 
 
 def rejected_path(label_path: str | os.PathLike[str]) -> Path:

@@ -25,7 +25,9 @@ from ..core.errors import BadRowsError, TuilabelError
 from ..core.frames import VIDEO_SUFFIXES, open_frames, videos_under
 from ..core.labels import read_labels
 from ..core.lk import TrackConfig
+from ..core.locking import held_by
 from ..core.schema import find_row, read_schema, schema_path
+from ..core.store import JOURNAL_SUFFIX, journal_path
 from ..core.turn import lines_as_stored, stored_coordinates
 from . import countcache
 from .graphics import Graphics
@@ -33,7 +35,7 @@ from .halfblock import StyleCache
 from .keymap import KEYS, Config, key_display
 from .probe import Choice
 from .replies import ReplyFilter
-from .screens import LabelScreen, VideoEntry, VideoListScreen, others_said
+from .screens import LabelScreen, Other, VideoEntry, VideoListScreen, others_said
 from .session import (
     CONSENSUS_NAME,
     Session,
@@ -91,13 +93,18 @@ class LabelerApp(App):
     #: Project mode: the video list's title, its progress column, and what ctrl+n says
     #: when no video is left.
     LIST_TITLE = (
-        " Videos (enter opens; in a video, ctrl+n goes to the next unfinished, ctrl+l back here)"
+        " Videos (enter opens; here or in a video, ctrl+n goes to the next you have not "
+        "finished, ctrl+u to the next no one else labels; ctrl+l back here)"
     )
     PROGRESS = "labeled"
     #: The list shows the other annotators' label files of each video (a team splits a
     #: project's videos, and labels some twice for their agreement).
     SHOWS_OTHERS = True
     ALL_DONE = "every video is labeled to the end"
+    NONE_FREE = (
+        "every video you have not labeled to the end, others label or have open (the list's "
+        "others column says who; ctrl+n goes to the next of them)"
+    )
 
     def __init__(
         self,
@@ -490,17 +497,23 @@ class LabelerApp(App):
         if not isinstance(self.screen, VideoListScreen):
             self.pop_screen()
 
-    def next_video(self) -> None:
+    def next_video(self, free: bool = False) -> None:
+        """The next video (after the one open, round to the start) this annotator has not
+        labeled to the end; ``free``: that no other annotator labels or has open either
+        (a team splitting a project: ctrl+n took every one of them to the same video)."""
         current = self.session.source.path if self.session else None
         entries = self.video_entries()
         order = [e.path for e in entries]
         start = order.index(current) + 1 if current in order else 0
         for e in entries[start:] + entries[:start]:
-            if not e.finished and e.path != current and not e.error:
+            if not e.finished and e.path != current and not e.error and not (free and e.taken):
                 self.show_list()
                 self.open_video(e.path)
                 return
-        self.notify(self.ALL_DONE)
+        if free and not all(e.finished for e in entries):
+            self.notify(self.NONE_FREE)
+        else:
+            self.notify(self.ALL_DONE)
 
     def video_entries(self, wait: bool = True) -> list[VideoEntry]:
         """The project's videos as the list shows them, found afresh (a card copied in
@@ -549,7 +562,7 @@ class LabelerApp(App):
                 n = self._unchanged(lab_path, _labeled_count, work=wait) if lab_path.exists() else 0
                 if self.SHOWS_OTHERS:
                     others = self._others(v, names, stems, frames, wait)
-                pending = not frames or n is None or any(x is None for _, x in others)
+                pending = not frames or n is None or any(o.share is None for o in others)
             except TuilabelError as e:
                 error, n, pending = str(e), 0, False
             out.append(
@@ -574,33 +587,41 @@ class LabelerApp(App):
         stems: dict[Path, list[str]],
         frames: int,
         wait: bool,
-    ) -> tuple[tuple[str, float | None], ...]:
+    ) -> tuple[Other, ...]:
         """The other annotators' label files of ``video`` (beside it, and in ``--out``'s
         folder for it: a team shares either), each with the share of frames it labels
-        (None: not read yet; NaN: it does not read). ``names``: each folder's file names,
-        listed once a showing; ``stems``: the label stems of each folder's videos."""
+        (None: not read yet; NaN: it does not read) and whether a labeler has it open now
+        (its journal's lock held: one who opened the video and has not saved yet has no
+        label file, only the journal). ``names``: each folder's file names, listed once a
+        showing; ``stems``: the label stems of each folder's videos."""
         longer = stems.get(video.parent, [])
         stem = label_stem(video)
         files: dict[str, Path] = {}
         for folder in dict.fromkeys((self.schema_folder(video), video.parent)):
             if folder not in names:
                 names[folder] = _file_names(folder)
-            for who, name in files_by_annotator(names[folder], stem, longer).items():
+            cut = len(JOURNAL_SUFFIX)
+            journaled = [n[:-cut] for n in names[folder] if n.endswith(JOURNAL_SUFFIX)]
+            for who, name in files_by_annotator(names[folder] + journaled, stem, longer).items():
                 files.setdefault(who, folder / name)
         files.pop(self.annotator, None)
         files.pop(CONSENSUS_NAME, None)  # (no annotator's: the list of adjudicate shows it)
-        shares = []
+        out = []
         for who, f in sorted(files.items()):
+            listed = set(names[f.parent])
             try:
-                n = self._unchanged(f, _labeled_count, work=wait)
+                n = self._unchanged(f, _labeled_count, work=wait) if f.name in listed else 0
             except (TuilabelError, OSError):
                 n = float("nan")  # another's broken file is theirs to mend: "?" here
                 try:  # (and until it changes: not read again on each showing)
                     self._counts[f, _labeled_count] = (_stamp(f), n)
                 except OSError:
                     pass
-            shares.append((who, None if n is None or not frames else n / frames))
-        return tuple(shares)
+            journal = journal_path(f)  # (looked at only where the folder has one)
+            held = held_by(journal) if journal.name in listed else None
+            share = None if n is None or not frames else n / frames
+            out.append(Other(who, share, held is not None and held[0] is not None))
+        return tuple(out)
 
     def _unchanged(self, path: Path, count: Callable[[Path], T], work: bool = True) -> T | None:
         """``count(path)``, worked out again only when the file changed (its size or time):

@@ -149,6 +149,14 @@ KEYS: tuple[Key, ...] = (
     Key("redo", "ctrl+r", "redo", "redo"),
     Key("help", "question_mark,f1", "help", "help: every binding", True, "view", footer="help"),
     Key("next_video", "ctrl+n", "next_video", "next unfinished video (project)", False, "view"),
+    Key(
+        "next_free",
+        "ctrl+u",
+        "next_video(True)",
+        "next unfinished video no one else labels or has open (project)",
+        False,
+        "view",
+    ),
     Key("video_list", "ctrl+l", "video_list", "the video list (project)", False, "view"),
     Key("quit", "q", "quit_app", "save and quit", True, "view", footer="quit"),
     # tuilabel adjudicate only (these keys act there instead of the labeler's)

@@ -6,6 +6,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 from rich.text import Text
 from textual import events, on, work
@@ -542,9 +543,9 @@ class LabelScreen(Screen):
         self.session.keys_pressed += 1
         self.app.action_save_and_quit()
 
-    def action_next_video(self) -> None:
+    def action_next_video(self, free: bool = False) -> None:
         if self.project:
-            self.app.next_video()
+            self.app.next_video(free)
         else:
             self.session.last_message = "not in project mode (open a folder of videos)"
             self.update_status()
@@ -767,6 +768,14 @@ class HelpScreen(ModalScreen[None]):
         self.dismiss(None)
 
 
+class Other(NamedTuple):
+    """Another annotator's label file of a video, as the list shows it."""
+
+    who: str
+    share: float | None  # of the frames labeled (None: not worked out yet; NaN: unreadable)
+    open: bool = False  # a labeler has it open now (its journal's lock is held)
+
+
 @dataclass
 class VideoEntry:
     path: Path
@@ -777,13 +786,18 @@ class VideoEntry:
     issues: tuple[str, ...]
     error: str = ""
     pending: bool = False  # figures still to work out: the list does so meanwhile
-    #: The other annotators' label files of the video: (name, share of frames labeled;
-    #: None not worked out yet, NaN a file that does not read).
-    others: tuple[tuple[str, float | None], ...] = ()
+    #: The other annotators' label files of the video (see :class:`Other`).
+    others: tuple[Other, ...] = ()
 
     @property
     def finished(self) -> bool:
         return self.frames > 0 and self.labeled is not None and self.labeled >= 1.0
+
+    @property
+    def taken(self) -> bool:
+        """Another annotator labels it: has labeled frames of it (or a file of it that does
+        not read), or has it open now."""
+        return any(o.open or (o.share is not None and not o.share <= 0) for o in self.others)
 
 
 def _path_words(s) -> str:
@@ -825,19 +839,19 @@ def list_summary(entries: list[VideoEntry], progress: str = "labeled") -> str:
     return line + (f"; working out the figures of {counting} video(s)…" if counting else "")
 
 
-def others_cell(others: tuple[tuple[str, float | None], ...]) -> str:
-    """``alice 100%, bob 40%``: who else labels the video, and how far ("…" not read yet,
-    "?" a file that does not read)."""
+def others_cell(others: tuple[Other, ...]) -> str:
+    """``alice 100%, bob 40% open``: who else labels the video, how far ("…" not read yet,
+    "?" a file that does not read), and who has it open in a labeler now."""
 
     def share(x: float | None) -> str:
         return "…" if x is None else "?" if x != x else f"{x:.0%}"
 
-    return ", ".join(f"{who} {share(x)}" for who, x in others)
+    return ", ".join(f"{o.who} {share(o.share)}{' open' if o.open else ''}" for o in others)
 
 
-def others_said(others: tuple[tuple[str, float | None], ...]) -> str:
-    """The status bar's ``also labeled by bob (to the end), carol 40%``: the others
-    column as a sentence, a file not read yet by its annotator's name alone."""
+def others_said(others: tuple[Other, ...]) -> str:
+    """The status bar's ``also labeled by bob (to the end), carol 40% (open now)``: the
+    others column as a sentence, a file not read yet by its annotator's name alone."""
 
     def share(x: float | None) -> str:
         if x is None:
@@ -846,7 +860,9 @@ def others_said(others: tuple[tuple[str, float | None], ...]) -> str:
             return " (a file that does not read)"
         return " (to the end)" if x >= 1 else f" {x:.0%}"
 
-    return "also labeled by " + ", ".join(f"{who}{share(x)}" for who, x in others)
+    return "also labeled by " + ", ".join(
+        f"{o.who}{share(o.share)}{' (open now)' if o.open else ''}" for o in others
+    )
 
 
 class VideoListScreen(Screen):
@@ -857,6 +873,8 @@ class VideoListScreen(Screen):
         Binding("r", "reload", "reload"),
         Binding("slash", "find", "find"),
         Binding("escape", "unfind", "all", show=False),
+        Binding("ctrl+n", "next", "next unfinished", show=False),
+        Binding("ctrl+u", "next(True)", "next no one else labels", show=False),
     ]
     # The title wraps (at 80 columns it was cut off at "ctrl+l bac").
     # The table scrolls in the room left (a project of a hundred videos scrolled the whole
@@ -954,6 +972,10 @@ class VideoListScreen(Screen):
             # new pass would begin the video it was on again, for a long one minutes.)
             self._suggesting = set(todo)
             self.find_suggestions(todo)
+
+    def action_next(self, free: bool = False) -> None:
+        """ctrl+n / ctrl+u from the list: as in a video (the next from the top)."""
+        self.app.next_video(free)
 
     def action_find(self) -> None:
         """'/': a name to find; the list shows the videos that hold it as it is typed."""
