@@ -928,9 +928,10 @@ async def test_the_video_list_shows_who_else_labels_each_video_and_how_far(tmp_p
     write_labels(second.parent / "GX010001.tester.labels.csv", labeled(12))  # one's own
     app = make_app(root, "tester", out=dest)
     entries = app.video_entries()
-    assert [e.others for e in entries][0] == (("alice", 1.0, False),)
+    assert [e.others for e in entries][0] == (("alice", 1.0, False, False),)
     (bob, carol) = entries[1].others
-    assert bob == ("bob", 0.25, False) and carol.who == "carol" and carol.share != carol.share
+    assert bob == ("bob", 0.25, False, False)
+    assert carol.who == "carol" and carol.share != carol.share  # NaN
     assert entries[1].labeled == (0.0 if out else 0.1)  # with --out, one's own is there
     async with app.run_test(size=SIZE) as pilot:
         rows = await listed(pilot, app, slice(1, 4))  # (worked out behind the list)
@@ -996,23 +997,36 @@ async def test_ctrl_u_goes_to_the_next_video_no_one_else_labels_or_has_open(tmp_
 
     root = tmp_path / "walks"
     first, second = _two_cards(root)
-    third = root / "2026-06-03" / "GX010001.mp4"
-    third.parent.mkdir()
-    shutil.copy(first, third)
+    third, fourth = (root / day / "GX010001.mp4" for day in ("2026-06-03", "2026-06-04"))
+    for v in (third, fourth):
+        v.parent.mkdir()
+        shutil.copy(first, v)
     line = FrameLabel.single([[640.0, 719], [600, 400]])
     write_labels(first.parent / "GX010001.bob.labels.csv", Labels({f: line for f in range(30)}))
     held = lock_file(journal_path(second.parent / "GX010001.carol.labels.csv"))  # open now
+    # A journal whose lock is not seen held: a crash's, or a labeler on another machine
+    # over a share that keeps locks to each machine (sshfs). Taken too, but not "open".
+    journal_path(third.parent / "GX010001.dan.labels.csv").write_text("")
     try:
         app = make_app(root, "tester")
         async with app.run_test(size=SIZE, notifications=True) as pilot:
             rows = await listed(pilot, app, slice(1, 4))
-            assert [row[3] for row in rows] == ["bob 25%", "carol 0% open", ""]
+            assert [row[3] for row in rows] == ["bob 25%", "carol 0% open", "dan 0%", ""]
             await pilot.press("ctrl+u")  # from the list: the first that no one else has
             await pilot.pause()
-            assert app.session.source.path == third
-            await pilot.press("ctrl+u")  # none left: said, and the video stays open
+            assert app.session.source.path == fourth
+            await pilot.press("ctrl+l")
+            await pilot.pause()  # back in the list, its cursor on the video left
+            assert app.screen.query_one("DataTable").cursor_row == 3
+            await pilot.press("up", "enter")  # dan's, from the list
             await pilot.pause()
             assert app.session.source.path == third
+            await pilot.press("ctrl+u")  # fourth is tester's now: after third, round to it
+            await pilot.pause()
+            assert app.session.source.path == fourth
+            await pilot.press("ctrl+u")  # none left: said, and the video stays open
+            await pilot.pause()
+            assert app.session.source.path == fourth
             assert [n.message for n in app._notifications][-1].startswith(
                 "every video you have not labeled to the end, others label or have open"
             )
@@ -1053,7 +1067,7 @@ def test_the_video_list_keeps_its_figures_for_the_next_start(tmp_path, monkeypat
     def figures():
         return [(e.frames, e.labeled, e.others) for e in make_app(root, "tester").video_entries()]
 
-    want = [(120, 0.1, ()), (120, 0.0, (("alice", 1 / 120, False),))]
+    want = [(120, 0.1, ()), (120, 0.0, (("alice", 1 / 120, False, False),))]
     assert figures() == want and len(opened) == 2 and len(read) == 2
     opened.clear(), read.clear()
     assert figures() == want and opened == [] and read == []  # the next start: kept

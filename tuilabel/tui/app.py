@@ -163,6 +163,7 @@ class LabelerApp(App):
         self._counts: dict[tuple[Path, Callable], tuple[tuple[int, int], Any]] = {}
         self.project = self.path.is_dir() and not is_image_folder(self.path)
         self.videos: list[Path] = []
+        self.last_video: Path | None = None  # the list's cursor goes to it on return
         #: Folders of the project that cannot be read (their videos are not listed).
         self.unreadable: list[Path] = []
         if self.project:
@@ -428,6 +429,7 @@ class LabelerApp(App):
 
     def open_video(self, video: Path) -> None:
         """Project mode: open one of the folder's videos (errors are shown, not fatal)."""
+        self.last_video = video
         try:
             self.close_session()
             self._open(video)
@@ -620,7 +622,7 @@ class LabelerApp(App):
             journal = journal_path(f)  # (looked at only where the folder has one)
             held = held_by(journal) if journal.name in listed else None
             share = None if n is None or not frames else n / frames
-            out.append(Other(who, share, held is not None and held[0] is not None))
+            out.append(Other(who, share, held is not None and held[0] is not None, bool(held)))
         return tuple(out)
 
     def _unchanged(self, path: Path, count: Callable[[Path], T], work: bool = True) -> T | None:

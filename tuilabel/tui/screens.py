@@ -16,6 +16,7 @@ from textual.containers import Horizontal, Vertical
 from textual.markup import escape
 from textual.screen import ModalScreen, Screen
 from textual.widgets import DataTable, Footer, Input, Label, ProgressBar, SelectionList, Static
+from textual.widgets.data_table import RowDoesNotExist
 from textual.worker import get_current_worker
 
 from ..core.errors import TuilabelError
@@ -774,6 +775,9 @@ class Other(NamedTuple):
     who: str
     share: float | None  # of the frames labeled (None: not worked out yet; NaN: unreadable)
     open: bool = False  # a labeler has it open now (its journal's lock is held)
+    #: It has a journal: a labeler has it open (on a share whose locks other machines do
+    #: not see, sshfs, the lock is not seen held) or left it in a crash.
+    journal: bool = False
 
 
 @dataclass
@@ -796,8 +800,10 @@ class VideoEntry:
     @property
     def taken(self) -> bool:
         """Another annotator labels it: has labeled frames of it (or a file of it that does
-        not read), or has it open now."""
-        return any(o.open or (o.share is not None and not o.share <= 0) for o in self.others)
+        not read), or has it open now (a journal of theirs: see :attr:`Other.journal`)."""
+        return any(
+            o.open or o.journal or (o.share is not None and not o.share <= 0) for o in self.others
+        )
 
 
 def _path_words(s) -> str:
@@ -909,6 +915,14 @@ class VideoListScreen(Screen):
 
     def on_screen_resume(self) -> None:
         self.action_reload()
+        # Back from a video: the cursor on it (ctrl+n and ctrl+u move on from where the
+        # list was left, and the cursor stayed there).
+        if (video := self.app.last_video) is not None:
+            table = self.query_one(DataTable)
+            try:
+                table.move_cursor(row=table.get_row_index(str(video)))
+            except RowDoesNotExist:  # (not among the videos a name typed after '/' shows)
+                pass
 
     def on_screen_suspend(self) -> None:
         # A video is open: its labeler gets the CPU; the reload on return goes on.
