@@ -1115,6 +1115,37 @@ async def test_a_camera_folder_of_videos_and_photos_lists_its_videos(tmp_path):
     assert not photos.project  # images alone: a sequence of frames, as before
 
 
+async def test_the_list_says_which_folders_of_images_it_does_not_list(tmp_path):
+    """A card's time-lapse, a walk's photos: folders of images and no video are not listed
+    as videos (which of them is a sequence to label, the person knows), and were left out
+    unsaid; the list's summary names them. An export's dataset inside the project (its
+    images/ folders) is no folder of walks and is not named."""
+    import cv2
+    import numpy as np
+
+    root = tmp_path / "walks"
+    _two_cards(root)
+    frame = np.zeros((8, 8, 3), np.uint8)
+    for folder in ("2026-06-01/timelapse", "2026-06-02/photos", "dataset/images/GX010001"):
+        (root / folder).mkdir(parents=True)
+        for i in range(3):
+            cv2.imwrite(str(root / folder / f"{i:06d}.jpg"), frame)
+    (root / "dataset" / "manifest.csv").write_text("video,frame,image,mask,mask_area\n")
+    app = make_app(root, "tester")
+    async with app.run_test(size=(200, 30)) as pilot:
+        await listed(pilot, app, slice(1, 3))
+        summary = str(app.screen.query_one("#summary").render())
+        assert summary.endswith(
+            "; not listed, folders of images: 2026-06-01/timelapse/ and 1 more (tuilabel "
+            "label FOLDER labels one as a video)"
+        )
+        assert [str(r[0]) for r in await listed(pilot, app, slice(1, 3))] == [
+            "2026-06-01/GX010001.mp4",
+            "2026-06-02/GX010001.mp4",
+        ]
+        await pilot.press("q")
+
+
 def test_the_list_summary_counts_videos_frames_and_time_by_hand():
     """Done by hand: one video labeled to the end (300 frames), one a third (600 -> 200),
     one that does not open, one not counted yet, one whose label file is not read yet;

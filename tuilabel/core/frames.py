@@ -564,21 +564,40 @@ def recording_order(name: str) -> tuple[str, int]:
     return f"{kind}{number}{rest}".upper(), int(chapter)
 
 
+#: Files an ``export`` writes at a dataset's top (masks, coco, yolo): the folders of
+#: frames below it are the dataset's images, not walks.
+DATASET_FILES = ("manifest.csv", "annotations.json", "data.yaml")
+
+
 def videos_under(
     folder: str | os.PathLike[str],
     max_folders: int = MAX_PROJECT_FOLDERS,
     unreadable: list[Path] | None = None,
+    image_folders: list[Path] | None = None,
 ) -> list[Path]:
     """The videos in ``folder`` and in its subfolders (a camera card's ``DCIM/100GOPRO``,
     a team's dated folders), sorted by their path below ``folder``, a recording's chapters
-    together (:func:`recording_order`); see :func:`walk_project`."""
+    together (:func:`recording_order`); see :func:`walk_project`. ``image_folders``: the
+    subfolders holding images and no video (a time-lapse, the photos of a walk) are put
+    there, those of an export's dataset left out (a folder with :data:`DATASET_FILES`
+    above them): they are not listed as videos, which the caller may say."""
     folder = Path(folder)
-    found = [
-        root / f
-        for root, files in walk_project(folder, max_folders, unreadable)
-        for f in files
-        if Path(f).suffix.lower() in VIDEO_SUFFIXES
-    ]
+    found = []
+    datasets: set[Path] = set()
+    for root, files in walk_project(folder, max_folders, unreadable):
+        suffixes = {Path(f).suffix.lower() for f in files}
+        found += [root / f for f in files if Path(f).suffix.lower() in VIDEO_SUFFIXES]
+        if image_folders is None:
+            continue
+        if any(f in DATASET_FILES for f in files):
+            datasets.add(root)
+        if (
+            root != folder
+            and suffixes & set(IMAGE_SUFFIXES)
+            and not suffixes & set(VIDEO_SUFFIXES)
+            and not any(up in datasets for up in root.parents)
+        ):
+            image_folders.append(root)
 
     def key(p: Path) -> tuple[tuple[str, int], ...]:
         *up, name = p.relative_to(folder).parts

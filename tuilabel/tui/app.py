@@ -164,6 +164,8 @@ class LabelerApp(App):
         self.project = self.path.is_dir() and not is_image_folder(self.path)
         self.videos: list[Path] = []
         self.last_video: Path | None = None  # the list's cursor goes to it on return
+        #: The project's subfolders of images and no video (not listed: the list says so).
+        self.image_folders: list[Path] = []
         #: Folders of the project that cannot be read (their videos are not listed).
         self.unreadable: list[Path] = []
         if self.project:
@@ -523,8 +525,10 @@ class LabelerApp(App):
         yet (no schema row, not opened since it changed) is not opened but marked
         ``pending``, for the list to show at once and count in the background."""
         unreadable: list[Path] = []
+        images: list[Path] = []
         try:
-            self.videos = videos_under(self.path, unreadable=unreadable)
+            self.videos = videos_under(self.path, unreadable=unreadable, image_folders=images)
+            self.image_folders = images
         except TuilabelError as e:  # the tree grew past the bound: the list as it was
             self.notify(str(e), severity="error", timeout=10)
         if unreadable and unreadable != self.unreadable:  # said once, and when it changes

@@ -972,6 +972,15 @@ class VideoListScreen(Screen):
             table.add_row(*cells, key=str(e.path))
         table.move_cursor(row=min(row, table.row_count - 1))  # where it was (r, a recount)
         summary = list_summary(entries, self.app.PROGRESS)
+        if images := self.app.image_folders:
+            # Not videos: a time-lapse's frames, a walk's photos (which of them is a
+            # sequence to label, the person knows); said, not left out unsaid.
+            first = images[0].relative_to(self.app.path).as_posix()
+            more = f" and {len(images) - 1} more" if len(images) > 1 else ""
+            summary += (
+                f"; not listed, folders of images: {first}/{more} (tuilabel label FOLDER "
+                "labels one as a video)"
+            )
         if self.needle:
             held = f" {len(entries)} of {every} videos hold {self.needle!r} (esc: all);"
             summary = held + summary
