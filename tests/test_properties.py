@@ -110,6 +110,22 @@ def test_what_we_write_we_read_back(labels):
     assert _same_labels(read_labels(f, SIZE), labels)
 
 
+@FUZZ
+@given(labels_strategy, st.sampled_from([1, 2, 3]))
+def test_a_turned_file_reads_back_in_the_size_shown_and_turns_back(labels, turns):
+    """tuilabel turn's labels: any file of the stored frames, turned, is one the reader
+    takes at the size the video is shown, and turned the rest of the way round it is the
+    file as it was."""
+    from tuilabel.core.turn import turn_labels, turned_size
+
+    shown = turned_size(SIZE, turns)
+    f = _tmp() / "turned.labels.csv"
+    turned = turn_labels(labels, turns, SIZE)
+    write_labels(f, turned)
+    assert _same_labels(read_labels(f, shown), turned, atol=1e-6)
+    assert _same_labels(turn_labels(turned, 4 - turns, shown), labels, atol=1e-6)
+
+
 # --------------------------------------------------------------------------- the journal
 
 
