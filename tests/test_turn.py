@@ -127,6 +127,12 @@ def test_turn_refuses_in_one_line(portrait, tmp_path, capsys):
         old, "--video", portrait, "-o", taken
     )
     assert "is also an input" in refused(old, "--video", portrait, "-o", old)
+    assert f"{tmp_path / 'none.csv'}: no such label file" in refused(
+        tmp_path / "none.csv", "--video", portrait, "-o", tmp_path / "n.csv"
+    )
+    assert "nope.mp4: no such file" in refused(
+        old, "--video", tmp_path / "nope.mp4", "-o", tmp_path / "n.csv"
+    )
     plain = SAMPLE / "trail.mp4"
     assert "its frames are stored upright" in refused(
         old, "--video", plain, "-o", tmp_path / "n.csv"

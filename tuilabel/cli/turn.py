@@ -41,12 +41,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_turn(args: argparse.Namespace) -> int:
-    from ..core.avframes import AvVideoFrames
+    from ..core.frames import open_frames
     from ..core.labels import format_labels, read_labels
-    from ..core.store import load_labels
+    from ..core.store import journal_path, load_labels
     from ..core.turn import turn_labels, turned_size, upright_share
     from .common import check_outputs, write_output
 
+    if not Path(args.file).is_file() and not journal_path(args.file).is_file():
+        raise TuilabelError(f"{args.file}: no such label file")
     out = Path(args.out)
     check_outputs([out], [args.file, args.video])
     if out.exists():
@@ -54,8 +56,9 @@ def cmd_turn(args: argparse.Namespace) -> int:
             f"{out}: exists; tuilabel turn writes only new label files (remove it or give "
             "another -o)"
         )
-    with AvVideoFrames(args.video) as src:
-        stored, own, upright = src.stored_wh, src.turns, src.info.size_wh
+    with open_frames(args.video, random_access=True) as src:  # (PyAV's, where it reads it)
+        upright = src.info.size_wh
+        own, stored = getattr(src, "turns", 0), getattr(src, "stored_wh", upright)
     turns = args.turns if args.turns is not None else own
     if turns == 0:
         raise TuilabelError(
