@@ -85,6 +85,7 @@ def _cases() -> list[Case]:
             Case(("sweep", a, bad, "--widths", "100,200,300"), msg, f),
             Case(("overlay", v, bad, "-o", "{d}/o.mp4"), msg, f),
             Case(("export", v, bad, "-o", "{d}/ds"), msg, f),
+            Case(("turn", bad, "--video", v, "-o", "{d}/x.csv", "--turns", "2"), msg, f),
         ]
         if name == "header":
             cases.append(Case(("label", v, "--labels", bad), msg, f))
@@ -214,6 +215,16 @@ def _cases() -> list[Case]:
                                      b'points="a,b"', 1)),)),
         Case(("import", "{d}/c.xml", "-o", a), "exists; tuilabel import writes only new",
              (("c.xml", hand),)),
+        Case(("turn", "{d}/none.csv", "--video", v, "-o", "{d}/x.csv"), "no such label file"),
+        Case(("turn", a, "--video", "{d}/none.mp4", "-o", "{d}/x.csv"), "no such file or folder"),
+        Case(("turn", a, "--video", v, "-o", "{d}/x.csv"), "its frames are stored upright"),
+        Case(("turn", a, "--video", v, "-o", "{d}/x.csv", "--turns", "1"),
+             "1 quarter turn(s) of its stored 1280x720 frames would not fit it"),
+        Case(("turn", a, "--video", v, "-o", "{d}/x.csv", "--turns", "4"),
+             "--turns: invalid choice"),
+        Case(("turn", a, "--video", v, "-o", a, "--turns", "2"), "is also an input"),
+        Case(("turn", a, "--video", v, "-o", b, "--turns", "2"),
+             "exists; tuilabel turn writes only new label files"),
         Case(("hints", "{d}/none.mp4"), "no such file or folder"),
         Case(("hints", v, "-o", v), "is also an input"),
         Case(("hints", v, "-o", "{d}"), "is a folder; -o names the CSV file"),
