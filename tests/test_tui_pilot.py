@@ -986,6 +986,27 @@ async def test_a_video_opened_says_who_else_labels_it_and_how_far(tmp_path):
         await pilot.press("q")
 
 
+async def test_a_video_opened_by_itself_says_who_else_labels_it(tmp_path):
+    """``tuilabel label walk.mp4`` beside a teammate's file: said on the status bar, by
+    name (no other's file is read at start-up: a long walk's takes a second), with how
+    far once the figure is kept from an earlier count (the video list's)."""
+    from tuilabel.core.labels import FrameLabel, Labels, write_labels
+
+    video = sample_copy(tmp_path)
+    line = FrameLabel.single([[640.0, 719], [600, 400]])
+    write_labels(tmp_path / "trail.bob.labels.csv", Labels({f: line for f in range(60)}))
+    app = make_app(video, "tester")
+    assert app.session.last_message == "also labeled by bob"
+    app.session.store.close()
+    app.session.source.close()
+    make_app(tmp_path, "tester").video_entries()  # the list's count, kept for next time
+    app = make_app(video, "tester")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        assert app.session.last_message == "also labeled by bob 50%"
+        await pilot.press("q")
+
+
 async def test_ctrl_u_goes_to_the_next_video_no_one_else_labels_or_has_open(tmp_path):
     """A team splitting a project: ctrl+n took each of them to the first video they had
     not finished, all to the same one. ctrl+u passes over the videos another annotator

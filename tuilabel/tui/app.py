@@ -188,6 +188,7 @@ class LabelerApp(App):
                 raise TuilabelError("--labels names one label file: give a video, not a folder")
         else:
             self._open(self.path)  # bad video or label file: one clear error, before start-up
+            self._say_others(self.path)
 
     async def on_event(self, event: events.Event) -> None:
         """Keys from the terminal pass the reply filter first (:mod:`.replies`): a
@@ -445,10 +446,16 @@ class LabelerApp(App):
         """The status bar says who else labels the video just opened, and how far: the
         list says it in its others column, but ctrl+n opens the next video unfinished by
         this annotator, which a teammate may have labeled to the end meanwhile. From the
-        figures the list worked out (a file it has not read yet: its annotator alone)."""
+        figures the list worked out, or kept from an earlier start (a file not read yet:
+        its annotator alone; a video opened by itself reads no other's file at start-up)."""
         if not self.SHOWS_OTHERS or self.session is None:
             return
-        stems = {video.parent: [label_stem(v) for v in self.videos if v.parent == video.parent]}
+        beside = (
+            [v for v in self.videos if v.parent == video.parent]
+            if self.project
+            else [p for p in _entries(video.parent) if p.suffix.lower() in VIDEO_SUFFIXES]
+        )  # (a video opened by itself: the videos beside it, for their longer stems)
+        stems = {video.parent: [label_stem(v) for v in beside]}
         frames = self.session.info.frame_count
         try:
             others = self._others(video, {}, stems, frames, wait=False)
@@ -724,6 +731,13 @@ def _stamp(path: Path) -> tuple[int, int]:
 def _frame_count(video: Path) -> int:
     with open_frames(video, cache_bytes=0) as src:
         return src.info.frame_count
+
+
+def _entries(folder: Path) -> list[Path]:
+    try:
+        return [folder / e.name for e in os.scandir(folder) if not e.name.startswith(".")]
+    except OSError:
+        return []
 
 
 def _file_names(folder: Path) -> list[str]:
