@@ -72,18 +72,24 @@ def turn_labels(labels: Labels, turns: int, stored_wh: tuple[int, int]) -> Label
     )
 
 
+def _sample(labels: Labels) -> Labels:
+    """Up to :data:`SAMPLE_FRAMES` of the frames of ``labels``, evenly spread."""
+    frames = sorted(labels.frames)
+    if len(frames) <= SAMPLE_FRAMES:
+        return labels
+    picked = np.linspace(0, len(frames) - 1, SAMPLE_FRAMES).astype(int)
+    return Labels({frames[i]: labels.frames[frames[i]] for i in picked})
+
+
 def upright_share(labels: Labels) -> float | None:
     """Of the lines of ``labels`` (up to :data:`SAMPLE_FRAMES` frames, evenly spread), the
     share that rise from their first point (nearest the camera, at the bottom of the
     frame) to their last more than they go sideways; None where no frame has a line of
     two points. A file of a quarter-turned video's stored frames has its lines run
     sideways, one of a half-turned one downwards."""
-    frames = sorted(labels.frames)
-    if len(frames) > SAMPLE_FRAMES:
-        frames = [frames[i] for i in np.linspace(0, len(frames) - 1, SAMPLE_FRAMES).astype(int)]
     lines = upright = 0
-    for f in frames:
-        for p in labels.frames[f].paths:
+    for label in _sample(labels).frames.values():
+        for p in label.paths:
             if len(p) < 2:
                 continue
             (x0, y0), (x1, y1) = p.xy[0], p.xy[-1]
@@ -99,10 +105,11 @@ def looks_stored(labels: Labels, turns: int, stored_wh: tuple[int, int]) -> bool
     :data:`UPRIGHT_SHARE`)."""
     if turns % 4 == 0:
         return False
-    now = upright_share(labels)
+    sample = _sample(labels)  # (an hour's file: the sample turned, not its every frame)
+    now = upright_share(sample)
     if now is None or now >= TURNED_SHARE:
         return False
-    then = upright_share(turn_labels(labels, turns, stored_wh))
+    then = upright_share(turn_labels(sample, turns, stored_wh))
     return then is not None and then >= UPRIGHT_SHARE
 
 

@@ -402,6 +402,7 @@ class LabelerApp(App):
         check_writable(label_path.parent, f"the label file {label_path.name}", hint)
         check_writable(folder, "schema.csv", OUT_HINT if self.out_dir is None else "")
         source = open_frames(video, random_access=True)
+        turns = getattr(source, "turns", 0)  # (a phone's video, stored sideways)
         try:
             self.session = open_session(
                 video,
@@ -415,7 +416,7 @@ class LabelerApp(App):
             )
         except BadRowsError as e:
             source.close()
-            if turns := getattr(source, "turns", 0):
+            if turns:
                 shown = source.info.size_wh
                 if why := stored_coordinates(label_path, video, turns, source.stored_wh, shown):
                     # Not its rows to set aside: the whole file is in other coordinates.
@@ -425,7 +426,7 @@ class LabelerApp(App):
             source.close()
             raise
         self.session.title = self.video_name(video)
-        if turns := getattr(source, "turns", 0):
+        if turns:
             labels = self.session.labels
             if why := lines_as_stored(labels, label_path, video, turns, source.stored_wh):
                 self.session.store.notices.append(why)
@@ -453,7 +454,11 @@ class LabelerApp(App):
         beside = (
             [v for v in self.videos if v.parent == video.parent]
             if self.project
-            else [p for p in _entries(video.parent) if p.suffix.lower() in VIDEO_SUFFIXES]
+            else [
+                video.parent / n
+                for n in _file_names(video.parent)
+                if Path(n).suffix.lower() in VIDEO_SUFFIXES
+            ]
         )  # (a video opened by itself: the videos beside it, for their longer stems)
         stems = {video.parent: [label_stem(v) for v in beside]}
         frames = self.session.info.frame_count
@@ -610,9 +615,11 @@ class LabelerApp(App):
         longer = stems.get(video.parent, [])
         stem = label_stem(video)
         files: dict[str, Path] = {}
+        listed: dict[Path, set[str]] = {}  # each folder's names, to look up
         for folder in dict.fromkeys((self.schema_folder(video), video.parent)):
             if folder not in names:
                 names[folder] = _file_names(folder)
+            listed[folder] = set(names[folder])
             cut = len(JOURNAL_SUFFIX)
             journaled = [n[:-cut] for n in names[folder] if n.endswith(JOURNAL_SUFFIX)]
             for who, name in files_by_annotator(names[folder] + journaled, stem, longer).items():
@@ -621,9 +628,9 @@ class LabelerApp(App):
         files.pop(CONSENSUS_NAME, None)  # (no annotator's: the list of adjudicate shows it)
         out = []
         for who, f in sorted(files.items()):
-            listed = set(names[f.parent])
+            there = listed[f.parent]
             try:
-                n = self._unchanged(f, _labeled_count, work=wait) if f.name in listed else 0
+                n = self._unchanged(f, _labeled_count, work=wait) if f.name in there else 0
             except (TuilabelError, OSError):
                 n = float("nan")  # another's broken file is theirs to mend: "?" here
                 try:  # (and until it changes: not read again on each showing)
@@ -631,7 +638,7 @@ class LabelerApp(App):
                 except OSError:
                     pass
             journal = journal_path(f)  # (looked at only where the folder has one)
-            held = held_by(journal) if journal.name in listed else None
+            held = held_by(journal) if journal.name in there else None
             share = None if n is None or not frames else n / frames
             out.append(Other(who, share, held is not None and held[0] is not None, bool(held)))
         return tuple(out)
@@ -731,13 +738,6 @@ def _stamp(path: Path) -> tuple[int, int]:
 def _frame_count(video: Path) -> int:
     with open_frames(video, cache_bytes=0) as src:
         return src.info.frame_count
-
-
-def _entries(folder: Path) -> list[Path]:
-    try:
-        return [folder / e.name for e in os.scandir(folder) if not e.name.startswith(".")]
-    except OSError:
-        return []
 
 
 def _file_names(folder: Path) -> list[str]:

@@ -775,8 +775,9 @@ class Other(NamedTuple):
     who: str
     share: float | None  # of the frames labeled (None: not worked out yet; NaN: unreadable)
     open: bool = False  # a labeler has it open now (its journal's lock is held)
-    #: It has a journal: a labeler has it open (on a share whose locks other machines do
-    #: not see, sshfs, the lock is not seen held) or left it in a crash.
+    #: It has a journal: a labeler has it open (so every ``open`` one; on a share whose
+    #: locks other machines do not see, sshfs, the lock is not seen held), or left it in
+    #: a crash.
     journal: bool = False
 
 
@@ -801,9 +802,7 @@ class VideoEntry:
     def taken(self) -> bool:
         """Another annotator labels it: has labeled frames of it (or a file of it that does
         not read), or has it open now (a journal of theirs: see :attr:`Other.journal`)."""
-        return any(
-            o.open or o.journal or (o.share is not None and not o.share <= 0) for o in self.others
-        )
+        return any(o.journal or (o.share is not None and not o.share <= 0) for o in self.others)
 
 
 def _path_words(s) -> str:
