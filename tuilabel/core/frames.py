@@ -12,7 +12,7 @@ import re
 import sys
 import threading
 from collections import OrderedDict
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -564,6 +564,13 @@ def recording_order(name: str) -> tuple[str, int]:
     return f"{kind}{number}{rest}".upper(), int(chapter)
 
 
+def images_alone(names: Iterable[str]) -> bool:
+    """Whether files of these names are a folder of frames: images, and no video (a camera's
+    folder of photos beside its videos is a folder of videos)."""
+    suffixes = {Path(n).suffix.lower() for n in names}
+    return bool(suffixes & set(IMAGE_SUFFIXES)) and not suffixes & set(VIDEO_SUFFIXES)
+
+
 #: Files an ``export`` writes at a dataset's top (masks, coco, yolo): the folders of
 #: frames below it are the dataset's images, not walks.
 DATASET_FILES = ("manifest.csv", "annotations.json", "data.yaml")
@@ -585,7 +592,6 @@ def videos_under(
     found = []
     datasets: set[Path] = set()
     for root, files in walk_project(folder, max_folders, unreadable):
-        suffixes = {Path(f).suffix.lower() for f in files}
         found += [root / f for f in files if Path(f).suffix.lower() in VIDEO_SUFFIXES]
         if image_folders is None:
             continue
@@ -593,8 +599,7 @@ def videos_under(
             datasets.add(root)
         if (
             root != folder
-            and suffixes & set(IMAGE_SUFFIXES)
-            and not suffixes & set(VIDEO_SUFFIXES)
+            and images_alone(files)
             and not any(up in datasets for up in root.parents)
         ):
             image_folders.append(root)

@@ -22,7 +22,7 @@ from textual.message import Message
 from textual.screen import Screen
 
 from ..core.errors import BadRowsError, TuilabelError
-from ..core.frames import VIDEO_SUFFIXES, open_frames, videos_under
+from ..core.frames import VIDEO_SUFFIXES, images_alone, open_frames, videos_under
 from ..core.labels import read_labels
 from ..core.lk import TrackConfig
 from ..core.locking import held_by
@@ -783,10 +783,7 @@ def is_image_folder(path: Path) -> bool:
     """A folder of frames: images in it, and no video. A camera's folder keeps the photos
     taken on a walk beside its videos (a GoPro's ``100GOPRO``): that is a folder of videos,
     which had opened as a sequence of its photos, its videos out of reach."""
-    from ..core.frames import IMAGE_SUFFIXES
-
-    suffixes = {p.suffix.lower() for p in path.iterdir() if not p.name.startswith(".")}
-    return bool(suffixes & set(IMAGE_SUFFIXES)) and not suffixes & set(VIDEO_SUFFIXES)
+    return images_alone(_file_names(path))
 
 
 def settings_from(config: Config | None) -> Settings:
