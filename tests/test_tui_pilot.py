@@ -1063,6 +1063,43 @@ async def test_ctrl_u_goes_to_the_next_video_no_one_else_labels_or_has_open(tmp_
         unlock(held)
 
 
+async def test_ctrl_u_looks_again_under_a_claim_two_pressing_it_at_once_part(tmp_path):
+    """Two people pressing ctrl+u in the same second both found the same video free in
+    their lists, and both opened it. Now the video is claimed (its file's lock, from the
+    second look until its journal is made) and looked at again: one that another labeler
+    is claiming, or that someone has opened since the list was read, is passed over."""
+    from tuilabel.core.locking import lock_file, try_lock, unlock
+    from tuilabel.core.store import journal_path
+
+    root = tmp_path / "walks"
+    first, second = _two_cards(root)
+    app = make_app(root, "tester")
+    async with app.run_test(size=SIZE, notifications=True) as pilot:
+        await listed(pilot, app, slice(1, 2))
+        read = app.video_entries()  # the list as read: both free
+        app.video_entries = lambda wait=True: read
+        claim = try_lock(first)  # another labeler is claiming the first right now
+        assert claim is not None
+        try:
+            await pilot.press("ctrl+u")
+            await pilot.pause()
+            assert app.session.source.path == second
+        finally:
+            unlock(claim)
+        again = try_lock(second)  # (released once open: its journal is there)
+        assert again is not None
+        unlock(again)
+        held = lock_file(journal_path(first.parent / "GX010001.bob.labels.csv"))
+        try:  # bob opened the first after the list was read
+            await pilot.press("ctrl+u")
+            await pilot.pause()
+            assert app.session.source.path == second  # not the first: still the second
+            assert [n.message for n in app._notifications][-1] == app.NONE_FREE
+            await pilot.press("q")
+        finally:
+            unlock(held)
+
+
 def test_the_video_list_keeps_its_figures_for_the_next_start(tmp_path, monkeypatch, own_cache):
     """Each start worked out every figure afresh (every video opened, every label file
     read: seconds for a season, the columns "…" meanwhile). Now a start finds those of the

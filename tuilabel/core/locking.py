@@ -65,6 +65,17 @@ def lock_folder(folder: Path) -> int:
     return fd
 
 
+def try_lock(path: Path) -> int | None:
+    """An fd of the existing file ``path`` (opened to read) holding its exclusive lock, or
+    None when another holds it; an OSError when it does not open. For a file we never
+    write (a video), locked for a moment to claim it: see the labeler's ctrl+u."""
+    fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
+    if _flock(fd, blocking=False):
+        return fd
+    os.close(fd)
+    return None
+
+
 def held_by(path: Path) -> tuple[str | None, int] | None:
     """Of an existing lock file: ``(holder, size)``, the holder as :func:`lock_holder` says
     it or None when free (it is not taken); None when there is no such file."""

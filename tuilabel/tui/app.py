@@ -25,7 +25,7 @@ from ..core.errors import BadRowsError, TuilabelError
 from ..core.frames import VIDEO_SUFFIXES, images_alone, open_frames, videos_under
 from ..core.labels import read_labels
 from ..core.lk import TrackConfig
-from ..core.locking import held_by
+from ..core.locking import held_by, try_lock, unlock
 from ..core.schema import find_row, read_schema, schema_path
 from ..core.store import JOURNAL_SUFFIX, journal_path
 from ..core.turn import lines_as_stored, stored_coordinates
@@ -522,14 +522,43 @@ class LabelerApp(App):
         order = [e.path for e in entries]
         start = order.index(current) + 1 if current in order else 0
         for e in entries[start:] + entries[:start]:
-            if not e.finished and e.path != current and not e.error and not (free and e.taken):
-                self.show_list()
-                self.open_video(e.path)
-                return
+            if e.finished or e.path == current or e.error or (free and e.taken):
+                continue
+            if free:
+                if self._open_if_free(e.path):
+                    return
+                continue
+            self.show_list()
+            self.open_video(e.path)
+            return
         if free and not all(e.finished for e in entries):
             self.notify(self.NONE_FREE)
         else:
             self.notify(self.ALL_DONE)
+
+    def _open_if_free(self, video: Path) -> bool:
+        """Open ``video`` if still no other annotator labels it or has it open, looked at
+        again under a claim: the video file's lock, held from that look until its journal
+        is made, which another labeler's look sees. Without it, two people pressing ctrl+u
+        in the same second both found the video free in their lists and both opened it.
+        False: someone else is claiming it now, or has it by now. (A share whose locks are
+        each machine's own, sshfs, has the second look alone.)"""
+        try:
+            claim = try_lock(video)
+        except OSError:
+            claim = -1  # (a video that does not open: opening it says so)
+        if claim is None:
+            return False
+        try:
+            again = self.entries_of([video])[0]
+            if again.taken:
+                return False
+            self.show_list()
+            self.open_video(video)
+        finally:
+            if claim >= 0:
+                unlock(claim)
+        return True
 
     def video_entries(self, wait: bool = True) -> list[VideoEntry]:
         """The project's videos as the list shows them, found afresh (a card copied in
