@@ -106,3 +106,25 @@ def own_cache(tmp_path_factory, monkeypatch) -> Path:
 def noise_video(tmp_path: Path) -> Path:
     """A 40-frame 320x240 mp4 of drifting texture."""
     return write_video(tmp_path / "drift.mp4", noise_frames(40))
+
+
+@pytest.fixture
+def nfs_locks(monkeypatch) -> None:
+    """flock as an NFS client does it (flock(2), "NFS details"; Linux's nfs_flock): on a
+    regular file, emulated by the server's byte-range locks, so an exclusive lock needs
+    the file open to write, and a file opened to read gets EBADF. (Directories keep the
+    local flock: NFS's directories have no flock of their own.) No NFS here to mount."""
+    import errno
+    import fcntl
+    import stat
+
+    real = fcntl.flock
+
+    def flock(fd, op):
+        regular = stat.S_ISREG(os.fstat(fd).st_mode)
+        to_read = fcntl.fcntl(fd, fcntl.F_GETFL) & os.O_ACCMODE == os.O_RDONLY
+        if op & fcntl.LOCK_EX and regular and to_read:
+            raise OSError(errno.EBADF, os.strerror(errno.EBADF))
+        return real(fd, op)
+
+    monkeypatch.setattr(fcntl, "flock", flock)

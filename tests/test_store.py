@@ -77,6 +77,48 @@ def test_outputs_that_are_an_open_label_file_are_refused(labeled, tmp_path, caps
     labeler.close()
 
 
+def test_over_nfs_who_holds_a_label_file_is_told_and_a_journal_still_guards_it(
+    labeled, nfs_locks, capsys
+):
+    """Over NFS an exclusive flock needs the file open to write. The look at who holds a
+    journal took one on the file opened to read: EBADF, so with anyone's journal in the
+    folder the video list failed, and a command's output check with it. The look is a
+    shared lock now; the writer's own lock is as it was."""
+    from tuilabel.core.locking import held_by
+
+    video, f = labeled
+    labeler = LabelStore(f, SIZE, lock=True)
+    labeler.commit({0: _line(170)})
+    holder, size = held_by(journal_path(f))
+    assert holder.startswith("this process, pid ") and size > 0
+    assert main(["track", str(video), "--labels", str(f), "--frames", "5"]) == 2
+    assert f"{f}: is open in this process" in capsys.readouterr().err
+    labeler.close()
+    left = f.with_name("left.qa.labels.csv")  # a crash's journal: edits, no holder
+    journal_path(left).write_text(_entry(0, [[160, 230], [165, 150]]) + "\n")
+    assert held_by(journal_path(left)) == (None, journal_path(left).stat().st_size)
+    assert main(["agree", str(f), str(f), "--per-frame", str(left)]) == 2
+    assert "has unsaved labeling edits" in capsys.readouterr().err
+
+
+def test_a_look_at_the_lock_does_not_refuse_the_writer(tmp_path):
+    """Each showing of a teammate's video list looks at every journal's lock (a moment's
+    lock of its own). A labeler opening the video in that moment was refused, "is open in
+    a labeler", naming the teammate's list; now it tries again for a moment."""
+    import fcntl
+    import os
+    import time
+
+    f = tmp_path / "a.labels.csv"
+    journal_path(f).write_text("")
+    fd = os.open(journal_path(f), os.O_RDONLY)
+    fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)  # the look, as it is taken
+    threading.Timer(0.05, os.close, [fd]).start()  # and let go of
+    t = time.monotonic()
+    LabelStore(f, lock=True).close()
+    assert time.monotonic() - t >= 0.04
+
+
 # --------------------------------------------------------------------------- the journal
 
 

@@ -1007,11 +1007,15 @@ async def test_a_video_opened_by_itself_says_who_else_labels_it(tmp_path):
         await pilot.press("q")
 
 
-async def test_ctrl_u_goes_to_the_next_video_no_one_else_labels_or_has_open(tmp_path):
+@pytest.mark.parametrize("nfs", [False, True])
+async def test_ctrl_u_goes_to_the_next_video_no_one_else_labels_or_has_open(tmp_path, nfs, request):
     """A team splitting a project: ctrl+n took each of them to the first video they had
     not finished, all to the same one. ctrl+u passes over the videos another annotator
     has labeled frames of, or has open in a labeler now (only a journal yet: nothing
-    saved), which the list shows ("carol 0% open")."""
+    saved), which the list shows ("carol 0% open"). ``nfs``: with flock as over NFS,
+    where the list failed as soon as anyone's journal was in the project."""
+    if nfs:
+        request.getfixturevalue("nfs_locks")
     from tuilabel.core.labels import FrameLabel, Labels, write_labels
     from tuilabel.core.locking import lock_file, unlock
     from tuilabel.core.store import journal_path

@@ -5,28 +5,49 @@ writes nothing of its own and dies with its process, so a crash leaves no stale 
 file that is unlinked and made anew while someone waits for it would give two holders; so,
 once locked, the holder checks that the file it locked is still the one at the path, and
 tries again if not.
+
+A look at who holds a lock (:func:`held_by`, each video list's showing) takes a *shared*
+lock for a moment, on the file opened to read: over NFS flock is emulated by the server's
+byte-range locks, and an exclusive one needs the file open to write (EBADF otherwise, see
+flock(2), "NFS details"), which another annotator's journal is not to us. A shared look
+does not stop another look, and a writer who meets one tries again for a moment.
 """
 
 from __future__ import annotations
 
 import os
 import sys
+import time
 from pathlib import Path
 
 from .errors import LabelLockedError
 
 _RETRIES = 20
+#: How long a writer tries again when the lock is taken: a look at it (:func:`held_by`)
+#: holds it a few microseconds, a writer for as long as its file is open.
+_LOOK_S = 0.2
 
 
-def _flock(fd: int, blocking: bool) -> bool:
+def _flock(fd: int, blocking: bool, shared: bool = False) -> bool:
     if sys.platform == "win32":  # pragma: no cover - no flock there
         return True
     import fcntl
 
+    kind = fcntl.LOCK_SH if shared else fcntl.LOCK_EX
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
+        fcntl.flock(fd, kind | (0 if blocking else fcntl.LOCK_NB))
     except BlockingIOError:
         return False
+    return True
+
+
+def _flock_soon(fd: int) -> bool:
+    """The exclusive lock of ``fd``, tried again for :data:`_LOOK_S` while taken."""
+    end = time.monotonic() + _LOOK_S
+    while not _flock(fd, blocking=False):
+        if time.monotonic() > end:
+            return False
+        time.sleep(0.01)
     return True
 
 
@@ -37,7 +58,7 @@ def lock_file(path: Path, what: str | os.PathLike[str] | None = None) -> int:
     for _ in range(_RETRIES):
         fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_CLOEXEC, 0o666)
         try:
-            if not _flock(fd, blocking=False):
+            if not _flock_soon(fd):
                 holder = lock_holder(fd)
                 raise LabelLockedError(f"{what or path}: is open in {holder}; close it first")
             try:
@@ -70,8 +91,12 @@ def try_lock(path: Path) -> int | None:
     None when another holds it; an OSError when it does not open. For a file we never
     write (a video), locked for a moment to claim it: see the labeler's ctrl+u."""
     fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
-    if _flock(fd, blocking=False):
-        return fd
+    try:
+        if _flock(fd, blocking=False):
+            return fd
+    except BaseException:  # (NFS: an exclusive lock on a file opened to read, EBADF)
+        os.close(fd)
+        raise
     os.close(fd)
     return None
 
@@ -84,7 +109,7 @@ def held_by(path: Path) -> tuple[str | None, int] | None:
     except OSError:
         return None
     try:
-        holder = None if _flock(fd, blocking=False) else lock_holder(fd)
+        holder = None if _flock(fd, blocking=False, shared=True) else lock_holder(fd)
         return holder, os.fstat(fd).st_size
     finally:
         os.close(fd)  # closing releases a lock we took to look
