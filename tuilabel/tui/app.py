@@ -524,13 +524,12 @@ class LabelerApp(App):
         for e in entries[start:] + entries[:start]:
             if e.finished or e.path == current or e.error or (free and e.taken):
                 continue
-            if free:
-                if self._open_if_free(e.path):
-                    return
-                continue
-            self.show_list()
-            self.open_video(e.path)
-            return
+            if not free:
+                self.show_list()
+                self.open_video(e.path)
+                return
+            if self._open_if_free(e.path):
+                return
         if free and not all(e.finished for e in entries):
             self.notify(self.NONE_FREE)
         else:
@@ -541,12 +540,14 @@ class LabelerApp(App):
         again under a claim: the video file's lock, held from that look until its journal
         is made, which another labeler's look sees. Without it, two people pressing ctrl+u
         in the same second both found the video free in their lists and both opened it.
-        False: someone else is claiming it now, or has it by now. (A share whose locks are
-        each machine's own, sshfs, has the second look alone.)"""
+        False: someone else is claiming it now, or has it by now. (Labelers on two machines
+        over sshfs, whose locks are each machine's own, have the second look alone.)"""
         try:
             claim = try_lock(video)
         except OSError:
-            claim = -1  # (a video that does not open: opening it says so)
+            # A video that does not open (opening it says so), or one over NFS, where an
+            # exclusive lock needs the file open to write: the second look alone.
+            claim = -1
         if claim is None:
             return False
         try:
