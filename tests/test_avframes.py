@@ -14,7 +14,7 @@ import pytest
 
 av = pytest.importorskip("av")
 
-from tuilabel.core.avframes import AvVideoFrames, display_rotation, quarter_turns  # noqa: E402
+from tuilabel.core.avframes import AvVideoFrames, quarter_turns  # noqa: E402
 from tuilabel.core.errors import FrameSourceError  # noqa: E402
 from tuilabel.core.frames import VideoFrames, open_frames  # noqa: E402
 
@@ -168,13 +168,9 @@ def test_a_rotated_video_comes_upright_as_opencv_and_ffmpeg_show_it(tmp_path, de
     turns = degrees // 90
     assert upright[0].shape == np.rot90(stored[0], turns).shape
     assert all((u == np.rot90(f, turns)).all() for u, f in zip(upright, stored, strict=True))
-    # The fallback for a PyAV without VideoFrame.rotation reads the same turn off the
-    # display matrix itself.
     with av.open(str(video)) as box:
         frame = next(box.decode(video=0))
     assert quarter_turns(frame) == turns
-    if getattr(frame, "rotation", None) is not None:
-        assert display_rotation(frame) == pytest.approx(frame.rotation)
     src = AvVideoFrames(video)
     seq = open_frames(video)  # what track and export read
     try:

@@ -97,29 +97,9 @@ def display_turns(path: str | os.PathLike[str]) -> tuple[int, tuple[int, int]]:
 
 def quarter_turns(frame) -> int:
     """How many quarter turns counter-clockwise (0-3) show a decoded frame upright: its
-    display matrix's rotation (FFmpeg attaches the video's to every frame)."""
-    angle = getattr(frame, "rotation", None)
-    if angle is None:  # PyAV before VideoFrame.rotation: the display matrix itself
-        angle = display_rotation(frame)
-    return round(angle / 90) % 4
-
-
-def display_rotation(frame) -> float:
-    """The counter-clockwise angle (degrees) of a frame's display matrix (0 without one),
-    as FFmpeg's av_display_rotation_get gives it, sign as PyAV's VideoFrame.rotation."""
-    import math
-
-    data = None
-    for kind, side in getattr(frame, "side_data", {}).items():
-        if "DISPLAYMATRIX" in str(kind):
-            data = bytes(side)
-    if not data or len(data) < 36:
-        return 0.0
-    m = np.frombuffer(data[:36], dtype=np.int32).astype(float)
-    scale0, scale1 = math.hypot(m[0], m[3]), math.hypot(m[1], m[4])
-    if not scale0 or not scale1:
-        return 0.0
-    return -math.degrees(math.atan2(m[1] / scale1, m[0] / scale0))
+    display matrix's rotation (FFmpeg attaches the video's to every frame; PyAV 14.2 and
+    later give its angle as VideoFrame.rotation)."""
+    return round(frame.rotation / 90) % 4
 
 
 class AvVideoFrames(FrameSource):

@@ -24,6 +24,7 @@ from .errors import FrameDecodeError, FrameSourceError
 
 # OpenCV's own log lines (and FFmpeg's, through it) would clutter our one-line errors.
 os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
+os.environ.setdefault("OPENCV_LOG_LEVEL", "SILENT")  # (read at its first log line)
 _logging = getattr(getattr(cv2, "utils", None), "logging", None)
 if _logging is not None:
     _logging.setLogLevel(_logging.LOG_LEVEL_SILENT)
