@@ -474,3 +474,45 @@ def test_tracking_goes_on_only_after_a_clean_run_from_its_end(session):
     session.apply_track(cut)
     assert cut.stop is not None and session.frame == 11
     assert not session.tracking_goes_on() and not ann._goes_on(cut)
+
+
+def test_leaving_a_video_closes_its_decoder_after_the_read_ahead_and_stops_it():
+    """The labeler reads the next frames ahead in a worker thread. Leaving the video (q,
+    ctrl+n, ctrl+l) closed the decoder at once, under a read in progress: PyAV's decode
+    from a closed container killed the process (a segmentation fault, seen in a run of
+    the suite). The close now waits for the read, and a read after it is refused in a
+    line, which stops the worker."""
+    import threading
+    import time
+
+    from tuilabel.core.errors import FrameSourceError
+    from tuilabel.core.frames import ArrayFrames
+    from tuilabel.tui.session import SharedFrames
+
+    reading, done = threading.Event(), threading.Event()
+    order = []
+
+    class SlowDecoder(ArrayFrames):
+        def _decode(self, idx):
+            reading.set()
+            done.wait(5)
+            order.append("decoded")
+            return super()._decode(idx)
+
+        def close(self):
+            order.append("closed")
+            super().close()
+
+    src = SharedFrames(SlowDecoder([np.zeros((8, 8, 3), np.uint8)] * 3))
+    ahead = threading.Thread(target=src.read, args=(1,))
+    ahead.start()
+    assert reading.wait(5)
+    leaving = threading.Thread(target=src.close)
+    leaving.start()
+    time.sleep(0.05)  # (the close, before: here already)
+    done.set()
+    ahead.join(5)
+    leaving.join(5)
+    assert order == ["decoded", "closed"]
+    with pytest.raises(FrameSourceError, match="closed"):
+        src.read(2)

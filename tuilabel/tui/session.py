@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.errors import TuilabelError
+from ..core.errors import FrameSourceError, TuilabelError
 from ..core.frames import FrameSource, VideoInfo
 from ..core.geometry import PathShape, extend_line, nearest_segment
 from ..core.labels import EMPTY_PATH, MAX_POINTS, FrameLabel, Labels, PathLabel, copy_previous
@@ -167,7 +167,8 @@ class ActiveTimer:
 
 
 class SharedFrames(FrameSource):
-    """A frame source shared by the UI and a worker thread (reads are serialised)."""
+    """A frame source shared by the UI and worker threads (reads are serialised, and so is
+    the close: the decoder is not closed under a read, and a read after it is refused)."""
 
     def __init__(self, inner: FrameSource) -> None:
         self.inner = inner
@@ -176,21 +177,32 @@ class SharedFrames(FrameSource):
         self.cache = inner.cache
         self.bad_frames = inner.bad_frames
         self._lock = threading.Lock()
+        self._closed = False
 
     def read(self, idx: int) -> np.ndarray:
         with self._lock:
-            return self.inner.read(idx)
+            return self._open().read(idx)
 
     def gray(self, idx: int) -> np.ndarray:
         with self._lock:
-            return self.inner.gray(idx)
+            return self._open().gray(idx)
 
     def gray_reduced(self, idx: int, level: int) -> np.ndarray:
         with self._lock:
-            return self.inner.gray_reduced(idx, level)
+            return self._open().gray_reduced(idx, level)
+
+    def _open(self) -> FrameSource:
+        if self._closed:  # (a worker still reading ahead of a video left: it stops)
+            raise FrameSourceError(f"{self.path}: closed (the video was left)")
+        return self.inner
 
     def close(self) -> None:
-        self.inner.close()
+        """After the read in progress, if any: the labeler leaving a video closed PyAV's
+        container while the worker reading ahead decoded from it, and the process died
+        (a segmentation fault, seen once in a run of the suite)."""
+        with self._lock:
+            self._closed = True
+            self.inner.close()
 
 
 @dataclass
