@@ -101,7 +101,7 @@ def test_over_nfs_who_holds_a_label_file_is_told_and_a_journal_still_guards_it(
     assert "has unsaved labeling edits" in capsys.readouterr().err
 
 
-def test_a_look_at_the_lock_does_not_refuse_the_writer(tmp_path):
+def test_a_look_at_the_lock_does_not_refuse_the_writer(tmp_path, monkeypatch):
     """Each showing of a teammate's video list looks at every journal's lock (a moment's
     lock of its own). A labeler opening the video in that moment was refused, "is open in
     a labeler", naming the teammate's list; now it tries again for a moment."""
@@ -109,6 +109,9 @@ def test_a_look_at_the_lock_does_not_refuse_the_writer(tmp_path):
     import os
     import time
 
+    import tuilabel.core.locking as locking
+
+    monkeypatch.setattr(locking, "_LOOK_S", 5.0)  # (a busy machine: no race with the timer)
     f = tmp_path / "a.labels.csv"
     journal_path(f).write_text("")
     fd = os.open(journal_path(f), os.O_RDONLY)

@@ -1067,7 +1067,7 @@ async def test_ctrl_u_goes_to_the_next_video_no_one_else_labels_or_has_open(tmp_
         unlock(held)
 
 
-async def test_ctrl_u_looks_again_under_a_claim_two_pressing_it_at_once_part(tmp_path):
+async def test_ctrl_u_claims_the_video_and_looks_again_two_pressing_it_at_once_get_two(tmp_path):
     """Two people pressing ctrl+u in the same second both found the same video free in
     their lists, and both opened it. Now the video is claimed (its file's lock, from the
     second look until its journal is made) and looked at again: one that another labeler
